@@ -1,0 +1,54 @@
+# IMU-free walking with push recovery (paper: "IMU-Free Walking and Push Recovery").
+# The paper does not publish its reward weights; these follow the G1 velocity tasks of Isaac Lab / mjlab
+# (REFERENCE.md §6). Rewards are summed as weight * term * dt (dt = 0.02 s), so weights are "per second".
+name: locomotion
+variants: [imu_pe, noimu_pe, noimu_nope]   # documentation; the task module is the source of truth
+episode_s: 20.0            # time-out (truncation, bootstrapped)
+iterations: 5000           # paper: locomotion policies train for 5000 PPO iterations
+soft_joint_limit: 0.9      # joint_pos_limits penalizes leaving the central 90 % of each joint's range
+
+commands:                  # uniform velocity commands in the heading frame
+  lin_vel_x: [-1.0, 1.0]   # m/s
+  lin_vel_y: [-0.5, 0.5]   # m/s
+  ang_vel_z: [-1.0, 1.0]   # rad/s
+  standing_prob: 0.1       # fraction of commands that are exactly zero (stand still)
+  resample_s: 10.0
+
+push:                      # impulse pushes: a random change of the pelvis's horizontal velocity
+  enabled: true
+  interval_s: [1.0, 3.0]   # time between pushes, uniform (mjlab: every 1-3 s)
+  max_vel_xy: 0.5          # m/s, uniform in [-0.5, 0.5] per axis (mjlab)
+
+init:
+  joint_pos_noise: 0.1     # rad, uniform around q_default
+  base_vel_noise: 0.1      # m/s and rad/s, uniform, all 6 base velocity components
+
+termination:               # falls
+  max_tilt_deg: 70.0       # pelvis tilt from upright
+  min_base_height: 0.35    # m
+  # contact of robot.fall_bodies (pelvis, torso) with the floor also ends an episode
+
+noise:                     # uniform observation noise on the actor's input (half-width, term units)
+  projected_gravity: 0.05
+  ang_vel: 0.2
+  q_rel: 0.01
+  qd: 1.5
+
+domain_randomization:      # resampled per environment at every reset
+  mass_scale: [0.9, 1.1]   # every link's mass times U[0.9, 1.1]
+  friction: [0.4, 1.2]     # sliding friction of all geoms (floor and robot)
+  motor_strength: [0.9, 1.1]  # Kp and Kd of each actuator times U[0.9, 1.1]
+
+rewards:
+  track_lin_vel_xy: {weight: 1.0, std: 0.5}
+  track_ang_vel_z: {weight: 0.5, std: 0.5}
+  lin_vel_z: {weight: -2.0}
+  ang_vel_xy: {weight: -0.05}
+  flat_orientation: {weight: -1.0}
+  joint_torques: {weight: -1.0e-5}
+  joint_acc: {weight: -2.5e-7}
+  action_rate: {weight: -0.01}
+  joint_pos_limits: {weight: -5.0}
+  upper_body_deviation: {weight: -0.1}
+  feet_air_time: {weight: 0.5, threshold: 0.4}
+  alive: {weight: 0.5}     # not in mjlab; keeps early training (falls within 1 s) from learning to fall fast

@@ -1,0 +1,402 @@
+"""The batched G1 environment: N MuJoCo simulations on `mujoco.batch.Batch`, as one TorchRL `EnvBase`.
+
+No Python loop over environments: actions, observations, rewards and resets are tensor operations over
+the whole batch (or over the rows being reset). The task module supplies terms; this class owns the
+simulation, the observation groups and their history, noise, domain randomization and episode bookkeeping.
+"""
+
+from __future__ import annotations
+
+import logging
+import warnings
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+import mujoco
+import mujoco.batch
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Categorical, Composite, Unbounded
+from torchrl.envs import EnvBase
+
+from blinddex.envs import mdp
+from blinddex.envs.task import get_task
+from blinddex.robot import build_g1_spec, compile_robot
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class SimState:
+    """float32 tensors of the current batch state, refreshed after every control step (and reset)."""
+
+    base_pos: torch.Tensor  # (N, 3) world
+    base_quat: torch.Tensor  # (N, 4) world, (w, x, y, z)
+    base_lin_vel_w: torch.Tensor  # (N, 3) world
+    base_lin_vel_b: torch.Tensor  # (N, 3) pelvis frame
+    base_ang_vel_b: torch.Tensor  # (N, 3) pelvis frame = the pelvis IMU's gyro
+    projected_gravity: torch.Tensor  # (N, 3) pelvis frame
+    q: torch.Tensor  # (N, 29) joint positions
+    qd: torch.Tensor  # (N, 29) joint velocities
+    q_rel: torch.Tensor  # (N, 29) q - q_default
+    qd_prev: torch.Tensor  # (N, 29) joint velocities one control step earlier
+    torque: torch.Tensor  # (N, 29) actuator forces of the last physics substep
+    action: torch.Tensor  # (N, 29) a_t, the action just applied
+    prev_action: torch.Tensor  # (N, 29) a_{t-1}
+    contact_force: dict[str, torch.Tensor]  # sensor name -> (N,) |net contact force| (last substep)
+    step: torch.Tensor  # (N,) control steps since the episode started
+    dt: float  # control period (s)
+    extras: dict[str, torch.Tensor] = field(default_factory=dict)  # task-owned state (commands, ...)
+
+
+def _torch_view(array: np.ndarray) -> torch.Tensor:
+    """Zero-copy torch view of a Batch array (read-only output arrays are only ever read)."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="The given NumPy array is not writable")
+        return torch.from_numpy(array)
+
+
+class BlindDexEnv(EnvBase):
+    """N batched simulations of one task with one observation variant.
+
+    Output keys: `policy` (the actor's input, history-stacked and flattened, with noise), `critic` (actor
+    terms plus privileged state, no noise), `estimator_target`, `reward`, `done`, `terminated`, `truncated`.
+    """
+
+    batch_locked = True
+
+    def __init__(
+        self,
+        task_cfg: Mapping[str, Any],
+        robot_cfg: Mapping[str, Any],
+        variant_cfg: Mapping[str, Any],
+        num_envs: int,
+        nthread: int = 0,
+        seed: int = 0,
+        device: str = "cpu",
+        visual: bool = False,
+    ):
+        super().__init__(device=device, batch_size=torch.Size([num_envs]))
+        self.num_envs = num_envs
+        self.task_cfg, self.robot_cfg, self.variant_cfg = task_cfg, robot_cfg, variant_cfg
+        task_cls = get_task(task_cfg["name"])
+        if variant_cfg["name"] not in task_cls.variants:
+            raise KeyError(
+                f"task {task_cls.name!r} does not support variant {variant_cfg['name']!r}; "
+                f"valid variants: {', '.join(task_cls.variants)}"
+            )
+        spec = build_g1_spec(robot_cfg, visual=visual)
+        task_cls.edit_spec(spec, task_cfg)
+        self.model, self.robot = compile_robot(spec, robot_cfg)
+        self.sim = mujoco.batch.Batch(self.model, num_envs, nthread)
+        self.decimation = int(robot_cfg["decimation"])
+        self.action_scale = float(robot_cfg["action_scale"])
+        self.dt = self.decimation * float(self.model.opt.timestep)
+        self.max_episode_steps = int(round(float(task_cfg["episode_s"]) / self.dt))
+        self.generator = torch.Generator().manual_seed(seed)
+
+        # live (N, ...) views of the batch state (float64) and of its outputs
+        self._qpos = _torch_view(self.sim.bind("qpos"))
+        self._qvel = _torch_view(self.sim.bind("qvel"))
+        self._ctrl = _torch_view(self.sim.bind("ctrl"))
+        self._sensordata = _torch_view(self.sim.bind("sensordata"))
+        self._actuator_force = _torch_view(self.sim.bind("actuator_force"))
+        r = self.robot
+        self.q_default = torch.as_tensor(r.q_default, dtype=torch.float32)
+        self._qpos_idx = torch.as_tensor(r.qpos_adr, dtype=torch.long)
+        self._qvel_idx = torch.as_tensor(r.qvel_adr, dtype=torch.long)
+        self.joint_lower = torch.as_tensor(self.model.jnt_range[self._hinge_ids(), 0], dtype=torch.float32)
+        self.joint_upper = torch.as_tensor(self.model.jnt_range[self._hinge_ids(), 1], dtype=torch.float32)
+        self._init_domain_randomization()
+
+        n, nu = num_envs, r.nu
+        self._action = torch.zeros(n, nu)
+        self._prev_action = torch.zeros(n, nu)
+        self._qd_prev = torch.zeros(n, nu)
+        self._step_count = torch.zeros(n, dtype=torch.long)
+        self._state: SimState | None = None
+        self.sim_errors = 0  # simulations reset after MuJoCo raised (cumulative)
+
+        self.task = task_cls(self, task_cfg)
+        self.policy_terms = tuple(variant_cfg["policy_terms"])
+        unknown = [t for t in self.policy_terms if t not in task_cls.obs_terms]
+        if unknown:
+            raise KeyError(f"variant {variant_cfg['name']!r} asks for unknown terms {unknown}")
+        self.critic_terms = self.policy_terms + tuple(t for t in task_cls.privileged_terms if t not in self.policy_terms)
+        self.history = int(variant_cfg["history"])
+        self.noise = {k: float(v) for k, v in (task_cfg.get("noise") or {}).items()}
+        self._episode = _EpisodeStats(n, task_cls.metric_names, tuple(task_cls.reward_terms))
+
+        # first reset of every simulation, then the observation layout and specs
+        self._reset_rows(torch.arange(n))
+        frame = self._frame(self.policy_terms)
+        self.policy_layout = _layout(frame, self.history)
+        self.frame_dim = sum(v.shape[-1] for v in frame.values())
+        self._noise_scale = torch.cat(
+            [torch.full((v.shape[-1],), self.noise.get(k, 0.0)) for k, v in frame.items()]
+        )
+        self._hist = torch.zeros(n, self.history, self.frame_dim)
+        self._hist[:] = self._noisy(torch.cat(list(frame.values()), -1))[:, None]
+        self._make_specs()
+
+    # ------------------------------------------------------------------ construction helpers
+    def _hinge_ids(self) -> np.ndarray:
+        return np.array([mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in self.robot.joint_names])
+
+    def _init_domain_randomization(self) -> None:
+        dr = self.task_cfg.get("domain_randomization") or {}
+        self._dr = dr
+        self._nominal_mass = torch.as_tensor(self.model.body_mass.copy())
+        self._nominal_gain = torch.as_tensor(self.model.actuator_gainprm[:, 0].copy())
+        self._nominal_bias = torch.as_tensor(self.model.actuator_biasprm[:, :3].copy())
+        self._body_mass = _torch_view(self.sim.expand("body_mass")) if dr.get("mass_scale") else None
+        self._geom_friction = _torch_view(self.sim.expand("geom_friction")) if dr.get("friction") else None
+        if dr.get("motor_strength"):
+            self._gain = _torch_view(self.sim.expand("actuator_gainprm"))
+            self._bias = _torch_view(self.sim.expand("actuator_biasprm"))
+        else:
+            self._gain = self._bias = None
+
+    def _uniform(self, shape: tuple[int, ...], low: float, high: float) -> torch.Tensor:
+        return low + (high - low) * torch.rand(shape, generator=self.generator, dtype=torch.float64)
+
+    def _randomize(self, ids: torch.Tensor) -> None:
+        """Resample per-simulation physics (link masses, friction, motor strength) for rows `ids`."""
+        k = len(ids)
+        if self._body_mass is not None:
+            lo, hi = self._dr["mass_scale"]
+            scale = self._uniform((k, self.model.nbody), lo, hi)
+            self._body_mass[ids] = self._nominal_mass * scale
+        if self._geom_friction is not None:
+            lo, hi = self._dr["friction"]  # one coefficient per env for every geom (MuJoCo combines by max)
+            self._geom_friction[ids, :, 0] = self._uniform((k, 1), lo, hi)
+        if self._gain is not None:
+            lo, hi = self._dr["motor_strength"]
+            s = self._uniform((k, self.model.nu), lo, hi)
+            self._gain[ids, :, 0] = self._nominal_gain * s
+            self._bias[ids, :, 1:3] = self._nominal_bias[:, 1:3] * s[..., None]
+        if self._body_mass is not None:
+            self.sim.set_const(ids.numpy())
+
+    def _make_specs(self) -> None:
+        n = self.num_envs
+        crit = self._frame(self.critic_terms)
+        est = self._frame(self.task.estimator_target_terms)
+        self.critic_layout = _layout(crit, 1)
+        self.estimator_target_layout = _layout(est, 1)
+        self.observation_spec = Composite(
+            policy=Unbounded(shape=(n, self.history * self.frame_dim)),
+            critic=Unbounded(shape=(n, sum(v.shape[-1] for v in crit.values()))),
+            estimator_target=Unbounded(shape=(n, sum(v.shape[-1] for v in est.values()))),
+            shape=(n,),
+        )
+        self.action_spec = Unbounded(shape=(n, self.robot.nu))
+        self.reward_spec = Unbounded(shape=(n, 1))
+        self.done_spec = Composite(
+            done=Categorical(2, shape=(n, 1), dtype=torch.bool),
+            terminated=Categorical(2, shape=(n, 1), dtype=torch.bool),
+            truncated=Categorical(2, shape=(n, 1), dtype=torch.bool),
+            shape=(n,),
+        )
+
+    # ------------------------------------------------------------------ state and observations
+    def state(self) -> SimState:
+        """The current batch state as float32 tensors (computed on demand, cached until the next step)."""
+        if self._state is None:
+            self._state = self._read_state()
+        return self._state
+
+    def _read_state(self) -> SimState:
+        r = self.robot
+        qpos, qvel = self._qpos.float(), self._qvel.float()
+        b, v = r.base_qpos_adr, r.base_qvel_adr
+        quat = qpos[:, b + 3 : b + 7]
+        quat = quat / quat.norm(dim=-1, keepdim=True)
+        lin_w = qvel[:, v : v + 3]
+        q = qpos[:, self._qpos_idx]
+        sd = self._sensordata
+        contact = {name[len("contact_"):]: sd[:, adr + 1 : adr + 4].float().norm(dim=-1)
+                   for name, (adr, dim) in r.sensor_adr.items() if name.startswith("contact_")}
+        return SimState(
+            base_pos=qpos[:, b : b + 3],
+            base_quat=quat,
+            base_lin_vel_w=lin_w,
+            base_lin_vel_b=mdp.quat_rotate_inverse(quat, lin_w),
+            base_ang_vel_b=qvel[:, v + 3 : v + 6],  # free-joint angular velocity is in the body frame
+            projected_gravity=mdp.projected_gravity(quat),
+            q=q,
+            qd=qvel[:, self._qvel_idx],
+            q_rel=q - self.q_default,
+            qd_prev=self._qd_prev,
+            torque=self._actuator_force.float(),
+            action=self._action,
+            prev_action=self._prev_action,
+            contact_force=contact,
+            step=self._step_count,
+            dt=self.dt,
+            extras=self.task.extras if hasattr(self, "task") else {},
+        )
+
+    def _frame(self, terms: tuple[str, ...]) -> dict[str, torch.Tensor]:
+        s = self.state()
+        return {t: self.task.obs_terms[t](s) for t in terms}
+
+    def _noisy(self, frame: torch.Tensor) -> torch.Tensor:
+        """Add the task's uniform observation noise (per term, half-width in the term's units) to a frame."""
+        if not any(self.noise.values()):
+            return frame
+        u = 2.0 * torch.rand(frame.shape, generator=self.generator) - 1.0
+        return frame + u * self._noise_scale
+
+    def _observations(self) -> dict[str, torch.Tensor]:
+        crit = torch.cat(list(self._frame(self.critic_terms).values()), -1)
+        est = torch.cat(list(self._frame(self.task.estimator_target_terms).values()), -1)
+        return {"policy": self._hist.reshape(self.num_envs, -1).clone(), "critic": crit, "estimator_target": est}
+
+    def _push_history(self, rows: torch.Tensor | None = None) -> None:
+        frame = self._noisy(torch.cat(list(self._frame(self.policy_terms).values()), -1))
+        if rows is None:
+            self._hist = torch.cat([self._hist[:, 1:], frame[:, None]], dim=1)
+        else:  # a new episode: the whole history is the first frame
+            self._hist[rows] = frame[rows, None].expand(-1, self.history, -1)
+
+    # ------------------------------------------------------------------ TorchRL interface
+    def _reset_rows(self, ids: torch.Tensor) -> None:
+        ids_np = ids.numpy()
+        self.sim.reset(ids_np, self.robot.keyframe, stage=int(mujoco.mjtStage.mjSTAGE_NONE))
+        self._randomize(ids)
+        self._action[ids] = 0.0
+        self._prev_action[ids] = 0.0
+        self._step_count[ids] = 0
+        self._state = None
+        if hasattr(self, "task"):
+            self.task.reset(ids)
+        self._ctrl[ids] = self.q_default.double()
+        self.sim.forward(ids_np)
+        self._qd_prev[ids] = self._qvel[ids][:, self._qvel_idx].float()
+        self._state = None
+
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        if tensordict is not None and "_reset" in tensordict.keys():
+            ids = tensordict["_reset"].reshape(-1).nonzero().squeeze(-1)
+        else:
+            ids = torch.arange(self.num_envs)
+        if len(ids):
+            self._reset_rows(ids)
+            self._push_history(ids)
+        out = self._observations()
+        false = torch.zeros(self.num_envs, 1, dtype=torch.bool)
+        return TensorDict({**out, "done": false, "terminated": false.clone(), "truncated": false.clone()},
+                          batch_size=self.batch_size)
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        action = tensordict["action"].to(torch.float32)
+        self._prev_action = self._action
+        self._action = action.clone()
+        self._qd_prev = self.state().qd.clone()
+        self.task.pre_physics(action)
+        self._ctrl.copy_((self.q_default + self.action_scale * action).double())
+        failed = torch.zeros(self.num_envs, dtype=torch.bool)
+        try:
+            self.sim.step(None, nstep=self.decimation)
+        except mujoco.batch.SimulationError as err:  # those sims kept their state; reset them below
+            failed[torch.as_tensor(np.asarray(err.ids), dtype=torch.long)] = True
+            self.sim_errors += int(failed.sum())
+            log.warning("MuJoCo failed in %d simulations (reset): %s", int(failed.sum()), err)
+        self._step_count += 1
+        self._state = None
+        s = self.state()
+        self.task.post_physics(s)
+
+        reward, parts = self._reward(s)
+        terminated = self.task.terminations(s) & ~failed
+        truncated = (self._step_count >= self.max_episode_steps) | failed
+        self._push_history()
+        out = self._observations()
+        self._episode.update(reward, parts, self.task.step_metrics(s), terminated, truncated | terminated, failed)
+        done = terminated | truncated
+        return TensorDict(
+            {**out, "reward": reward[:, None], "done": done[:, None], "terminated": terminated[:, None],
+             "truncated": truncated[:, None]},
+            batch_size=self.batch_size,
+        )
+
+    def _reward(self, s: SimState) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """Sum of weighted reward terms, times the control period (so weights are per second)."""
+        parts = {}
+        total = torch.zeros(self.num_envs)
+        for name, fn in self.task.reward_terms.items():
+            params = dict(self.task_cfg["rewards"][name])
+            weight = float(params.pop("weight"))
+            if weight == 0.0:
+                continue
+            value = weight * fn(s, **params) * self.dt
+            parts[name] = value
+            total = total + value
+        return total, parts
+
+    def _set_seed(self, seed: int | None) -> None:
+        if seed is not None:
+            self.generator.manual_seed(int(seed))
+
+    # ------------------------------------------------------------------ logging
+    def pop_episode_stats(self) -> dict[str, Any]:
+        """Statistics of the episodes finished since the last call (see `_EpisodeStats.pop`)."""
+        return self._episode.pop()
+
+
+def _layout(frame: dict[str, torch.Tensor], history: int) -> dict[str, slice]:
+    """Slices of each term in the newest frame of a flattened (history * frame_dim) vector."""
+    dim = sum(v.shape[-1] for v in frame.values())
+    out, start = {}, (history - 1) * dim
+    for name, value in frame.items():
+        out[name] = slice(start, start + value.shape[-1])
+        start += value.shape[-1]
+    return out
+
+
+class _EpisodeStats:
+    """Per-env running sums of reward, reward terms and step metrics; finished episodes are collected."""
+
+    def __init__(self, n: int, metric_names: tuple[str, ...], reward_names: tuple[str, ...]):
+        self.n = n
+        self.ret = torch.zeros(n)
+        self.length = torch.zeros(n)
+        self.metric_sum = {k: torch.zeros(n) for k in metric_names}
+        self.term_sum = {k: torch.zeros(n) for k in reward_names}
+        self._finished: list[dict[str, torch.Tensor]] = []
+        self.sim_failures = 0
+
+    def update(self, reward, parts, metrics, terminated, done, failed) -> None:
+        self.ret += reward
+        self.length += 1
+        for k, v in metrics.items():
+            self.metric_sum[k] += v
+        for k, v in parts.items():
+            self.term_sum[k] += v
+        self.sim_failures += int(failed.sum())
+        if done.any():
+            rows = done.nonzero().squeeze(-1)
+            ep = {
+                "return": self.ret[rows].clone(),
+                "length": self.length[rows].clone(),
+                "survived": (~terminated[rows]).float(),
+                **{k: (v[rows] / self.length[rows]).clone() for k, v in self.metric_sum.items()},
+                **{f"reward/{k}": v[rows].clone() for k, v in self.term_sum.items()},
+            }
+            self._finished.append(ep)
+            self.ret[rows] = 0.0
+            self.length[rows] = 0.0
+            for v in (*self.metric_sum.values(), *self.term_sum.values()):
+                v[rows] = 0.0
+
+    def pop(self) -> dict[str, Any]:
+        """{key: (episodes,) tensor} over the episodes finished since the last call, plus `sim_failures`."""
+        if self._finished:
+            out = {k: torch.cat([e[k] for e in self._finished]) for k in self._finished[0]}
+        else:
+            out = {}
+        out["sim_failures"] = self.sim_failures
+        self._finished, self.sim_failures = [], 0
+        return out

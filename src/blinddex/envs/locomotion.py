@@ -1,0 +1,262 @@
+"""IMU-free walking with push recovery: velocity-command tracking on flat ground, random impulse pushes.
+
+Terms follow the G1 velocity-task practice of Isaac Lab / mjlab (REFERENCE.md §6); every weight and range
+lives in conf/task/locomotion.yaml.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+import torch
+
+from blinddex.envs import mdp
+from blinddex.envs.base import SimState
+from blinddex.envs.task import Task, register
+
+
+# ---------------------------------------------------------------------------- observation terms
+def obs_projected_gravity(s: SimState) -> torch.Tensor:
+    """Gravity direction in the pelvis (IMU) frame, (N, 3)."""
+    return s.projected_gravity
+
+
+def obs_ang_vel(s: SimState) -> torch.Tensor:
+    """Pelvis IMU angular velocity (rad/s), (N, 3)."""
+    return s.base_ang_vel_b
+
+
+def obs_command(s: SimState) -> torch.Tensor:
+    """Velocity command (vx, vy in the heading frame, yaw rate), (N, 3): the user's input, not a sensor."""
+    return s.extras["command"]
+
+
+def obs_q_rel(s: SimState) -> torch.Tensor:
+    """Joint encoder positions relative to the default pose, (N, 29)."""
+    return s.q_rel
+
+
+def obs_qd(s: SimState) -> torch.Tensor:
+    """Joint encoder velocities, (N, 29)."""
+    return s.qd
+
+
+def obs_last_action(s: SimState) -> torch.Tensor:
+    """The action applied in the last control step (a_{t-1} for the next decision), (N, 29)."""
+    return s.action
+
+
+def obs_base_lin_vel(s: SimState) -> torch.Tensor:
+    """Pelvis linear velocity in the pelvis frame (privileged), (N, 3)."""
+    return s.base_lin_vel_b
+
+
+def obs_base_height(s: SimState) -> torch.Tensor:
+    """Pelvis height above the floor (privileged), (N, 1)."""
+    return s.base_pos[:, 2:3]
+
+
+def obs_feet_contact(s: SimState) -> torch.Tensor:
+    """1 where a foot touches the floor (privileged), (N, 2)."""
+    return s.extras["feet_contact"].float()
+
+
+# ---------------------------------------------------------------------------- reward terms
+def _vel_heading(s: SimState) -> torch.Tensor:
+    return mdp.heading_frame_velocity(s.base_quat, s.base_lin_vel_w)
+
+
+def rew_track_lin_vel_xy(s: SimState, std: float) -> torch.Tensor:
+    """exp(-|v_cmd,xy - v_xy|^2 / std^2), velocity in the heading frame."""
+    return mdp.exp_tracking(mdp.l2(s.extras["command"][:, :2] - _vel_heading(s)[:, :2]), std)
+
+
+def rew_track_ang_vel_z(s: SimState, std: float) -> torch.Tensor:
+    """exp(-(w_cmd - w_z)^2 / std^2), yaw rate about the world z axis."""
+    wz = mdp.quat_rotate(s.base_quat, s.base_ang_vel_b)[:, 2]
+    return mdp.exp_tracking((s.extras["command"][:, 2] - wz) ** 2, std)
+
+
+def rew_lin_vel_z(s: SimState) -> torch.Tensor:
+    """Squared vertical pelvis velocity."""
+    return s.base_lin_vel_w[:, 2] ** 2
+
+
+def rew_ang_vel_xy(s: SimState) -> torch.Tensor:
+    """Squared roll and pitch rates."""
+    return mdp.l2(s.base_ang_vel_b[:, :2])
+
+
+def rew_flat_orientation(s: SimState) -> torch.Tensor:
+    """Squared horizontal components of projected gravity (0 when upright)."""
+    return mdp.l2(s.projected_gravity[:, :2])
+
+
+def rew_joint_torques(s: SimState) -> torch.Tensor:
+    """Sum of squared actuator torques (Nm^2)."""
+    return mdp.l2(s.torque)
+
+
+def rew_joint_acc(s: SimState) -> torch.Tensor:
+    """Sum of squared joint accelerations over the control step ((rad/s^2)^2)."""
+    return mdp.l2((s.qd - s.qd_prev) / s.dt)
+
+
+def rew_action_rate(s: SimState) -> torch.Tensor:
+    """Sum of squared action changes |a_t - a_{t-1}|^2."""
+    return mdp.l2(s.action - s.prev_action)
+
+
+def rew_joint_pos_limits(s: SimState) -> torch.Tensor:
+    """Total violation (rad) of the soft joint limits."""
+    return mdp.soft_limit_violation(s.q, s.extras["soft_lower"], s.extras["soft_upper"])
+
+
+def rew_upper_body_deviation(s: SimState) -> torch.Tensor:
+    """Sum of |q - q_default| over the waist and arm joints."""
+    return torch.sum(s.q_rel.abs() * s.extras["upper_body_mask"], dim=-1)
+
+
+def rew_feet_air_time(s: SimState, threshold: float) -> torch.Tensor:
+    """At each touchdown, (air time - threshold) summed over feet; only while a motion is commanded."""
+    moving = s.extras["command"].norm(dim=-1) > 0.1
+    return torch.sum((s.extras["air_time_at_touchdown"] - threshold) * s.extras["touchdown"], dim=-1) * moving
+
+
+def rew_alive(s: SimState) -> torch.Tensor:
+    """1 per step alive."""
+    return torch.ones_like(s.base_pos[:, 0])
+
+
+@register
+class LocomotionTask(Task):
+    """Velocity tracking with pushes on flat ground. Variants decide whether the actor sees the IMU and a_{t-1}."""
+
+    name = "locomotion"
+    variants = ("imu_pe", "noimu_pe", "noimu_nope")
+    obs_terms = {
+        "projected_gravity": obs_projected_gravity,
+        "ang_vel": obs_ang_vel,
+        "command": obs_command,
+        "q_rel": obs_q_rel,
+        "qd": obs_qd,
+        "last_action": obs_last_action,
+        "base_lin_vel": obs_base_lin_vel,
+        "base_height": obs_base_height,
+        "feet_contact": obs_feet_contact,
+    }
+    privileged_terms = ("projected_gravity", "ang_vel", "base_lin_vel", "base_height", "feet_contact")
+    estimator_target_terms = ("projected_gravity", "ang_vel", "base_lin_vel")
+    reward_terms = {
+        "track_lin_vel_xy": rew_track_lin_vel_xy,
+        "track_ang_vel_z": rew_track_ang_vel_z,
+        "lin_vel_z": rew_lin_vel_z,
+        "ang_vel_xy": rew_ang_vel_xy,
+        "flat_orientation": rew_flat_orientation,
+        "joint_torques": rew_joint_torques,
+        "joint_acc": rew_joint_acc,
+        "action_rate": rew_action_rate,
+        "joint_pos_limits": rew_joint_pos_limits,
+        "upper_body_deviation": rew_upper_body_deviation,
+        "feet_air_time": rew_feet_air_time,
+        "alive": rew_alive,
+    }
+    metric_names = ("lin_vel_err",)
+
+    def __init__(self, env, cfg):
+        super().__init__(env, cfg)
+        n = self.num_envs
+        r = env.robot
+        lo, hi = env.joint_lower, env.joint_upper
+        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo) * float(cfg["soft_joint_limit"])
+        upper = torch.tensor([bool(re.match(r"(waist|.*shoulder|.*elbow|.*wrist)", j)) for j in r.joint_names])
+        self.extras = {
+            "command": torch.zeros(n, 3),
+            "soft_lower": mid - half,
+            "soft_upper": mid + half,
+            "upper_body_mask": upper.float(),
+            "feet_contact": torch.zeros(n, 2, dtype=torch.bool),
+            "air_time": torch.zeros(n, 2),
+            "air_time_at_touchdown": torch.zeros(n, 2),
+            "touchdown": torch.zeros(n, 2),
+        }
+        self.push_timer = torch.zeros(n)
+        self.feet = tuple(env.robot_cfg["feet"])
+        self.fall_bodies = tuple(env.robot_cfg["fall_bodies"])
+
+    # -------------------------------------------------------------------- events
+    def _sample_commands(self, ids: torch.Tensor) -> None:
+        c = self.cfg["commands"]
+        k = len(ids)
+        g = self.env.generator
+        cmd = torch.stack(
+            [
+                c["lin_vel_x"][0] + (c["lin_vel_x"][1] - c["lin_vel_x"][0]) * torch.rand(k, generator=g),
+                c["lin_vel_y"][0] + (c["lin_vel_y"][1] - c["lin_vel_y"][0]) * torch.rand(k, generator=g),
+                c["ang_vel_z"][0] + (c["ang_vel_z"][1] - c["ang_vel_z"][0]) * torch.rand(k, generator=g),
+            ],
+            dim=-1,
+        )
+        standing = torch.rand(k, generator=g) < float(c["standing_prob"])
+        self.extras["command"][ids] = cmd * (~standing)[:, None]
+
+    def _sample_push_interval(self, k: int) -> torch.Tensor:
+        lo, hi = self.cfg["push"]["interval_s"]
+        return lo + (hi - lo) * torch.rand(k, generator=self.env.generator)
+
+    def reset(self, ids: torch.Tensor) -> None:
+        env, init = self.env, self.cfg["init"]
+        k, g = len(ids), env.generator
+        r = env.robot
+        qpos, qvel = env._qpos, env._qvel
+        b, v = r.base_qpos_adr, r.base_qvel_adr
+        yaw = (2.0 * torch.rand(k, generator=g) - 1.0) * math.pi
+        qpos[ids, b + 3 : b + 7] = mdp.yaw_quat(yaw).double()
+        jitter = (2.0 * torch.rand(k, r.nu, generator=g) - 1.0) * float(init["joint_pos_noise"])
+        q = (env.q_default + jitter).clamp(env.joint_lower, env.joint_upper)
+        qpos[ids[:, None], env._qpos_idx[None, :]] = q.double()
+        base_vel = (2.0 * torch.rand(k, 6, generator=g) - 1.0) * float(init["base_vel_noise"])
+        qvel[ids, v : v + 6] = base_vel.double()
+        self._sample_commands(ids)
+        self.push_timer[ids] = self._sample_push_interval(k)
+        for key in ("air_time", "air_time_at_touchdown", "touchdown"):
+            self.extras[key][ids] = 0.0
+        self.extras["feet_contact"][ids] = True
+
+    def pre_physics(self, action: torch.Tensor) -> None:
+        env = self.env
+        resample = (env._step_count > 0) & (env._step_count % int(round(self.cfg["commands"]["resample_s"] / env.dt)) == 0)
+        if resample.any():
+            self._sample_commands(resample.nonzero().squeeze(-1))
+        push = self.cfg["push"]
+        if push["enabled"]:
+            self.push_timer -= env.dt
+            due = (self.push_timer <= 0.0).nonzero().squeeze(-1)
+            if len(due):
+                v = env.robot.base_qvel_adr
+                kick = (2.0 * torch.rand(len(due), 2, generator=env.generator) - 1.0) * float(push["max_vel_xy"])
+                env._qvel[due, v : v + 2] += kick.double()
+                self.push_timer[due] = self._sample_push_interval(len(due))
+
+    def post_physics(self, s: SimState) -> None:
+        """Feet contact state and air time, advanced once per control step."""
+        contact = torch.stack([s.contact_force[f] > 1.0 for f in self.feet], dim=-1)
+        ex = self.extras
+        touchdown = contact & ~ex["feet_contact"]
+        ex["air_time"] += s.dt
+        ex["air_time_at_touchdown"] = ex["air_time"] * touchdown
+        ex["air_time"] = ex["air_time"] * (~contact)
+        ex["touchdown"] = touchdown.float()
+        ex["feet_contact"] = contact
+
+    # -------------------------------------------------------------------- terminations and metrics
+    def terminations(self, s: SimState) -> torch.Tensor:
+        t = self.cfg["termination"]
+        tilted = s.projected_gravity[:, 2] > -math.cos(math.radians(float(t["max_tilt_deg"])))
+        low = s.base_pos[:, 2] < float(t["min_base_height"])
+        body_contact = torch.stack([s.contact_force[b] > 1.0 for b in self.fall_bodies], -1).any(-1)
+        return tilted | low | body_contact
+
+    def step_metrics(self, s: SimState) -> dict[str, torch.Tensor]:
+        return {"lin_vel_err": (s.extras["command"][:, :2] - _vel_heading(s)[:, :2]).norm(dim=-1)}

@@ -1,0 +1,75 @@
+"""Task base class and registry: one task = one module + one config file, found by name."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any, Callable, ClassVar, Mapping
+
+import mujoco
+import torch
+
+if TYPE_CHECKING:
+    from blinddex.envs.base import BlindDexEnv, SimState
+
+TASKS: dict[str, type["Task"]] = {}
+
+Term = Callable[..., torch.Tensor]
+
+
+def register(cls: type["Task"]) -> type["Task"]:
+    """Class decorator adding a task to the registry under `cls.name`."""
+    TASKS[cls.name] = cls
+    return cls
+
+
+def get_task(name: str) -> type["Task"]:
+    """The task class called `name`; an unknown name lists the known ones."""
+    import blinddex.envs.locomotion  # noqa: F401  (registers the tasks)
+
+    if name not in TASKS:
+        raise KeyError(f"unknown task {name!r}; valid tasks: {', '.join(sorted(TASKS))}")
+    return TASKS[name]
+
+
+class Task:
+    """What a task defines on top of the robot. Terms are pure functions `(state, **params) -> Tensor`.
+
+    - `obs_terms`: every observation term the task can provide, name -> fn(state) -> (N, d);
+      a variant picks the actor's subset, the critic reads the actor's terms plus `privileged_terms`.
+    - `reward_terms`: name -> fn(state, **params) -> (N,), weighted by `cfg.rewards.<name>.weight`.
+    - `estimator_target_terms`: the state the proprioceptive estimator regresses.
+    """
+
+    name: ClassVar[str]
+    variants: ClassVar[tuple[str, ...]]
+    obs_terms: ClassVar[Mapping[str, Term]]
+    privileged_terms: ClassVar[tuple[str, ...]]
+    estimator_target_terms: ClassVar[tuple[str, ...]]
+    reward_terms: ClassVar[Mapping[str, Term]]
+    metric_names: ClassVar[tuple[str, ...]] = ()
+
+    def __init__(self, env: "BlindDexEnv", cfg: Mapping[str, Any]):
+        self.env = env
+        self.cfg = cfg
+        self.num_envs = env.num_envs
+
+    @classmethod
+    def edit_spec(cls, spec: mujoco.MjSpec, cfg: Mapping[str, Any]) -> None:
+        """Add the task's objects and sensors to the robot's spec (default: nothing)."""
+
+    def reset(self, ids: torch.Tensor) -> None:
+        """Write the initial state of simulations `ids` into the state views and resample task state."""
+        raise NotImplementedError
+
+    def pre_physics(self, action: torch.Tensor) -> None:
+        """Events applied before the physics steps of one control step (pushes, command changes)."""
+
+    def post_physics(self, state: "SimState") -> None:
+        """Advance task state that depends on the new physics state (contacts, timers), before rewards."""
+
+    def terminations(self, state: "SimState") -> torch.Tensor:
+        """(N,) bool: the episode ended by failure (no bootstrapping)."""
+        raise NotImplementedError
+
+    def step_metrics(self, state: "SimState") -> dict[str, torch.Tensor]:
+        """Per-step task metrics (N,), averaged over each episode by the environment."""
+        return {}
