@@ -15,7 +15,10 @@ MJLAB_G1_RELPATH = Path("asset_zoo/robots/unitree_g1/xmls/g1.xml")
 INSTALL_HINT = "install it with: pip install --no-deps mjlab==1.6.0  (or pass robot.mjcf=/path/to/g1.xml)"
 
 
-class AssetError(RuntimeError):
+from blinddex.errors import BlindDexError
+
+
+class AssetError(BlindDexError):
     """The robot asset could not be found or loaded."""
 
 

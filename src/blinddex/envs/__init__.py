@@ -1,0 +1,21 @@
+"""Batched MuJoCo environments of the G1 and the tasks built on them."""
+
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+from omegaconf import DictConfig, OmegaConf
+
+
+def _plain(cfg: Any) -> Any:
+    return OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else cfg
+
+
+def make_env(cfg: Mapping[str, Any], num_envs: int, seed: int, nthread: int = 0, visual: bool = False):
+    """The environment of a composed train config (its `task`, `robot` and `variant` groups)."""
+    from blinddex.envs.base import BlindDexEnv
+
+    return BlindDexEnv(
+        _plain(cfg["task"]), _plain(cfg["robot"]), _plain(cfg["variant"]), num_envs=num_envs, nthread=nthread,
+        seed=seed, visual=visual,
+    )

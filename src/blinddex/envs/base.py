@@ -22,6 +22,7 @@ from torchrl.envs import EnvBase
 
 from blinddex.envs import mdp
 from blinddex.envs.task import get_task
+from blinddex.errors import ConfigError
 from blinddex.robot import build_g1_spec, compile_robot
 
 log = logging.getLogger(__name__)
@@ -82,7 +83,7 @@ class BlindDexEnv(EnvBase):
         self.task_cfg, self.robot_cfg, self.variant_cfg = task_cfg, robot_cfg, variant_cfg
         task_cls = get_task(task_cfg["name"])
         if variant_cfg["name"] not in task_cls.variants:
-            raise KeyError(
+            raise ConfigError(
                 f"task {task_cls.name!r} does not support variant {variant_cfg['name']!r}; "
                 f"valid variants: {', '.join(task_cls.variants)}"
             )
@@ -122,7 +123,10 @@ class BlindDexEnv(EnvBase):
         self.policy_terms = tuple(variant_cfg["policy_terms"])
         unknown = [t for t in self.policy_terms if t not in task_cls.obs_terms]
         if unknown:
-            raise KeyError(f"variant {variant_cfg['name']!r} asks for unknown terms {unknown}")
+            raise ConfigError(
+                f"variant {variant_cfg['name']!r} asks for terms task {task_cls.name!r} does not provide: {unknown}; "
+                f"available: {', '.join(task_cls.obs_terms)}"
+            )
         self.critic_terms = self.policy_terms + tuple(t for t in task_cls.privileged_terms if t not in self.policy_terms)
         self.history = int(variant_cfg["history"])
         self.noise = {k: float(v) for k, v in (task_cfg.get("noise") or {}).items()}

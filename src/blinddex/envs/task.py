@@ -7,6 +7,8 @@ from typing import TYPE_CHECKING, Any, Callable, ClassVar, Mapping
 import mujoco
 import torch
 
+from blinddex.errors import ConfigError
+
 if TYPE_CHECKING:
     from blinddex.envs.base import BlindDexEnv, SimState
 
@@ -26,7 +28,7 @@ def get_task(name: str) -> type["Task"]:
     import blinddex.envs.locomotion  # noqa: F401  (registers the tasks)
 
     if name not in TASKS:
-        raise KeyError(f"unknown task {name!r}; valid tasks: {', '.join(sorted(TASKS))}")
+        raise ConfigError(f"unknown task {name!r}; valid tasks: {', '.join(sorted(TASKS))}")
     return TASKS[name]
 
 

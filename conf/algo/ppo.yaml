@@ -1,0 +1,18 @@
+# PPO with the paper's hyper-parameters (Methods) and RSL-RL semantics (REFERENCE.md §1, §5).
+name: ppo
+steps_per_env: 24        # rollout length per environment and iteration
+num_epochs: 5
+num_minibatches: 4
+gamma: 0.99
+lam: 0.95                # GAE lambda
+clip: 0.2                # surrogate clip; the value loss is clipped with the same 0.2
+entropy_coef: 0.001
+value_coef: 1.0
+max_grad_norm: 1.0
+lr: 3.0e-4               # initial learning rate
+schedule: adaptive       # adaptive: RSL-RL KL rule (x/÷ 1.5 outside [kl/2, 2 kl], lr in [1e-5, 1e-2]); fixed
+desired_kl: 0.015
+init_noise_std: 1.0      # learned state-independent action std
+actor_hidden: [1024, 512, 256]   # ELU
+critic_hidden: [1024, 512, 256]  # ELU; the critic reads the `critic` group (asymmetric actor-critic)
+normalizer_eps: 1.0e-2   # empirical normalization: (x - mean) / (std + eps)

@@ -1,0 +1,2 @@
+# No external logger: metrics.jsonl and the console only.
+name: none

@@ -1,0 +1,5 @@
+# Weights & Biases, online (needs `wandb login` and network).
+name: wandb
+mode: online
+project: blinddex
+entity: null

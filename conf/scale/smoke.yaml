@@ -1,0 +1,15 @@
+# @package _global_
+# The tiniest run that exercises every code path (tests): 2 iterations of 8 envs, small networks, 2 s episodes.
+env:
+  num_envs: 8
+train:
+  iterations: 2
+  checkpoint_every: 1
+algo:
+  steps_per_env: 8
+  actor_hidden: [32, 32]
+  critic_hidden: [32, 32]
+task:
+  episode_s: 2.0
+eval:
+  episodes: 8

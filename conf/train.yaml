@@ -1,0 +1,38 @@
+# python -m blinddex.train task=locomotion variant=imu_pe seed=0 [scale=quick|smoke] [key=value ...]
+defaults:
+  - task: locomotion
+  - variant: imu_pe
+  - robot: g1
+  - algo: ppo
+  - logger: wandb_offline
+  - _self_
+  - scale: paper          # after _self_: a scale overrides env / train / eval sizes set below
+  - override hydra/job_logging: stdout
+
+seed: 0
+runs_root: runs                          # relative to the directory you launch from
+run_dir: ${runs_root}/${task.name}/${variant.name}/seed${seed}
+force: false                             # true: move an existing run dir aside (<dir>.old-<time>) and start over
+
+env:
+  num_envs: 4096
+  nthread: 0                             # MuJoCo threads; 0 = all cores
+train:
+  iterations: ${task.iterations}
+  checkpoint_every: 100                  # iterations between atomic checkpoint writes (and at the end)
+  torch_threads: 0                       # 0 = torch's default
+eval:
+  enabled: true                          # evaluate the final policy into <run dir>/eval.json
+  episodes: 4096
+  seed: 1000                             # evaluation RNG seed (independent of training)
+  max_envs: 4096                         # episodes are run in rounds of at most this many environments
+
+hydra:
+  run:
+    dir: ${run_dir}
+  sweep:
+    dir: ${runs_root}
+    subdir: ${task.name}/${variant.name}/seed${seed}
+  output_subdir: null                    # the resolved config is written by blinddex (config.yaml)
+  job:
+    chdir: false

@@ -1,0 +1,172 @@
+"""PPO with the paper's RSL-RL semantics, built from TorchRL modules.
+
+What TorchRL provides and we configure: `ClipPPOLoss` (surrogate clip 0.2, MSE value loss clipped at 0.2,
+entropy bonus), `GAE` (average_gae=True standardizes advantages over the whole batch before the epochs, and
+`value_target` stays the unnormalized return), `KLAdaptiveLR` (the RSL-RL learning-rate rule).
+What we add (`RslPPOLoss`): the analytic Gaussian KL(old || new) per minibatch, computed from the stored
+`loc`/`scale`, which drives the learning rate *before* each minibatch's step — TorchRL's `kl_approx` is a
+sampled estimate that can be negative.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import AddStateIndependentNormalScale, TensorDictModule, TensorDictSequential
+from torch import nn
+from torchrl.modules import MLP, IndependentNormal, ProbabilisticActor, ValueOperator
+from torchrl.objectives import ClipPPOLoss, KLAdaptiveLR
+from torchrl.objectives.value import GAE
+
+from blinddex.algos.normalizer import EmpiricalNormalization, UpdateNormalizers
+
+
+def gaussian_kl(loc_old, scale_old, loc_new, scale_new) -> torch.Tensor:
+    """KL(N(old) || N(new)) of diagonal Gaussians, summed over the last (action) dimension."""
+    return torch.sum(
+        torch.log(scale_new / scale_old)
+        + (scale_old.pow(2) + (loc_old - loc_new).pow(2)) / (2.0 * scale_new.pow(2))
+        - 0.5,
+        dim=-1,
+    )
+
+
+class RslPPOLoss(ClipPPOLoss):
+    """ClipPPOLoss that also reports `kl`: the analytic KL(old || new) averaged over the minibatch."""
+
+    def _log_weight(self, tensordict, adv_shape):
+        log_weight, dist, kl_approx, *rest = super()._log_weight(tensordict, adv_shape=adv_shape)
+        self._last_dist = dist
+        return (log_weight, dist, kl_approx, *rest)
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        out = super().forward(tensordict)
+        dist = self._last_dist
+        self._last_dist = None
+        with torch.no_grad():
+            new_loc, new_scale = dist.base_dist.loc, dist.base_dist.scale
+            kl = gaussian_kl(tensordict.get("loc"), tensordict.get("scale"), new_loc, new_scale)
+            out.set("kl", kl.mean())
+        return out
+
+
+def mlp(in_dim: int, out_dim: int, hidden: list[int]) -> nn.Module:
+    """ELU MLP with the given hidden sizes."""
+    return MLP(in_features=in_dim, out_features=out_dim, num_cells=list(hidden), activation_class=nn.ELU)
+
+
+@dataclass
+class Networks:
+    """The actor (Gaussian policy), the critic, their normalizers and the collector's policy."""
+
+    actor: ProbabilisticActor
+    critic: ValueOperator
+    actor_norm: EmpiricalNormalization
+    critic_norm: EmpiricalNormalization
+    collect_policy: TensorDictSequential
+    std: AddStateIndependentNormalScale
+
+    def action_std(self) -> torch.Tensor:
+        """The learned state-independent action std (one per action dimension)."""
+        return self.std.state_independent_scale.detach()
+
+
+def make_networks(policy_dim: int, critic_dim: int, action_dim: int, cfg: Mapping[str, Any]) -> Networks:
+    """Actor N(mu(norm(policy)), diag(std)) with a learned state-independent std; critic V(norm(critic))."""
+    actor_norm = EmpiricalNormalization(policy_dim, eps=float(cfg["normalizer_eps"]))
+    critic_norm = EmpiricalNormalization(critic_dim, eps=float(cfg["normalizer_eps"]))
+    loc_net = TensorDictModule(
+        nn.Sequential(actor_norm, mlp(policy_dim, action_dim, cfg["actor_hidden"])), in_keys=["policy"], out_keys=["loc"]
+    )
+    # RSL-RL's "scalar" std: the parameter is the std itself (no exp / softplus), initialized to init_noise_std
+    std = AddStateIndependentNormalScale(action_dim, scale_mapping="none", init_value=float(cfg["init_noise_std"]))
+    scale = TensorDictModule(
+        std,
+        in_keys=["loc"],
+        out_keys=["loc", "scale"],
+    )
+    actor = ProbabilisticActor(
+        TensorDictSequential(loc_net, scale),
+        in_keys=["loc", "scale"],
+        distribution_class=IndependentNormal,
+        return_log_prob=True,
+    )
+    critic = ValueOperator(nn.Sequential(critic_norm, mlp(critic_dim, 1, cfg["critic_hidden"])), in_keys=["critic"])
+    update = UpdateNormalizers({"policy": actor_norm, "critic": critic_norm})
+    collect_policy = TensorDictSequential(update, actor)
+    return Networks(actor, critic, actor_norm, critic_norm, collect_policy, std)
+
+
+class PPO:
+    """One PPO learner: GAE over the collected [N, T] batch, then epochs x minibatches of RslPPOLoss."""
+
+    def __init__(self, nets: Networks, cfg: Mapping[str, Any]):
+        self.nets = nets
+        self.cfg = cfg
+        self.gae = GAE(
+            gamma=float(cfg["gamma"]),
+            lmbda=float(cfg["lam"]),
+            value_network=nets.critic,
+            average_gae=True,  # batch-level advantage normalization (RSL-RL default), before the epochs
+        )
+        self.loss = RslPPOLoss(
+            nets.actor,
+            nets.critic,
+            clip_epsilon=float(cfg["clip"]),
+            entropy_coeff=float(cfg["entropy_coef"]),
+            critic_coeff=float(cfg["value_coef"]),
+            loss_critic_type="l2",  # MSE (TorchRL's default is smooth_l1)
+            clip_value=float(cfg["clip"]),  # RSL-RL clips the value loss with the surrogate's clip
+            normalize_advantage=False,  # already normalized over the whole batch by GAE
+        )
+        self.params = list(nets.actor.parameters()) + list(nets.critic.parameters())
+        self.optimizer = torch.optim.Adam(self.params, lr=float(cfg["lr"]))
+        self.schedule = KLAdaptiveLR(self.optimizer, target_kl=float(cfg["desired_kl"])) if cfg["schedule"] == "adaptive" else None
+
+    @property
+    def lr(self) -> float:
+        return float(self.optimizer.param_groups[0]["lr"])
+
+    def update(self, batch: TensorDictBase, generator: torch.Generator | None = None) -> dict[str, float]:
+        """One PPO update on a collected batch [N, T]; returns mean losses, KL, lr and clip fractions."""
+        with torch.no_grad():
+            self.gae(batch)
+        flat = batch.reshape(-1)
+        n = flat.shape[0]
+        mb_size = n // int(self.cfg["num_minibatches"])
+        perm = torch.randperm(n, generator=generator)  # one permutation, reused by every epoch (RSL-RL)
+        sums: dict[str, float] = {}
+        count = 0
+        for _ in range(int(self.cfg["num_epochs"])):
+            for i in range(int(self.cfg["num_minibatches"])):
+                mb = flat[perm[i * mb_size : (i + 1) * mb_size]]
+                out = self.loss(mb)
+                if self.schedule is not None:  # adapt the lr from this minibatch's KL, before its step
+                    self.schedule.step(out["kl"])
+                loss = out["loss_objective"] + out["loss_critic"] + out["loss_entropy"]
+                self.optimizer.zero_grad(set_to_none=True)
+                loss.backward()
+                nn.utils.clip_grad_norm_(self.params, float(self.cfg["max_grad_norm"]))
+                self.optimizer.step()
+                for key in ("loss_objective", "loss_critic", "loss_entropy", "kl", "entropy", "clip_fraction"):
+                    sums[key] = sums.get(key, 0.0) + float(out[key].detach())
+                count += 1
+        stats = {k: v / count for k, v in sums.items()}
+        stats["lr"] = self.lr
+        stats["action_std"] = float(self.nets.action_std().mean())
+        return stats
+
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            "actor": self.nets.actor.state_dict(),
+            "critic": self.nets.critic.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+        }
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        self.nets.actor.load_state_dict(state["actor"])
+        self.nets.critic.load_state_dict(state["critic"])
+        self.optimizer.load_state_dict(state["optimizer"])

@@ -1,0 +1,201 @@
+"""Train a policy with PPO (and its evaluation at the end): a Hydra app.
+
+    python -m blinddex.train task=locomotion variant=imu_pe seed=0            # paper scale
+    python -m blinddex.train task=locomotion variant=noimu_pe scale=quick     # ~10 min on 2 CPU cores
+    python -m blinddex.train -m task=locomotion variant=imu_pe,noimu_pe seed=0,1,2
+    python -m blinddex.train --help                                           # every option and group
+
+The run directory (`run_dir`, default runs/<task>/<variant>/seed<seed>) holds config.yaml, git.txt,
+metrics.jsonl, train.log, checkpoint.pt, wandb/ and, after the final evaluation, eval.json.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from blinddex.config import CONF_DIR, check_task_variant
+from blinddex.errors import BlindDexError
+from blinddex.runs import MetricsLog, Progress, save_checkpoint, write_run_files
+
+log = logging.getLogger("blinddex.train")
+
+
+def prepare_run_dir(run_dir: Path, force: bool) -> bool:
+    """Make `run_dir` ready for a new run. Returns False when the run already finished (skip it).
+
+    Nothing is deleted: with force=true an existing run is renamed to <dir>.old-<time> first.
+    """
+    if not run_dir.exists() or not any(run_dir.iterdir()):
+        return True
+    if force:
+        backup = run_dir.with_name(f"{run_dir.name}.old-{time.strftime('%Y%m%d-%H%M%S')}")
+        run_dir.rename(backup)
+        print(f"force=true: moved the existing run to {backup}")
+        return True
+    if (run_dir / "eval.json").exists():
+        print(f"run {run_dir} already finished (eval.json present); skipping it (force=true retrains)")
+        return False
+    if (run_dir / "checkpoint.pt").exists() or (run_dir / "metrics.jsonl").exists():
+        raise BlindDexError(
+            f"run directory {run_dir} holds an unfinished run; pass force=true to move it aside and start over, "
+            f"or choose another seed / runs_root"
+        )
+    return True
+
+
+class _WandbLogger:
+    def __init__(self, cfg: dict[str, Any], run_dir: Path):
+        self.run = None
+        lcfg = cfg["logger"]
+        if lcfg["name"] != "wandb":
+            return
+        try:
+            import wandb
+
+            self.run = wandb.init(
+                project=lcfg["project"], entity=lcfg.get("entity"), mode=lcfg["mode"], dir=str(run_dir),
+                name=f"{cfg['task']['name']}-{cfg['variant']['name']}-s{cfg['seed']}", config=cfg,
+                settings=wandb.Settings(console="off", silent=True),
+            )
+        except Exception as exc:  # a logger must never stop training
+            log.warning("wandb could not start (%s); continuing with metrics.jsonl only", exc)
+
+    def log(self, row: dict[str, Any], step: int) -> None:
+        if self.run is not None:
+            self.run.log(row, step=step)
+
+    def finish(self) -> None:
+        if self.run is not None:
+            self.run.finish()
+
+
+def _episode_summary(ep: dict[str, Any]) -> dict[str, float | None]:
+    out: dict[str, float | None] = {"episodes": int(ep["return"].numel()) if "return" in ep else 0}
+    for key, value in ep.items():
+        if isinstance(value, torch.Tensor) and value.numel():
+            out[f"episode/{key}"] = float(value.float().mean())
+    out["sim_failures"] = ep.get("sim_failures", 0)
+    return out
+
+
+def train(cfg: DictConfig) -> Path | None:
+    """Train one run as configured; returns its directory (None if skipped because it had finished)."""
+    from torchrl.collectors import Collector
+
+    from blinddex.algos.ppo import PPO, make_networks
+    from blinddex.envs import make_env
+    from blinddex.evaluate import evaluate_run
+
+    plain: dict[str, Any] = OmegaConf.to_container(cfg, resolve=True)  # type: ignore[assignment]
+    check_task_variant(plain["task"]["name"], plain["variant"]["name"])
+    run_dir = Path(plain["run_dir"])
+    if not prepare_run_dir(run_dir, bool(plain["force"])):
+        return None
+    if plain["train"]["torch_threads"]:
+        torch.set_num_threads(int(plain["train"]["torch_threads"]))
+    seed = int(plain["seed"])
+    torch.manual_seed(seed)
+    n, steps = int(plain["env"]["num_envs"]), int(plain["algo"]["steps_per_env"])
+    iterations = int(plain["train"]["iterations"])
+
+    env = make_env(plain, num_envs=n, seed=seed, nthread=int(plain["env"]["nthread"]))  # may raise AssetError
+    dims = {
+        "policy": env.observation_spec["policy"].shape[-1],
+        "critic": env.observation_spec["critic"].shape[-1],
+        "action": env.action_spec.shape[-1],
+    }
+    nets = make_networks(dims["policy"], dims["critic"], dims["action"], plain["algo"])
+    ppo = PPO(nets, plain["algo"])
+
+    write_run_files(run_dir, plain)
+    file_log = logging.FileHandler(run_dir / "train.log")
+    file_log.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+    logging.getLogger().addHandler(file_log)
+    log.info("run %s: task=%s variant=%s seed=%d envs=%d iterations=%d, policy %d / critic %d dims",
+             run_dir, plain["task"]["name"], plain["variant"]["name"], seed, n, iterations, dims["policy"], dims["critic"])
+    metrics = MetricsLog(run_dir / "metrics.jsonl")
+    wandb_log = _WandbLogger(plain, run_dir)
+    progress = Progress(iterations)
+    update_gen = torch.Generator().manual_seed(seed + 1)
+
+    def checkpoint(it: int) -> None:
+        save_checkpoint(run_dir / "checkpoint.pt", {
+            "iteration": it, "task": plain["task"]["name"], "variant": plain["variant"]["name"],
+            "robot": plain["robot"]["name"], "dims": dims, "policy_layout": {k: [s.start, s.stop] for k, s in env.policy_layout.items()},
+            "ppo": ppo.state_dict(), "lr": ppo.lr, "torch_rng": torch.get_rng_state(),
+            "env_rng": env.generator.get_state(), "update_rng": update_gen.get_state(),
+        })
+
+    collector = Collector(
+        env, nets.collect_policy, frames_per_batch=n * steps, total_frames=n * steps * iterations,
+        auto_register_policy_transforms=False,
+    )
+    frames = 0
+    t_last = time.monotonic()
+    try:
+        for it, batch in enumerate(collector, start=1):
+            t_collected = time.monotonic()
+            stats = ppo.update(batch, generator=update_gen)
+            t_updated = time.monotonic()
+            frames += batch.numel()
+            ep = _episode_summary(env.pop_episode_stats())
+            row = {
+                "iteration": it, "frames": frames, "fps": batch.numel() / (t_updated - t_last),
+                "collect_s": t_collected - t_last, "update_s": t_updated - t_collected,
+                "mean_reward": float(batch["next", "reward"].mean()), **ep, **stats,
+            }
+            t_last = t_updated
+            metrics.write(row)
+            wandb_log.log(row, step=it)
+            progress.line(it, row["fps"], {
+                "reward": row["mean_reward"], "ep_len": row.get("episode/length"),
+                "survival": row.get("episode/survived"), "lin_vel_err": row.get("episode/lin_vel_err"),
+                "lr": stats["lr"], "kl": stats["kl"],
+            })
+            if it % int(plain["train"]["checkpoint_every"]) == 0 or it == iterations:
+                checkpoint(it)
+    finally:
+        collector.shutdown()
+        metrics.close()
+        wandb_log.finish()
+    log.info("training finished: %d iterations, %d frames; checkpoint %s", iterations, frames, run_dir / "checkpoint.pt")
+    env.close()
+
+    if plain["eval"]["enabled"]:
+        ev = plain["eval"]
+        result = evaluate_run(run_dir, int(ev["episodes"]), int(ev["seed"]), int(ev["max_envs"]),
+                              int(plain["env"]["nthread"]))
+        print(f"evaluation ({result['episodes']} episodes): "
+              + ", ".join(f"{k} {v:.4g}" for k, v in result["metrics"].items()))
+    print(f"results in {run_dir}: metrics.jsonl, checkpoint.pt" + (", eval.json" if plain["eval"]["enabled"] else ""))
+    logging.getLogger().removeHandler(file_log)
+    return run_dir
+
+
+def _main(cfg: DictConfig) -> None:
+    try:
+        train(cfg)
+    except BlindDexError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        sys.exit(2)
+
+
+def main() -> None:
+    import hydra
+
+    if not CONF_DIR.is_dir():
+        print(f"error: blinddex configs not found at {CONF_DIR}; install blinddex editable (pip install -e .)",
+              file=sys.stderr)
+        sys.exit(2)
+    hydra.main(config_path=str(CONF_DIR), config_name="train", version_base="1.3")(_main)()
+
+
+if __name__ == "__main__":
+    main()
