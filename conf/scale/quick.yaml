@@ -4,7 +4,7 @@
 env:
   num_envs: 256
 train:
-  iterations: 120
+  iterations: 100
   checkpoint_every: 20
 eval:
-  episodes: 256
+  episodes: 128

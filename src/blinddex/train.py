@@ -134,7 +134,7 @@ def train(cfg: DictConfig) -> Path | None:
         })
 
     collector = Collector(
-        env, nets.collect_policy, frames_per_batch=n * steps, total_frames=n * steps * iterations,
+        env, nets.actor, frames_per_batch=n * steps, total_frames=n * steps * iterations,
         auto_register_policy_transforms=False,
     )
     frames = 0
@@ -157,7 +157,7 @@ def train(cfg: DictConfig) -> Path | None:
             progress.line(it, row["fps"], {
                 "reward": row["mean_reward"], "ep_len": row.get("episode/length"),
                 "survival": row.get("episode/survived"), "lin_vel_err": row.get("episode/lin_vel_err"),
-                "lr": stats["lr"], "kl": stats["kl"],
+                "lr": stats["lr_mean"], "kl": stats["kl"],
             })
             if it % int(plain["train"]["checkpoint_every"]) == 0 or it == iterations:
                 checkpoint(it)

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import torch
-from tensordict import TensorDictBase
-from tensordict.nn import TensorDictModuleBase
 from torch import nn
 
 
@@ -44,22 +42,3 @@ class EmpiricalNormalization(nn.Module):
         self.mean.copy_(new_mean)
         self.var.copy_(m2 / total)
         self.count.copy_(total)
-
-
-class UpdateNormalizers(TensorDictModuleBase):
-    """TensorDict module that feeds observations to normalizers, placed before the actor in the collector's
-    policy only: statistics follow every collected observation (RSL-RL updates them during rollouts), while
-    the PPO update's forward passes never change them."""
-
-    def __init__(self, normalizers: dict[str, EmpiricalNormalization]):
-        super().__init__()
-        self.keys = list(normalizers)
-        self.normalizers = nn.ModuleList(normalizers.values())
-        self.in_keys = self.keys
-        self.out_keys: list[str] = []
-
-    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        if self.training:
-            for key, norm in zip(self.keys, self.normalizers):
-                norm.update(tensordict.get(key))
-        return tensordict

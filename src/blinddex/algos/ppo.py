@@ -6,6 +6,12 @@ entropy bonus), `GAE` (average_gae=True standardizes advantages over the whole b
 What we add (`RslPPOLoss`): the analytic Gaussian KL(old || new) per minibatch, computed from the stored
 `loc`/`scale`, which drives the learning rate *before* each minibatch's step — TorchRL's `kl_approx` is a
 sampled estimate that can be negative.
+
+Empirical normalization (one deliberate timing difference from RSL-RL): the running statistics absorb every
+collected observation right *after* each update, instead of step by step during the rollout. The rollout
+and the update then see the same normalizer, so the update starts exactly on-policy (ratio 1, KL 0).
+RSL-RL's per-step updates shift the network's inputs between rollout and update; with few environments
+(the CPU scales) that shift alone reads as a KL above the target and drives the adaptive lr to its floor.
 """
 
 from __future__ import annotations
@@ -21,7 +27,7 @@ from torchrl.modules import MLP, IndependentNormal, ProbabilisticActor, ValueOpe
 from torchrl.objectives import ClipPPOLoss, KLAdaptiveLR
 from torchrl.objectives.value import GAE
 
-from blinddex.algos.normalizer import EmpiricalNormalization, UpdateNormalizers
+from blinddex.algos.normalizer import EmpiricalNormalization
 
 
 def gaussian_kl(loc_old, scale_old, loc_new, scale_new) -> torch.Tensor:
@@ -60,13 +66,12 @@ def mlp(in_dim: int, out_dim: int, hidden: list[int]) -> nn.Module:
 
 @dataclass
 class Networks:
-    """The actor (Gaussian policy), the critic, their normalizers and the collector's policy."""
+    """The actor (Gaussian policy), the critic and their normalizers."""
 
     actor: ProbabilisticActor
     critic: ValueOperator
     actor_norm: EmpiricalNormalization
     critic_norm: EmpiricalNormalization
-    collect_policy: TensorDictSequential
     std: AddStateIndependentNormalScale
 
     def action_std(self) -> torch.Tensor:
@@ -95,9 +100,7 @@ def make_networks(policy_dim: int, critic_dim: int, action_dim: int, cfg: Mappin
         return_log_prob=True,
     )
     critic = ValueOperator(nn.Sequential(critic_norm, mlp(critic_dim, 1, cfg["critic_hidden"])), in_keys=["critic"])
-    update = UpdateNormalizers({"policy": actor_norm, "critic": critic_norm})
-    collect_policy = TensorDictSequential(update, actor)
-    return Networks(actor, critic, actor_norm, critic_norm, collect_policy, std)
+    return Networks(actor, critic, actor_norm, critic_norm, std)
 
 
 class PPO:
@@ -131,7 +134,10 @@ class PPO:
         return float(self.optimizer.param_groups[0]["lr"])
 
     def update(self, batch: TensorDictBase, generator: torch.Generator | None = None) -> dict[str, float]:
-        """One PPO update on a collected batch [N, T]; returns mean losses, KL, lr and clip fractions."""
+        """One PPO update on a collected batch [N, T], then the normalizers absorb its observations.
+
+        Returns the mean losses, KL, entropy and clip fraction over minibatches, and the lr after the update.
+        """
         with torch.no_grad():
             self.gae(batch)
         flat = batch.reshape(-1)
@@ -153,7 +159,10 @@ class PPO:
                 self.optimizer.step()
                 for key in ("loss_objective", "loss_critic", "loss_entropy", "kl", "entropy", "clip_fraction"):
                     sums[key] = sums.get(key, 0.0) + float(out[key].detach())
+                sums["lr_mean"] = sums.get("lr_mean", 0.0) + self.lr  # the rate this minibatch stepped with
                 count += 1
+        self.nets.actor_norm.update(flat.get("policy"))
+        self.nets.critic_norm.update(flat.get("critic"))
         stats = {k: v / count for k, v in sums.items()}
         stats["lr"] = self.lr
         stats["action_std"] = float(self.nets.action_std().mean())

@@ -1,0 +1,176 @@
+"""The batched G1 environment: specs, partial resets, the contact signal, determinism, groups, failures."""
+
+from __future__ import annotations
+
+import mujoco
+import mujoco.batch
+import numpy as np
+import pytest
+import torch
+from conftest import WALKING_VARIANTS
+from tensordict import TensorDict
+from torchrl.envs.utils import check_env_specs
+
+
+@pytest.mark.parametrize("variant", WALKING_VARIANTS)
+def test_check_env_specs(make_walking_env, variant):
+    env = make_walking_env(variant, num_envs=2)
+    check_env_specs(env)
+
+
+def test_model_matches_paper_control(make_walking_env):
+    env = make_walking_env()
+    m = env.model
+    assert m.nu == 29 and env.robot.nu == 29
+    assert m.opt.timestep == pytest.approx(0.005)
+    assert env.decimation == 4 and env.dt == pytest.approx(0.02)  # 50 Hz policy
+    assert m.nmesh == 0  # training models carry no visual meshes
+    assert np.all(m.actuator_ctrllimited == 0)  # a is not clipped
+    # knees-bent keyframe and the actuators in joint order
+    assert env.q_default[env.robot.joint_names.index("left_knee_joint")] == pytest.approx(0.669)
+    for i, name in enumerate(env.robot.joint_names):
+        assert m.actuator_trnid[i, 0] == mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
+    assert m.dof_armature[env.robot.qvel_adr].min() > 0
+
+
+def test_action_mapping(make_walking_env):
+    env = make_walking_env(num_envs=3)
+    env.reset()
+    a = torch.randn(3, 29) * 3.0  # large actions: not clipped
+    env.step(TensorDict({"action": a}, batch_size=[3]))
+    expected = env.q_default + 0.25 * a
+    assert torch.allclose(env._ctrl.float(), expected, atol=1e-6)
+
+
+def test_partial_reset_changes_only_reset_rows(make_walking_env):
+    env = make_walking_env(num_envs=4)
+    td = env.reset()
+    gen = torch.Generator().manual_seed(1)
+    for _ in range(5):
+        td = env.step(td.set("action", 0.3 * torch.randn(4, 29, generator=gen)))["next"]
+    qpos_before = env._qpos.clone()
+    policy_before = td["policy"].clone()
+    mask = torch.tensor([False, True, False, True])[:, None]
+    out = env._reset(TensorDict({"_reset": mask}, batch_size=[4]))  # what the Collector's auto-reset calls
+    keep = ~mask[:, 0]
+    assert torch.equal(env._qpos[keep], qpos_before[keep])
+    assert torch.equal(out["policy"][keep], policy_before[keep])
+    assert not torch.equal(env._qpos[~keep], qpos_before[~keep])
+    assert torch.all(env._step_count[~keep] == 0) and torch.all(env._step_count[keep] == 5)
+
+
+@pytest.mark.parametrize("variant", ["imu_pe", "noimu_pe"])
+def test_contact_signal_matches_pd(make_walking_env, variant):
+    """e_t = 0.25 a_{t-1} - q_rel_t read from `policy` gives the actuator torque kp e - kd qdot."""
+    env = make_walking_env(variant, num_envs=3, noise=False, dr=False)
+    td = env.reset()
+    gen = torch.Generator().manual_seed(2)
+    for _ in range(3):
+        td = env.step(td.set("action", 0.5 * torch.randn(3, 29, generator=gen)))["next"]
+    obs, lay = td["policy"], env.policy_layout
+    e = 0.25 * obs[:, lay["last_action"]] - obs[:, lay["q_rel"]]
+    qd = obs[:, lay["qd"]]
+    env.sim.forward()  # actuator forces at the current state
+    kp, kd = torch.as_tensor(env.robot.kp).float(), torch.as_tensor(env.robot.kd).float()
+    effort = torch.as_tensor(env.robot.effort).float()
+    expected = (kp * e - kd * qd).clamp(-effort, effort)
+    assert torch.allclose(env._actuator_force.float(), expected, atol=1e-3, rtol=1e-4)
+
+
+def _rollout(env, steps: int, seed: int):
+    gen = torch.Generator().manual_seed(seed)
+    td = env.reset()
+    rows = []
+    for _ in range(steps):
+        td = td.set("action", 0.5 * torch.randn(env.num_envs, 29, generator=gen))
+        td, td_next = env.step_and_maybe_reset(td)
+        rows.append(td["next"].select("policy", "critic", "reward", "done").clone())
+        td = td_next
+    return torch.stack(rows)
+
+
+def test_determinism_same_seed(make_walking_env):
+    a = _rollout(make_walking_env(num_envs=3, seed=7), 120, seed=0)
+    b = _rollout(make_walking_env(num_envs=3, seed=7), 120, seed=0)
+    c = _rollout(make_walking_env(num_envs=3, seed=8), 120, seed=0)
+    assert (a == b).all()
+    assert not torch.equal(a["critic"], c["critic"])  # the env seed matters (initial state, DR, noise)
+    assert a["done"].any()  # 120 steps (2 s episodes) cross auto-resets
+
+
+def test_observation_groups(make_walking_env):
+    env = make_walking_env("imu_pe", num_envs=2, noise=False)
+    td = env.reset()
+    s = env.state()
+    pol, crit, est = td["policy"], td["critic"], td["estimator_target"]
+    # without noise the critic starts with exactly the actor's terms
+    assert torch.equal(crit[:, : pol.shape[-1]], pol)
+    lay = env.critic_layout
+    assert torch.allclose(crit[:, lay["base_lin_vel"]], s.base_lin_vel_b)
+    assert torch.allclose(est, torch.cat([s.projected_gravity, s.base_ang_vel_b, s.base_lin_vel_b], -1))
+    blind = make_walking_env("noimu_nope", num_envs=2)
+    assert set(blind.policy_layout) == {"command", "q_rel", "qd"}
+    assert {"projected_gravity", "ang_vel"} <= set(blind.critic_layout)
+
+
+def test_noise_only_on_policy(make_walking_env):
+    env = make_walking_env("imu_pe", num_envs=2, noise=True)
+    td = env.reset()
+    pol, crit = td["policy"], td["critic"]
+    diff = (pol - crit[:, : pol.shape[-1]]).abs()
+    lay = env.policy_layout
+    assert diff[:, lay["qd"]].max() <= 1.5 + 1e-5 and diff[:, lay["qd"]].max() > 0.1
+    assert diff[:, lay["command"]].max() == 0.0  # no noise on the command
+
+
+def test_domain_randomization_ranges(make_walking_env):
+    env = make_walking_env(num_envs=16)
+    mass = env._body_mass[:, 1:] / env._nominal_mass[1:]
+    assert mass.min() >= 0.9 - 1e-9 and mass.max() <= 1.1 + 1e-9 and mass.std() > 0.01
+    fr = env._geom_friction[:, :, 0]
+    assert fr.min() >= 0.4 and fr.max() <= 1.2
+    assert torch.all(fr == fr[:, :1])  # one coefficient per environment
+    assert fr[:, 0].std() > 0.05
+    kp = env._gain[:, :, 0] / env._nominal_gain
+    assert torch.allclose(-env._bias[:, :, 1], env._gain[:, :, 0])  # position servo stays consistent
+
+
+def test_push_changes_base_velocity(make_walking_env):
+    env = make_walking_env(num_envs=64, noise=False, push=True)
+    env.reset()
+    env.task.push_timer[:] = 0.0  # every env is due
+    v = env.robot.base_qvel_adr
+    before = env._qvel[:, v : v + 2].clone()
+    env.task.pre_physics(torch.zeros(64, 29))
+    kick = env._qvel[:, v : v + 2] - before
+    assert kick.abs().max() <= 0.5 + 1e-9 and kick.abs().mean() > 0.1
+    assert torch.all(env.task.push_timer >= 1.0)
+
+
+def test_simulation_error_resets_and_counts(make_walking_env, monkeypatch):
+    env = make_walking_env(num_envs=3)
+    td = env.reset()
+    real_step = env.sim.step
+
+    def failing_step(ids=None, nstep=1, stage=0):
+        real_step(ids, nstep=nstep, stage=stage)
+        raise mujoco.batch.SimulationError(np.array([1]), "mjWARN_BADQACC (test)")
+
+    monkeypatch.setattr(env.sim, "step", failing_step)
+    td, td_next = env.step_and_maybe_reset(td.set("action", torch.zeros(3, 29)))
+    assert td["next", "truncated"][:, 0].tolist() == [False, True, False]
+    assert not td["next", "terminated"].any()
+    assert env.sim_errors == 1
+    assert env._step_count.tolist() == [1, 0, 1]  # row 1 was reset
+    assert env.pop_episode_stats()["sim_failures"] == 1
+
+
+def test_fall_terminates(make_walking_env):
+    env = make_walking_env(num_envs=2, noise=False, push=False, episode_s=10.0)
+    td = env.reset()
+    ever = torch.zeros(2, dtype=torch.bool)
+    for _ in range(150):  # zero actions: a fixed PD target cannot balance the G1, it tips over
+        td = env.step(td.set("action", torch.zeros(2, 29)))["next"]
+        assert not td["truncated"].any()
+        ever |= td["terminated"][:, 0]
+    assert ever.all()
