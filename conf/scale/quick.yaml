@@ -1,10 +1,10 @@
 # @package _global_
-# CPU-sized run for a 2-core machine (the README's main job): ~10 minutes of training with the paper's
+# CPU-sized run for a 2-core machine (the README's main job): ~8 minutes of training with the paper's
 # networks and PPO settings; far from convergence (the paper trains 5000 iterations x 4096 envs).
 env:
   num_envs: 256
 train:
-  iterations: 100
+  iterations: 80
   checkpoint_every: 20
 eval:
   episodes: 128

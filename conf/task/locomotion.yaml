@@ -40,15 +40,18 @@ domain_randomization:      # resampled per environment at every reset
   motor_strength: [0.9, 1.1]  # Kp and Kd of each actuator times U[0.9, 1.1]
 
 rewards:
-  track_lin_vel_xy: {weight: 1.0, std: 0.5}
-  track_ang_vel_z: {weight: 0.5, std: 0.5}
-  lin_vel_z: {weight: -2.0}
+  # Weights follow Isaac Lab's G1 flat-velocity configuration (the closest public G1 recipe); the
+  # termination penalty is what makes falling worse than any run of per-step penalties.
+  track_lin_vel_xy: {weight: 1.0, std: 0.5}   # heading-frame xy velocity
+  track_ang_vel_z: {weight: 2.0, std: 0.5}    # world yaw rate
+  lin_vel_z: {weight: -0.2}
   ang_vel_xy: {weight: -0.05}
   flat_orientation: {weight: -1.0}
-  joint_torques: {weight: -1.0e-5}
-  joint_acc: {weight: -2.5e-7}
-  action_rate: {weight: -0.01}
-  joint_pos_limits: {weight: -5.0}
-  upper_body_deviation: {weight: -0.1}
-  feet_air_time: {weight: 0.5, threshold: 0.4}
-  alive: {weight: 0.5}     # not in mjlab; keeps early training (falls within 1 s) from learning to fall fast
+  joint_torques: {weight: -1.5e-7}
+  joint_acc: {weight: -1.25e-7}
+  action_rate: {weight: -0.005}
+  joint_pos_limits: {weight: -1.0}
+  upper_body_deviation: {weight: -0.1}        # waist and arms stay near the default pose
+  feet_air_time: {weight: 0.25, threshold: 0.4}
+  termination: {weight: -200.0}               # x dt = -4 per fall
+  alive: {weight: 0.0}                        # off; a constant bonus is an alternative to the penalty

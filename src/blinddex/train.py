@@ -20,7 +20,7 @@ from typing import Any
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from blinddex.config import CONF_DIR, check_task_variant
+from blinddex.config import CONF_DIR, check_task_variant, precheck_group_overrides
 from blinddex.errors import BlindDexError
 from blinddex.runs import MetricsLog, Progress, save_checkpoint, write_run_files
 
@@ -193,6 +193,11 @@ def main() -> None:
     if not CONF_DIR.is_dir():
         print(f"error: blinddex configs not found at {CONF_DIR}; install blinddex editable (pip install -e .)",
               file=sys.stderr)
+        sys.exit(2)
+    try:
+        precheck_group_overrides(sys.argv[1:])
+    except BlindDexError as exc:
+        print(f"error: {exc}", file=sys.stderr)
         sys.exit(2)
     hydra.main(config_path=str(CONF_DIR), config_name="train", version_base="1.3")(_main)()
 

@@ -312,9 +312,9 @@ class BlindDexEnv(EnvBase):
         self._state = None
         s = self.state()
         self.task.post_physics(s)
-
-        reward, parts = self._reward(s)
         terminated = self.task.terminations(s) & ~failed
+        s.extras["terminated"] = terminated  # reward terms may read this step's terminations
+        reward, parts = self._reward(s)
         truncated = (self._step_count >= self.max_episode_steps) | failed
         self._push_history()
         out = self._observations()

@@ -124,6 +124,11 @@ def rew_feet_air_time(s: SimState, threshold: float) -> torch.Tensor:
     return torch.sum((s.extras["air_time_at_touchdown"] - threshold) * s.extras["touchdown"], dim=-1) * moving
 
 
+def rew_termination(s: SimState) -> torch.Tensor:
+    """1 on the step an episode ends by failure (a fall), else 0."""
+    return s.extras["terminated"].float()
+
+
 def rew_alive(s: SimState) -> torch.Tensor:
     """1 per step alive."""
     return torch.ones_like(s.base_pos[:, 0])
@@ -160,6 +165,7 @@ class LocomotionTask(Task):
         "joint_pos_limits": rew_joint_pos_limits,
         "upper_body_deviation": rew_upper_body_deviation,
         "feet_air_time": rew_feet_air_time,
+        "termination": rew_termination,
         "alive": rew_alive,
     }
     metric_names = ("lin_vel_err",)
@@ -180,6 +186,7 @@ class LocomotionTask(Task):
             "air_time": torch.zeros(n, 2),
             "air_time_at_touchdown": torch.zeros(n, 2),
             "touchdown": torch.zeros(n, 2),
+            "terminated": torch.zeros(n, dtype=torch.bool),
         }
         self.push_timer = torch.zeros(n)
         self.feet = tuple(env.robot_cfg["feet"])

@@ -1,0 +1,146 @@
+"""Entry points run as a user would: smoke train + evaluate per walking variant, and every bad-input case."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from conftest import WALKING_VARIANTS
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def run(*args: str, cwd: Path, timeout: float = 300) -> subprocess.CompletedProcess:
+    env = {**os.environ, "WANDB_SILENT": "true", "HYDRA_FULL_ERROR": "0"}
+    return subprocess.run([sys.executable, "-m", *args], cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env)
+
+
+def assert_clean_error(proc: subprocess.CompletedProcess, *fragments: str) -> None:
+    """Non-zero exit, no traceback, one line on stderr containing every fragment."""
+    assert proc.returncode != 0, proc.stdout
+    assert "Traceback" not in proc.stderr, proc.stderr
+    lines = [line for line in proc.stderr.strip().splitlines() if line.strip()]
+    assert len(lines) == 1, proc.stderr
+    for fragment in fragments:
+        assert fragment in lines[0], proc.stderr
+
+
+@pytest.fixture(scope="module")
+def smoke_runs(tmp_path_factory):
+    """One smoke-scale train + evaluate per walking variant (the first with the default wandb-offline logger)."""
+    root = tmp_path_factory.mktemp("runs")
+    procs = {}
+    for i, variant in enumerate(WALKING_VARIANTS):
+        logger = [] if i == 0 else ["logger=none"]
+        procs[variant] = run("blinddex.train", "task=locomotion", f"variant={variant}", "seed=0", "scale=smoke",
+                             f"runs_root={root}", *logger, cwd=root)
+    return root, procs
+
+
+@pytest.mark.parametrize("variant", WALKING_VARIANTS)
+def test_smoke_train_and_eval(smoke_runs, variant):
+    root, procs = smoke_runs
+    proc = procs[variant]
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    run_dir = root / "locomotion" / variant / "seed0"
+    assert f"results in {run_dir}" in proc.stdout
+    for name in ("config.yaml", "git.txt", "metrics.jsonl", "checkpoint.pt", "eval.json", "train.log"):
+        assert (run_dir / name).is_file(), name
+    rows = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
+    assert [r["iteration"] for r in rows] == [1, 2]
+    for key in ("fps", "mean_reward", "lr", "kl", "loss_objective", "loss_critic", "entropy", "frames"):
+        assert key in rows[-1]
+    assert rows[-1]["frames"] == 2 * 8 * 8  # iterations x envs x steps per env
+    ev = json.loads((run_dir / "eval.json").read_text())
+    assert ev["task"] == "locomotion" and ev["variant"] == variant and ev["seed"] == 0
+    assert ev["episodes"] == 8
+    assert 0.0 <= ev["metrics"]["survival_pct"] <= 100.0 and ev["metrics"]["lin_vel_err"] >= 0.0
+    assert "it 2/2" in proc.stdout and "fps" in proc.stdout and "ETA" in proc.stdout
+    if variant == WALKING_VARIANTS[0]:
+        assert list((run_dir / "wandb").glob("offline-run-*")), "wandb offline files missing"
+
+
+def test_evaluate_cli_writes_eval_json(smoke_runs, tmp_path):
+    root, _ = smoke_runs
+    run_dir = root / "locomotion" / "imu_pe" / "seed0"
+    out = tmp_path / "eval.json"
+    proc = run("blinddex.evaluate", f"run={run_dir}", "episodes=5", f"out={out}", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    ev = json.loads(out.read_text())
+    assert ev["episodes"] == 5 and set(ev["metrics"]) >= {"survival_pct", "lin_vel_err"}
+
+
+def test_finished_run_is_skipped_and_force_moves_it_aside(smoke_runs):
+    root, _ = smoke_runs
+    run_dir = root / "locomotion" / "noimu_pe" / "seed0"
+    before = (run_dir / "eval.json").read_bytes()
+    proc = run("blinddex.train", "variant=noimu_pe", "scale=smoke", "logger=none", f"runs_root={root}", cwd=root)
+    assert proc.returncode == 0 and "already finished" in proc.stdout
+    assert (run_dir / "eval.json").read_bytes() == before
+
+
+def test_unfinished_run_is_not_overwritten(tmp_path):
+    run_dir = tmp_path / "locomotion" / "imu_pe" / "seed0"
+    run_dir.mkdir(parents=True)
+    (run_dir / "metrics.jsonl").write_text('{"iteration": 1}\n')
+    proc = run("blinddex.train", "scale=smoke", "logger=none", f"runs_root={tmp_path}", cwd=tmp_path)
+    assert_clean_error(proc, "unfinished run", "force=true")
+    assert (run_dir / "metrics.jsonl").read_text() == '{"iteration": 1}\n'
+
+
+def test_unknown_task_lists_valid_ones(tmp_path):
+    proc = run("blinddex.train", "task=juggling", "scale=smoke", cwd=tmp_path)
+    assert_clean_error(proc, "juggling", "locomotion")
+    assert not any(tmp_path.iterdir())
+
+
+def test_unknown_variant_lists_valid_ones(tmp_path):
+    proc = run("blinddex.train", "variant=xray", "scale=smoke", cwd=tmp_path)
+    assert_clean_error(proc, "xray", "imu_pe", "noimu_nope")
+
+
+def test_unsupported_variant_for_task(tmp_path):
+    proc = run("blinddex.train", "variant.name=blind_se", "scale=smoke", "logger=none", f"runs_root={tmp_path}",
+               cwd=tmp_path)
+    assert_clean_error(proc, "does not support variant 'blind_se'", "imu_pe, noimu_pe, noimu_nope")
+
+
+def test_missing_robot_asset(tmp_path):
+    proc = run("blinddex.train", "scale=smoke", "logger=none", "robot.mjcf=/nonexistent/g1.xml",
+               f"runs_root={tmp_path}", cwd=tmp_path)
+    assert_clean_error(proc, "robot MJCF not found", "/nonexistent/g1.xml")
+
+
+def test_missing_mjlab_says_how_to_install(monkeypatch):
+    import importlib.util
+
+    from blinddex.robot import AssetError, locate_g1_mjcf
+
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name: None)
+    with pytest.raises(AssetError, match=r"pip install --no-deps mjlab==1\.6\.0"):
+        locate_g1_mjcf(None)
+
+
+def test_corrupt_checkpoint_is_named_and_nothing_overwritten(smoke_runs, tmp_path):
+    import shutil
+
+    root, _ = smoke_runs
+    src = root / "locomotion" / "noimu_nope" / "seed0"
+    run_dir = tmp_path / "run"
+    shutil.copytree(src, run_dir, ignore=shutil.ignore_patterns("wandb"))
+    (run_dir / "checkpoint.pt").write_bytes(b"not a checkpoint at all")
+    before = (run_dir / "eval.json").read_bytes()
+    proc = run("blinddex.evaluate", f"run={run_dir}", "episodes=4", cwd=tmp_path)
+    assert_clean_error(proc, "corrupt", str(run_dir / "checkpoint.pt"))
+    assert (run_dir / "eval.json").read_bytes() == before
+
+
+def test_train_help_lists_groups(tmp_path):
+    proc = run("blinddex.train", "--help", cwd=tmp_path)
+    assert proc.returncode == 0
+    for group in ("task: locomotion", "variant: imu_pe, noimu_nope, noimu_pe", "scale: paper, quick, smoke"):
+        assert group in proc.stdout, proc.stdout

@@ -1,0 +1,110 @@
+"""Walking observation / reward / termination terms on constructed states, against hand arithmetic."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+
+from blinddex.envs import locomotion as loco
+from blinddex.envs import mdp
+from blinddex.envs.base import SimState
+
+
+def quat_axis_angle(axis, angle):
+    axis = torch.tensor(axis, dtype=torch.float32)
+    axis = axis / axis.norm()
+    return torch.cat([torch.tensor([math.cos(angle / 2)]), math.sin(angle / 2) * axis])[None]
+
+
+def make_state(n=1, **kw) -> SimState:
+    z3, z29 = torch.zeros(n, 3), torch.zeros(n, 29)
+    quat = kw.pop("base_quat", torch.tensor([[1.0, 0, 0, 0]]).repeat(n, 1))
+    lin_w = kw.pop("base_lin_vel_w", z3.clone())
+    ang_b = kw.pop("base_ang_vel_b", z3.clone())
+    extras = {"command": torch.zeros(n, 3), "terminated": torch.zeros(n, dtype=torch.bool)}
+    extras.update(kw.pop("extras", {}))
+    s = SimState(
+        base_pos=torch.tensor([[0.0, 0.0, 0.76]]).repeat(n, 1), base_quat=quat, base_lin_vel_w=lin_w,
+        base_lin_vel_b=mdp.quat_rotate_inverse(quat, lin_w), base_ang_vel_b=ang_b,
+        projected_gravity=mdp.projected_gravity(quat), q=z29.clone(), qd=z29.clone(), q_rel=z29.clone(),
+        qd_prev=z29.clone(), torque=z29.clone(), action=z29.clone(), prev_action=z29.clone(), contact_force={},
+        step=torch.zeros(n, dtype=torch.long), dt=0.02, extras=extras,
+    )
+    for key, value in kw.items():
+        setattr(s, key, value)
+    return s
+
+
+def test_rotations_and_projected_gravity():
+    q = quat_axis_angle([1, 0, 0], math.pi / 2)  # roll +90 deg: body y axis points up
+    assert torch.allclose(mdp.projected_gravity(q), torch.tensor([[0.0, -1.0, 0.0]]), atol=1e-6)
+    q = quat_axis_angle([0, 1, 0], 0.3)
+    v = torch.tensor([[0.2, -1.0, 0.5]])
+    assert torch.allclose(mdp.quat_rotate(q, mdp.quat_rotate_inverse(q, v)), v, atol=1e-6)
+    yaw = quat_axis_angle([0, 0, 1], 0.7)
+    assert mdp.yaw_of_quat(yaw).item() == pytest.approx(0.7, abs=1e-6)
+    # heading frame: a robot yawed by +90 deg moving along world +y moves "forward"
+    q90 = quat_axis_angle([0, 0, 1], math.pi / 2)
+    assert torch.allclose(mdp.heading_frame_velocity(q90, torch.tensor([[0.0, 1.0, 0.0]])),
+                          torch.tensor([[1.0, 0.0, 0.0]]), atol=1e-6)
+
+
+def test_velocity_tracking_rewards():
+    q90 = quat_axis_angle([0, 0, 1], math.pi / 2)
+    s = make_state(base_quat=q90, base_lin_vel_w=torch.tensor([[0.0, 0.6, 0.1]]),
+                   base_ang_vel_b=torch.tensor([[0.0, 0.0, 0.3]]),
+                   extras={"command": torch.tensor([[1.0, 0.0, 0.5]])})
+    # heading-frame velocity (0.6, 0): error^2 = 0.4^2
+    assert loco.rew_track_lin_vel_xy(s, std=0.5).item() == pytest.approx(math.exp(-0.16 / 0.25), rel=1e-5)
+    assert loco.rew_track_ang_vel_z(s, std=0.5).item() == pytest.approx(math.exp(-0.04 / 0.25), rel=1e-5)
+    assert loco.rew_lin_vel_z(s).item() == pytest.approx(0.01, rel=1e-5)
+    assert loco.LocomotionTask.step_metrics(None, s)["lin_vel_err"].item() == pytest.approx(0.4, rel=1e-5)
+
+
+def test_penalty_terms():
+    s = make_state(base_ang_vel_b=torch.tensor([[0.1, -0.2, 3.0]]))
+    assert loco.rew_ang_vel_xy(s).item() == pytest.approx(0.05, rel=1e-5)
+    s.action[0, :2] = torch.tensor([1.0, 2.0])
+    s.prev_action[0, :2] = torch.tensor([0.5, 2.0])
+    assert loco.rew_action_rate(s).item() == pytest.approx(0.25)
+    s.qd[0, 3], s.qd_prev[0, 3] = 1.0, 0.0
+    assert loco.rew_joint_acc(s).item() == pytest.approx((1.0 / 0.02) ** 2, rel=1e-5)
+    s.torque[0, :3] = torch.tensor([1.0, 2.0, -2.0])
+    assert loco.rew_joint_torques(s).item() == pytest.approx(9.0)
+    tilt = make_state(base_quat=quat_axis_angle([0, 1, 0], 0.5))
+    assert loco.rew_flat_orientation(tilt).item() == pytest.approx(math.sin(0.5) ** 2, rel=1e-5)
+    s.q[0, :2] = torch.tensor([1.2, -0.1])
+    s.extras.update(soft_lower=torch.full((29,), -1.0), soft_upper=torch.full((29,), 1.0))
+    assert loco.rew_joint_pos_limits(s).item() == pytest.approx(0.2, rel=1e-5)
+
+
+def test_feet_air_time_counts_at_touchdown_only_when_moving():
+    s = make_state(n=2, extras={"command": torch.tensor([[0.5, 0, 0], [0.0, 0, 0]]),
+                                "air_time_at_touchdown": torch.tensor([[0.6, 0.0], [0.6, 0.0]]),
+                                "touchdown": torch.tensor([[1.0, 0.0], [1.0, 0.0]])})
+    out = loco.rew_feet_air_time(s, threshold=0.4)
+    assert out.tolist() == pytest.approx([0.2, 0.0])  # standing command: no air-time reward
+
+
+def test_termination_reward_reads_this_steps_terminations():
+    s = make_state(n=3, extras={"terminated": torch.tensor([False, True, False])})
+    assert loco.rew_termination(s).tolist() == [0.0, 1.0, 0.0]
+
+
+def test_fall_terminations(make_walking_env):
+    env = make_walking_env(num_envs=3, noise=False)
+    env.reset()
+    task = env.task
+    upright = make_state(n=3)
+    upright.contact_force = {b: torch.zeros(3) for b in task.fall_bodies}
+    assert not task.terminations(upright).any()
+    tilted = make_state(n=3, base_quat=quat_axis_angle([1, 0, 0], math.radians(75)).repeat(3, 1))
+    tilted.contact_force = upright.contact_force
+    assert task.terminations(tilted).all()
+    low = make_state(n=3)
+    low.base_pos[1, 2] = 0.2
+    low.contact_force = {b: torch.zeros(3) for b in task.fall_bodies}
+    low.contact_force["torso_link"][2] = 50.0
+    assert task.terminations(low).tolist() == [False, True, True]
