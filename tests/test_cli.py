@@ -144,3 +144,20 @@ def test_train_help_lists_groups(tmp_path):
     assert proc.returncode == 0
     for group in ("task: locomotion", "variant: imu_pe, noimu_nope, noimu_pe", "scale: paper, quick, smoke"):
         assert group in proc.stdout, proc.stdout
+
+
+def test_multirun_each_job_holds_its_results(tmp_path):
+    proc = run("blinddex.train", "-m", "variant=imu_pe,noimu_nope", "seed=3", "scale=smoke", "logger=none",
+               "eval.episodes=2", f"runs_root={tmp_path}", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    for variant in ("imu_pe", "noimu_nope"):
+        ev = json.loads((tmp_path / "locomotion" / variant / "seed3" / "eval.json").read_text())
+        assert ev["variant"] == variant and ev["seed"] == 3 and ev["episodes"] == 2
+
+
+def test_plot_writes_learning_curve(smoke_runs, tmp_path):
+    root, _ = smoke_runs
+    out = tmp_path / "curve.png"
+    proc = run("blinddex.plot", str(root / "locomotion" / "imu_pe" / "seed0"), "--out", str(out), cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 10_000

@@ -174,3 +174,17 @@ def test_fall_terminates(make_walking_env):
         assert not td["truncated"].any()
         ever |= td["terminated"][:, 0]
     assert ever.all()
+
+
+def test_rendering_model_keeps_meshes_and_layout():
+    from conftest import compose_train
+
+    from blinddex.robot import build_g1_spec, compile_robot
+
+    cfg = compose_train()["robot"]
+    train_model, _ = compile_robot(build_g1_spec(cfg, visual=False), cfg)
+    vis_model, _ = compile_robot(build_g1_spec(cfg, visual=True), cfg)
+    assert train_model.nmesh == 0 and vis_model.nmesh > 30
+    assert (vis_model.nq, vis_model.nv, vis_model.nu) == (train_model.nq, train_model.nv, train_model.nu) == (36, 35, 29)
+    assert vis_model.body_mass.sum() == pytest.approx(train_model.body_mass.sum())
+    assert train_model.body_mass.sum() == pytest.approx(33.34, abs=0.05)
