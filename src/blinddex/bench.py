@@ -1,0 +1,394 @@
+"""Throughput and memory benchmark: how close the pipeline runs to MuJoCo's own stepping.
+
+    python -m blinddex.bench                 # default settings (the README's numbers)
+    python -m blinddex.bench --quick         # ~1 minute smoke version
+    python -m blinddex.bench --envs 1024 --threads 2 --reps 5 --out bench.json
+
+Every number is measured in this process and run, on the walking scene, from standing states: each timed
+window starts at the standing keyframe and lasts `--window` control steps (0.5 s by default, before a robot
+under small random actions falls; a fallen robot steps about twice as fast). Reported values are medians
+over repetitions. Ratios compare measurements taken back to back on the same machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import torch
+
+ACTION_STD = 0.1  # the benchmark's random policy: a ~ N(0, 0.1^2) keeps the robot near standing
+
+
+def _bench_cfg(window: int) -> dict[str, Any]:
+    from blinddex.config import CONF_DIR
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = OmegaConf.to_container(compose("train", ["task=locomotion", "logger=none"]), resolve=True)
+    # episodes of exactly one window: the Collector's auto-reset returns every robot to standing
+    cfg["task"]["episode_s"] = window * 0.02
+    cfg["task"]["push"]["enabled"] = False
+    return cfg
+
+
+def _median_rate(fn: Callable[[], float], reps: int) -> float:
+    """Median over `reps` of steps / seconds returned by fn (one warm-up call first)."""
+    fn()
+    return statistics.median(fn() for _ in range(reps))
+
+
+def raw_rate(model, keyframe: int, q_default: np.ndarray, n: int, threads: int, window: int, reps: int,
+             decimation: int = 4) -> float:
+    """Control steps/s of bare mujoco.batch stepping: constant PD targets, `decimation` substeps each."""
+    import mujoco.batch
+
+    batch = mujoco.batch.Batch(model, n, threads)
+    ctrl = batch.bind("ctrl")
+
+    def once() -> float:
+        batch.reset(None, keyframe)
+        ctrl[:] = q_default
+        t = time.perf_counter()
+        for _ in range(window):
+            batch.step(None, nstep=decimation)
+        return n * window / (time.perf_counter() - t)
+
+    return _median_rate(once, reps)
+
+
+class _GaussianPolicy(torch.nn.Module):
+    def __init__(self, dim: int, std: float):
+        super().__init__()
+        self.dim, self.std = dim, std
+
+    def forward(self, policy: torch.Tensor) -> torch.Tensor:
+        return self.std * torch.randn(policy.shape[:-1] + (self.dim,))
+
+
+def env_rate(cfg: dict[str, Any], n: int, threads: int, window: int, reps: int) -> tuple[float, Any]:
+    """Control steps/s of the blinddex env driven by TorchRL's Collector with a random Gaussian policy."""
+    from tensordict.nn import TensorDictModule
+    from torchrl.collectors import Collector
+
+    from blinddex.envs import make_env
+
+    env = make_env(cfg, num_envs=n, seed=0, nthread=threads)
+    policy = TensorDictModule(_GaussianPolicy(env.robot.nu, ACTION_STD), in_keys=["policy"], out_keys=["action"])
+    collector = Collector(env, policy, frames_per_batch=n * window, total_frames=-1,
+                          auto_register_policy_transforms=False)
+    it = iter(collector)
+
+    def once() -> float:
+        t = time.perf_counter()
+        batch = next(it)
+        return batch.numel() / (time.perf_counter() - t)
+
+    rate = _median_rate(once, reps)
+    collector.shutdown()
+    return rate, env
+
+
+def torchrl_mujocoenv_rate(xml_path: str, n: int, window: int, reps: int, workers: int) -> float:
+    """Control steps/s of TorchRL's MujocoEnv(backend="mujoco") on the same model: single simulations,
+    `workers` processes (ParallelEnv) each looping over n / workers of them, random actions."""
+    from torchrl.envs import ParallelEnv
+    from torchrl.envs.custom.mujoco.base import MujocoEnv
+
+    class G1MujocoEnv(MujocoEnv):
+        FRAME_SKIP = 4
+        RESET_NOISE_SCALE = 0.0
+
+        def _compute_reward(self, *args, **kwargs):
+            return torch.zeros(self.batch_size + (1,))
+
+        def _compute_done(self, *args, **kwargs):
+            return torch.zeros(self.batch_size + (1,), dtype=torch.bool)
+
+    def make(k: int):
+        return lambda: G1MujocoEnv(xml_path=xml_path, patch_xml=False, backend="mujoco", num_envs=k,
+                                   parallel=False, max_episode_steps=window)
+
+    env = make(n)() if workers == 1 else ParallelEnv(workers, make(n // workers))
+    env.reset()
+
+    def once() -> float:
+        td = env.reset()
+        t = time.perf_counter()
+        for _ in range(window):
+            td["action"] = ACTION_STD * torch.randn(env.action_spec.shape)
+            td = env.step(td)["next"].clone()
+        return n * window / (time.perf_counter() - t)
+
+    rate = _median_rate(once, reps)
+    env.close()
+    return rate
+
+
+def _peak_rss_gib_subprocess(n: int, threads: int, steps: int) -> float:
+    """Peak resident memory (GiB) of a fresh process that builds the env with n envs and steps it."""
+    code = (
+        "import resource, torch\n"
+        "from blinddex.bench import _bench_cfg\n"
+        "from blinddex.envs import make_env\n"
+        "from tensordict import TensorDict\n"
+        f"env = make_env(_bench_cfg(25), num_envs={n}, seed=0, nthread={threads})\n"
+        "td = env.reset()\n"
+        f"for _ in range({steps}):\n"
+        f"    td, td_next = env.step_and_maybe_reset(td.set('action', 0.1 * torch.randn({n}, 29)))\n"
+        "    td = td_next\n"
+        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return int(out.stdout.strip().splitlines()[-1]) / 2**20  # ru_maxrss is in KiB on Linux
+
+
+def _paper_batch(n_frames: int, policy_dim: int, critic_dim: int, action_dim: int, gen: torch.Generator):
+    """A synthetic collected batch [N, T] with the walking layout, for timing the update."""
+    from tensordict import TensorDict
+
+    t = 24
+    n = n_frames // t
+    td = TensorDict({
+        "policy": torch.randn(n, t, policy_dim, generator=gen),
+        "critic": torch.randn(n, t, critic_dim, generator=gen),
+        "action": torch.randn(n, t, action_dim, generator=gen),
+        "loc": 0.1 * torch.randn(n, t, action_dim, generator=gen),
+        "scale": torch.ones(n, t, action_dim),
+        "action_log_prob": -action_dim * 1.42 + 0.1 * torch.randn(n, t, generator=gen),
+        "next": TensorDict({
+            "critic": torch.randn(n, t, critic_dim, generator=gen),
+            "reward": torch.randn(n, t, 1, generator=gen),
+            "done": torch.rand(n, t, 1, generator=gen) < 0.01,
+            "terminated": torch.rand(n, t, 1, generator=gen) < 0.005,
+        }, batch_size=[n, t]),
+    }, batch_size=[n, t])
+    return td
+
+
+def ppo_update_times(cfg_algo: dict[str, Any], n_frames: int, reps: int) -> tuple[float, float]:
+    """Seconds of one PPO update (epochs x minibatches, paper networks) through blinddex's TorchRL-based
+    learner, and of the same update written in plain torch, on identical batches (medians)."""
+    from blinddex.algos.ppo import PPO, make_networks
+
+    gen = torch.Generator().manual_seed(0)
+    pd, cd, ad = 96, 102, 29
+    batch = _paper_batch(n_frames, pd, cd, ad, gen)
+
+    torch.manual_seed(0)
+    nets = make_networks(pd, cd, ad, cfg_algo)
+    ppo = PPO(nets, cfg_algo)
+
+    def ours() -> float:
+        b = batch.clone()
+        t = time.perf_counter()
+        ppo.update(b, generator=torch.Generator().manual_seed(1))
+        return time.perf_counter() - t
+
+    plain = _PlainTorchPPO(pd, cd, ad, cfg_algo)
+
+    def theirs() -> float:
+        b = batch.clone()
+        t = time.perf_counter()
+        plain.update(b)
+        return time.perf_counter() - t
+
+    ours(), theirs()  # warm-up
+    t_ours, t_plain = [], []
+    for _ in range(reps):  # interleaved, so machine noise hits both alike
+        t_ours.append(ours())
+        t_plain.append(theirs())
+    return statistics.median(t_ours), statistics.median(t_plain)
+
+
+class _PlainTorchPPO:
+    """The same PPO update (RSL-RL semantics) in plain torch: the benchmark's reference for overhead."""
+
+    def __init__(self, pd: int, cd: int, ad: int, cfg: dict[str, Any]):
+        def mlp(i, o, hidden):
+            layers, d = [], i
+            for h in hidden:
+                layers += [torch.nn.Linear(d, h), torch.nn.ELU()]
+                d = h
+            return torch.nn.Sequential(*layers, torch.nn.Linear(d, o))
+
+        self.cfg = cfg
+        self.actor, self.critic = mlp(pd, ad, cfg["actor_hidden"]), mlp(cd, 1, cfg["critic_hidden"])
+        self.std = torch.nn.Parameter(torch.ones(ad))
+        self.mean_p, self.std_p = torch.zeros(pd), torch.ones(pd)
+        self.mean_c, self.std_c = torch.zeros(cd), torch.ones(cd)
+        self.params = [*self.actor.parameters(), *self.critic.parameters(), self.std]
+        self.opt = torch.optim.Adam(self.params, lr=float(cfg["lr"]))
+
+    def update(self, b) -> None:
+        c = self.cfg
+        gamma, lam, clip = float(c["gamma"]), float(c["lam"]), float(c["clip"])
+        eps = float(c["normalizer_eps"])
+        pol = (b["policy"] - self.mean_p) / (self.std_p + eps)
+        crit = (b["critic"] - self.mean_c) / (self.std_c + eps)
+        ncrit = (b["next", "critic"] - self.mean_c) / (self.std_c + eps)
+        with torch.no_grad():  # GAE over time (dim 1)
+            v = self.critic(crit)[..., 0]
+            v_next = self.critic(ncrit)[..., 0]
+            r = b["next", "reward"][..., 0]
+            done = b["next", "done"][..., 0].float()
+            term = b["next", "terminated"][..., 0].float()
+            delta = r + gamma * v_next * (1 - term) - v
+            adv = torch.zeros_like(r)
+            last = torch.zeros_like(r[:, 0])
+            for t in reversed(range(r.shape[1])):
+                last = delta[:, t] + gamma * lam * (1 - done[:, t]) * last
+                adv[:, t] = last
+            ret = adv + v
+            adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+        n = adv.numel()
+        flat = {
+            "pol": pol.reshape(n, -1), "crit": crit.reshape(n, -1), "act": b["action"].reshape(n, -1),
+            "mu": b["loc"].reshape(n, -1), "sig": b["scale"].reshape(n, -1), "logp": b["action_log_prob"].reshape(n),
+            "adv": adv.reshape(n), "ret": ret.reshape(n), "v": v.reshape(n),
+        }
+        mbs = n // int(c["num_minibatches"])
+        perm = torch.randperm(n)
+        for _ in range(int(c["num_epochs"])):
+            for i in range(int(c["num_minibatches"])):
+                idx = perm[i * mbs : (i + 1) * mbs]
+                mu = self.actor(flat["pol"][idx])
+                std = self.std.expand_as(mu)
+                dist = torch.distributions.Normal(mu, std)
+                logp = dist.log_prob(flat["act"][idx]).sum(-1)
+                with torch.no_grad():
+                    kl = torch.sum(torch.log(std / flat["sig"][idx])
+                                   + (flat["sig"][idx] ** 2 + (flat["mu"][idx] - mu) ** 2) / (2 * std**2) - 0.5, -1).mean()
+                    lr = self.opt.param_groups[0]["lr"]
+                    if kl > 2 * float(c["desired_kl"]):
+                        lr = max(1e-5, lr / 1.5)
+                    elif 0 < kl < float(c["desired_kl"]) / 2:
+                        lr = min(1e-2, lr * 1.5)
+                    self.opt.param_groups[0]["lr"] = lr
+                ratio = torch.exp(logp - flat["logp"][idx])
+                a = flat["adv"][idx]
+                surr = -torch.min(ratio * a, ratio.clamp(1 - clip, 1 + clip) * a).mean()
+                value = self.critic(flat["crit"][idx])[..., 0]
+                v_old = flat["v"][idx]
+                v_clip = v_old + (value - v_old).clamp(-clip, clip)
+                ret = flat["ret"][idx]
+                vloss = torch.max((value - ret) ** 2, (v_clip - ret) ** 2).mean()
+                loss = surr + float(c["value_coef"]) * vloss - float(c["entropy_coef"]) * dist.entropy().sum(-1).mean()
+                self.opt.zero_grad()
+                loss.backward()
+                torch.nn.utils.clip_grad_norm_(self.params, float(c["max_grad_norm"]))
+                self.opt.step()
+
+
+def run(args: argparse.Namespace) -> dict[str, Any]:
+    import mujoco
+    import tensordict
+    import torchrl
+
+    from blinddex.envs import make_env
+
+    cores = os.cpu_count() or 1
+    threads = args.threads or cores
+    cfg = _bench_cfg(args.window)
+    n, reps, w = args.envs, args.reps, args.window
+    log = (lambda *a: print(*a, file=sys.stderr, flush=True)) if not args.silent else (lambda *a: None)
+
+    log(f"[bench] env via Collector: N={n}, threads={threads}")
+    env_all, env = env_rate(cfg, n, threads, w, reps)
+    model, info = env.model, env.robot
+    log(f"[bench] raw mujoco.batch: N={n}, threads={threads}")
+    raw_all = raw_rate(model, info.keyframe, info.q_default, n, threads, w, reps)
+    env.close()
+    log("[bench] env via Collector, 1 thread")
+    env_one, env1 = env_rate(cfg, n, 1, w, reps)
+    env1.close()
+
+    with tempfile.TemporaryDirectory() as tmp:
+        xml = Path(tmp) / "g1_scene.xml"
+        from blinddex.robot import build_g1_spec
+
+        spec = build_g1_spec(cfg["robot"])  # the env's model: same robot, floor, actuators and options
+        spec.compile()
+        xml.write_text(spec.to_xml())
+        rates = {}
+        for workers in sorted({1, cores}):
+            if n % workers:
+                continue
+            log(f"[bench] TorchRL MujocoEnv(backend='mujoco'), {workers} worker(s) x {n // workers} sims")
+            rates[workers] = torchrl_mujocoenv_rate(str(xml), n, w, max(1, reps // 2), workers)
+    best_workers = max(rates, key=rates.get)
+
+    log(f"[bench] peak RSS of the env with N={args.rss_envs}")
+    rss = _peak_rss_gib_subprocess(args.rss_envs, threads, steps=10)
+
+    frames = args.update_frames
+    log(f"[bench] PPO update on {frames} frames, paper networks")
+    algo = dict(cfg["algo"])
+    t_ours, t_plain = ppo_update_times(algo, frames, max(1, reps))
+
+    result = {
+        "raw_steps_per_s": round(raw_all, 1),
+        "env_steps_per_s": round(env_all, 1),
+        "collector_vs_raw": round(env_all / raw_all, 3),
+        "torchrl_mujocoenv_steps_per_s": round(rates[best_workers], 1),
+        "torchrl_mujocoenv_workers": best_workers,
+        "torchrl_mujocoenv_all": {str(k): round(v, 1) for k, v in rates.items()},
+        "vs_torchrl_mujocoenv": round(env_all / rates[best_workers], 2),
+        "env_steps_per_s_1thread": round(env_one, 1),
+        "thread_scaling": round(env_all / env_one, 3),
+        f"rss_gib_{args.rss_envs}": round(rss, 3),
+        "ppo_update_s": round(t_ours, 3),
+        "ppo_update_plain_torch_s": round(t_plain, 3),
+        "ppo_update_vs_torch": round(t_ours / t_plain, 3),
+        "targets": {"collector_vs_raw": ">= 0.85", "vs_torchrl_mujocoenv": ">= 3",
+                    "thread_scaling": f">= {0.85 * cores:.2f} (0.85 x cores)", "rss_gib_4096": "<= 4",
+                    "ppo_update_vs_torch": "<= 1.1"},
+        "machine": {
+            "cores": cores, "envs": n, "threads": threads, "window_steps": w, "reps": reps,
+            "update_frames": frames, "platform": platform.platform(), "python": platform.python_version(),
+            "mujoco": mujoco.__version__, "torch": torch.__version__, "torchrl": torchrl.__version__,
+            "tensordict": tensordict.__version__, "torch_threads": torch.get_num_threads(),
+        },
+        "mode": "quick" if args.quick else "default",
+    }
+    return result
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m blinddex.bench", description=__doc__.splitlines()[0],
+                                     epilog="Targets: collector_vs_raw >= 0.85, vs_torchrl_mujocoenv >= 3, "
+                                            "thread_scaling >= 0.85 x cores, rss_gib_4096 <= 4, "
+                                            "ppo_update_vs_torch <= 1.1.")
+    parser.add_argument("--envs", type=int, default=512, help="simulations N (default 512)")
+    parser.add_argument("--threads", type=int, default=0, help="MuJoCo threads (default 0 = all cores)")
+    parser.add_argument("--reps", type=int, default=5, help="timed repetitions per measurement (median)")
+    parser.add_argument("--window", type=int, default=25, help="control steps per timed window (from standing)")
+    parser.add_argument("--rss-envs", type=int, default=4096, help="N for the peak-memory measurement")
+    parser.add_argument("--update-frames", type=int, default=512 * 24, help="frames in the timed PPO update")
+    parser.add_argument("--quick", action="store_true", help="small settings, about a minute (for tests)")
+    parser.add_argument("--out", type=Path, default=Path("bench.json"), help="JSON file to write")
+    parser.add_argument("--silent", action="store_true", help="no progress lines on stderr")
+    args = parser.parse_args(argv)
+    if args.quick:
+        args.envs, args.reps, args.window = 32, 2, 10
+        args.rss_envs, args.update_frames = 256, 64 * 24
+    result = run(args)
+    text = json.dumps(result, indent=2)
+    print(text)
+    args.out.write_text(text + "\n")
+    print(f"[bench] written to {args.out}", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()
