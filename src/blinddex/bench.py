@@ -8,11 +8,21 @@ Every number is measured in this process and run, on the walking scene, from sta
 window starts at the standing keyframe and lasts `--window` control steps (0.5 s by default, before a robot
 under small random actions falls; a fallen robot steps about twice as fast). Reported values are medians
 over repetitions. Ratios compare measurements taken back to back on the same machine.
+
+- `raw_steps_per_s`: bare `Batch.step` loops on the env's own Batch (its per-env randomized masses, friction
+  and gains, its threads), from the task's initial states, with the same random PD targets the benchmark
+  policy sends: the same physics as the env, without anything of blinddex or TorchRL. The targets differ
+  from step to step, so this is slower than stepping constant targets from the exact keyframe, which is
+  reported too (`raw_const_ctrl_steps_per_s`): small random targets make the contacts change every step.
+- Pushes and domain randomization are off, so that every pipeline steps one identical model.
+- `vs_torchrl_mujocoenv`: TorchRL's `MujocoEnv(backend="mujoco")` on the same scene (our compiled MJCF),
+  started at the same keyframe, with the same action mapping and policy, at its best worker count.
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import platform
@@ -40,18 +50,30 @@ def _bench_cfg(window: int) -> dict[str, Any]:
     # episodes of exactly one window: the Collector's auto-reset returns every robot to standing
     cfg["task"]["episode_s"] = window * 0.02
     cfg["task"]["push"]["enabled"] = False
+    # one model for all pipelines: TorchRL's MujocoEnv has no per-env randomization (it costs ~15 % of the
+    # physics here, lower friction and heavier links make contacts harder to solve)
+    cfg["task"]["domain_randomization"] = {}
     return cfg
 
 
-def _median_rate(fn: Callable[[], float], reps: int) -> float:
-    """Median over `reps` of steps / seconds returned by fn (one warm-up call first)."""
-    fn()
-    return statistics.median(fn() for _ in range(reps))
+Runner = Callable[[], float]  # one timed window -> control steps per second
 
 
-def raw_rate(model, keyframe: int, q_default: np.ndarray, n: int, threads: int, window: int, reps: int,
-             decimation: int = 4) -> float:
-    """Control steps/s of bare mujoco.batch stepping: constant PD targets, `decimation` substeps each."""
+def interleaved_medians(runners: dict[str, Runner], reps: int) -> dict[str, float]:
+    """Median rate of each runner over `reps` rounds; every round runs all runners back to back, so load
+    from other processes on a shared machine hits every measurement of a ratio alike. One warm-up each."""
+    for once in runners.values():
+        once()
+    samples: dict[str, list[float]] = {k: [] for k in runners}
+    for _ in range(reps):
+        for key, once in runners.items():
+            samples[key].append(once())
+    return {k: statistics.median(v) for k, v in samples.items()}
+
+
+def raw_runner(model, keyframe: int, q_default: np.ndarray, n: int, threads: int, window: int,
+               decimation: int = 4) -> Runner:
+    """Bare mujoco.batch stepping from the keyframe with constant PD targets."""
     import mujoco.batch
 
     batch = mujoco.batch.Batch(model, n, threads)
@@ -65,7 +87,27 @@ def raw_rate(model, keyframe: int, q_default: np.ndarray, n: int, threads: int, 
             batch.step(None, nstep=decimation)
         return n * window / (time.perf_counter() - t)
 
-    return _median_rate(once, reps)
+    return once
+
+
+def raw_same_workload_runner(env, window: int) -> Runner:
+    """Bare stepping of the env's own Batch (its model fields and threads) from the task's initial states,
+    with the benchmark policy's random PD targets q_default + 0.25 a, a ~ N(0, ACTION_STD^2): the physics
+    the Collector-driven env does, without blinddex or TorchRL around it."""
+    n = env.num_envs
+    ctrl = env.sim.bind("ctrl")
+    q_default = env.q_default.double().numpy()
+    rng = np.random.default_rng(0)
+
+    def once() -> float:
+        env._reset_rows(torch.arange(n))
+        t = time.perf_counter()
+        for _ in range(window):
+            ctrl[:] = q_default + env.action_scale * ACTION_STD * rng.standard_normal((n, len(q_default)))
+            env.sim.step(None, nstep=env.decimation)
+        return n * window / (time.perf_counter() - t)
+
+    return once
 
 
 class _GaussianPolicy(torch.nn.Module):
@@ -77,8 +119,9 @@ class _GaussianPolicy(torch.nn.Module):
         return self.std * torch.randn(policy.shape[:-1] + (self.dim,))
 
 
-def env_rate(cfg: dict[str, Any], n: int, threads: int, window: int, reps: int) -> tuple[float, Any]:
-    """Control steps/s of the blinddex env driven by TorchRL's Collector with a random Gaussian policy."""
+def env_runner(cfg: dict[str, Any], n: int, threads: int, window: int):
+    """The blinddex env driven by TorchRL's Collector with the random Gaussian policy; returns
+    (runner, env, close). Each window is one Collector batch of n x window frames."""
     from tensordict.nn import TensorDictModule
     from torchrl.collectors import Collector
 
@@ -95,20 +138,27 @@ def env_rate(cfg: dict[str, Any], n: int, threads: int, window: int, reps: int) 
         batch = next(it)
         return batch.numel() / (time.perf_counter() - t)
 
-    rate = _median_rate(once, reps)
-    collector.shutdown()
-    return rate, env
+    return once, env, collector.shutdown
 
 
-def torchrl_mujocoenv_rate(xml_path: str, n: int, window: int, reps: int, workers: int) -> float:
-    """Control steps/s of TorchRL's MujocoEnv(backend="mujoco") on the same model: single simulations,
-    `workers` processes (ParallelEnv) each looping over n / workers of them, random actions."""
+def torchrl_runner(xml_path: str, key_qpos: torch.Tensor, q_default: torch.Tensor, n: int, window: int,
+                   workers: int):
+    """TorchRL's MujocoEnv(backend="mujoco") on the same scene: single simulations, `workers` processes
+    (ParallelEnv) each looping over n / workers of them; returns (runner, close)."""
     from torchrl.envs import ParallelEnv
     from torchrl.envs.custom.mujoco.base import MujocoEnv
 
     class G1MujocoEnv(MujocoEnv):
+        """The G1 scene as a TorchRL MujocoEnv: keyframe start, q_des = q_default + 0.25 a (as blinddex)."""
+
         FRAME_SKIP = 4
         RESET_NOISE_SCALE = 0.0
+
+        def _sample_initial_state(self, k, tensordict=None):
+            return key_qpos.expand(k, -1).clone(), torch.zeros(k, self._backend.nv)
+
+        def _prepare_ctrl(self, action):
+            return q_default + 0.25 * action
 
         def _compute_reward(self, *args, **kwargs):
             return torch.zeros(self.batch_size + (1,))
@@ -117,8 +167,8 @@ def torchrl_mujocoenv_rate(xml_path: str, n: int, window: int, reps: int, worker
             return torch.zeros(self.batch_size + (1,), dtype=torch.bool)
 
     def make(k: int):
-        return lambda: G1MujocoEnv(xml_path=xml_path, patch_xml=False, backend="mujoco", num_envs=k,
-                                   parallel=False, max_episode_steps=window)
+        return functools.partial(G1MujocoEnv, xml_path=xml_path, patch_xml=False, backend="mujoco", num_envs=k,
+                                 parallel=False, max_episode_steps=window)
 
     env = make(n)() if workers == 1 else ParallelEnv(workers, make(n // workers))
     env.reset()
@@ -131,9 +181,7 @@ def torchrl_mujocoenv_rate(xml_path: str, n: int, window: int, reps: int, worker
             td = env.step(td)["next"].clone()
         return n * window / (time.perf_counter() - t)
 
-    rate = _median_rate(once, reps)
-    env.close()
-    return rate
+    return once, env.close
 
 
 def _peak_rss_gib_subprocess(n: int, threads: int, steps: int) -> float:
@@ -231,14 +279,14 @@ class _PlainTorchPPO:
         self.params = [*self.actor.parameters(), *self.critic.parameters(), self.std]
         self.opt = torch.optim.Adam(self.params, lr=float(cfg["lr"]))
 
-    def update(self, b) -> None:
+    def _prepare(self, b) -> dict[str, torch.Tensor]:
+        """Normalize inputs, run GAE over time (dim 1) and standardize advantages over the batch."""
         c = self.cfg
-        gamma, lam, clip = float(c["gamma"]), float(c["lam"]), float(c["clip"])
-        eps = float(c["normalizer_eps"])
+        gamma, lam, eps = float(c["gamma"]), float(c["lam"]), float(c["normalizer_eps"])
         pol = (b["policy"] - self.mean_p) / (self.std_p + eps)
         crit = (b["critic"] - self.mean_c) / (self.std_c + eps)
         ncrit = (b["next", "critic"] - self.mean_c) / (self.std_c + eps)
-        with torch.no_grad():  # GAE over time (dim 1)
+        with torch.no_grad():
             v = self.critic(crit)[..., 0]
             v_next = self.critic(ncrit)[..., 0]
             r = b["next", "reward"][..., 0]
@@ -251,44 +299,70 @@ class _PlainTorchPPO:
                 last = delta[:, t] + gamma * lam * (1 - done[:, t]) * last
                 adv[:, t] = last
             ret = adv + v
-            adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+            adv = (adv - adv.mean()) / adv.std().clamp_min(1e-4)
         n = adv.numel()
-        flat = {
+        return {
             "pol": pol.reshape(n, -1), "crit": crit.reshape(n, -1), "act": b["action"].reshape(n, -1),
             "mu": b["loc"].reshape(n, -1), "sig": b["scale"].reshape(n, -1), "logp": b["action_log_prob"].reshape(n),
             "adv": adv.reshape(n), "ret": ret.reshape(n), "v": v.reshape(n),
         }
+
+    def _loss(self, f: dict[str, torch.Tensor], idx: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """PPO loss (surrogate + clipped MSE value - entropy) and analytic KL on the minibatch idx."""
+        c = self.cfg
+        clip = float(c["clip"])
+        mu = self.actor(f["pol"][idx])
+        std = self.std.expand_as(mu)
+        dist = torch.distributions.Normal(mu, std)
+        logp = dist.log_prob(f["act"][idx]).sum(-1)
+        with torch.no_grad():
+            sig, mu_old = f["sig"][idx], f["mu"][idx]
+            kl = torch.sum(torch.log(std / sig) + (sig**2 + (mu_old - mu) ** 2) / (2 * std**2) - 0.5, -1).mean()
+        ratio = torch.exp(logp - f["logp"][idx])
+        a = f["adv"][idx]
+        surr = -torch.min(ratio * a, ratio.clamp(1 - clip, 1 + clip) * a).mean()
+        value = self.critic(f["crit"][idx])[..., 0]
+        v_old, ret = f["v"][idx], f["ret"][idx]
+        v_clip = v_old + (value - v_old).clamp(-clip, clip)
+        vloss = torch.max((value - ret) ** 2, (v_clip - ret) ** 2).mean()
+        loss = surr + float(c["value_coef"]) * vloss - float(c["entropy_coef"]) * dist.entropy().sum(-1).mean()
+        return loss, kl
+
+    def first_loss(self, b) -> float:
+        """The loss on the whole batch as one minibatch, before any step (for the equivalence test)."""
+        f = self._prepare(b)
+        return float(self._loss(f, torch.arange(f["adv"].numel()))[0].detach())
+
+    def update(self, b) -> None:
+        c = self.cfg
+        f = self._prepare(b)
+        n = f["adv"].numel()
         mbs = n // int(c["num_minibatches"])
         perm = torch.randperm(n)
+        target = float(c["desired_kl"])
         for _ in range(int(c["num_epochs"])):
             for i in range(int(c["num_minibatches"])):
-                idx = perm[i * mbs : (i + 1) * mbs]
-                mu = self.actor(flat["pol"][idx])
-                std = self.std.expand_as(mu)
-                dist = torch.distributions.Normal(mu, std)
-                logp = dist.log_prob(flat["act"][idx]).sum(-1)
-                with torch.no_grad():
-                    kl = torch.sum(torch.log(std / flat["sig"][idx])
-                                   + (flat["sig"][idx] ** 2 + (flat["mu"][idx] - mu) ** 2) / (2 * std**2) - 0.5, -1).mean()
-                    lr = self.opt.param_groups[0]["lr"]
-                    if kl > 2 * float(c["desired_kl"]):
-                        lr = max(1e-5, lr / 1.5)
-                    elif 0 < kl < float(c["desired_kl"]) / 2:
-                        lr = min(1e-2, lr * 1.5)
-                    self.opt.param_groups[0]["lr"] = lr
-                ratio = torch.exp(logp - flat["logp"][idx])
-                a = flat["adv"][idx]
-                surr = -torch.min(ratio * a, ratio.clamp(1 - clip, 1 + clip) * a).mean()
-                value = self.critic(flat["crit"][idx])[..., 0]
-                v_old = flat["v"][idx]
-                v_clip = v_old + (value - v_old).clamp(-clip, clip)
-                ret = flat["ret"][idx]
-                vloss = torch.max((value - ret) ** 2, (v_clip - ret) ** 2).mean()
-                loss = surr + float(c["value_coef"]) * vloss - float(c["entropy_coef"]) * dist.entropy().sum(-1).mean()
+                loss, kl = self._loss(f, perm[i * mbs : (i + 1) * mbs])
+                lr = self.opt.param_groups[0]["lr"]
+                if kl > 2 * target:
+                    lr = max(1e-5, lr / 1.5)
+                elif 0 < kl < target / 2:
+                    lr = min(1e-2, lr * 1.5)
+                self.opt.param_groups[0]["lr"] = lr
                 self.opt.zero_grad()
                 loss.backward()
                 torch.nn.utils.clip_grad_norm_(self.params, float(c["max_grad_norm"]))
                 self.opt.step()
+        self.count = getattr(self, "count", 0)
+        for key, dim in (("policy", "p"), ("critic", "c")):  # merge the batch into the running statistics
+            x = b[key].reshape(-1, b[key].shape[-1])
+            m, var = getattr(self, f"mean_{dim}"), getattr(self, f"std_{dim}") ** 2
+            k, bm, bv = x.shape[0], x.mean(0), x.var(0, unbiased=False)
+            tot = self.count + k
+            delta = bm - m
+            setattr(self, f"mean_{dim}", m + delta * k / tot)
+            setattr(self, f"std_{dim}", ((var * self.count + bv * k + delta**2 * self.count * k / tot) / tot).sqrt())
+        self.count += k
 
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
@@ -296,7 +370,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     import tensordict
     import torchrl
 
-    from blinddex.envs import make_env
+    from blinddex.robot import build_g1_spec
 
     cores = os.cpu_count() or 1
     threads = args.threads or cores
@@ -304,30 +378,39 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     n, reps, w = args.envs, args.reps, args.window
     log = (lambda *a: print(*a, file=sys.stderr, flush=True)) if not args.silent else (lambda *a: None)
 
-    log(f"[bench] env via Collector: N={n}, threads={threads}")
-    env_all, env = env_rate(cfg, n, threads, w, reps)
+    log(f"[bench] building: blinddex env N={n} with {threads} and 1 thread(s), raw batches, TorchRL MujocoEnv")
+    env_all, env, close_all = env_runner(cfg, n, threads, w)
+    env_one, env1, close_one = env_runner(cfg, n, 1, w)
     model, info = env.model, env.robot
-    log(f"[bench] raw mujoco.batch: N={n}, threads={threads}")
-    raw_all = raw_rate(model, info.keyframe, info.q_default, n, threads, w, reps)
-    env.close()
-    log("[bench] env via Collector, 1 thread")
-    env_one, env1 = env_rate(cfg, n, 1, w, reps)
-    env1.close()
-
+    runners: dict[str, Runner] = {
+        "env": env_all,
+        "env_1thread": env_one,
+        "raw": raw_same_workload_runner(env, w),
+        "raw_1thread": raw_same_workload_runner(env1, w),
+        "raw_const": raw_runner(model, info.keyframe, info.q_default, n, threads, w),
+    }
     with tempfile.TemporaryDirectory() as tmp:
         xml = Path(tmp) / "g1_scene.xml"
-        from blinddex.robot import build_g1_spec
-
         spec = build_g1_spec(cfg["robot"])  # the env's model: same robot, floor, actuators and options
         spec.compile()
         xml.write_text(spec.to_xml())
-        rates = {}
+        key_qpos = torch.as_tensor(model.key_qpos[info.keyframe], dtype=torch.float32)
+        probe, closers = {}, {}
         for workers in sorted({1, cores}):
-            if n % workers:
-                continue
-            log(f"[bench] TorchRL MujocoEnv(backend='mujoco'), {workers} worker(s) x {n // workers} sims")
-            rates[workers] = torchrl_mujocoenv_rate(str(xml), n, w, max(1, reps // 2), workers)
-    best_workers = max(rates, key=rates.get)
+            if n % workers == 0:
+                once, closers[workers] = torchrl_runner(str(xml), key_qpos, env.q_default.clone(), n, w, workers)
+                probe[workers] = interleaved_medians({"t": once}, 1)["t"]
+                runners[f"torchrl_{workers}"] = once
+        best_workers = max(probe, key=probe.get)
+        for workers in probe:  # keep only the best worker count in the timed rounds
+            if workers != best_workers:
+                del runners[f"torchrl_{workers}"]
+                closers.pop(workers)()
+        log(f"[bench] TorchRL MujocoEnv probe (steps/s by workers): {probe}; timing {reps} interleaved rounds")
+        rate = interleaved_medians(runners, reps)
+        closers[best_workers]()
+    close_all(), close_one()
+    env.close(), env1.close()
 
     log(f"[bench] peak RSS of the env with N={args.rss_envs}")
     rss = _peak_rss_gib_subprocess(args.rss_envs, threads, steps=10)
@@ -335,22 +418,27 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     frames = args.update_frames
     log(f"[bench] PPO update on {frames} frames, paper networks")
     algo = dict(cfg["algo"])
-    t_ours, t_plain = ppo_update_times(algo, frames, max(1, reps))
+    t_ours, t_plain = ppo_update_times(algo, frames, max(1, min(reps, 3)))
 
     result = {
-        "raw_steps_per_s": round(raw_all, 1),
-        "env_steps_per_s": round(env_all, 1),
-        "collector_vs_raw": round(env_all / raw_all, 3),
-        "torchrl_mujocoenv_steps_per_s": round(rates[best_workers], 1),
-        "torchrl_mujocoenv_workers": best_workers,
-        "torchrl_mujocoenv_all": {str(k): round(v, 1) for k, v in rates.items()},
-        "vs_torchrl_mujocoenv": round(env_all / rates[best_workers], 2),
-        "env_steps_per_s_1thread": round(env_one, 1),
-        "thread_scaling": round(env_all / env_one, 3),
+        "raw_steps_per_s": round(rate["raw"], 1),
+        "env_steps_per_s": round(rate["env"], 1),
+        "collector_vs_raw": round(rate["env"] / rate["raw"], 3),
+        "vs_torchrl_mujocoenv": round(rate["env"] / rate[f"torchrl_{best_workers}"], 2),
+        "thread_scaling": round(rate["env"] / rate["env_1thread"], 3),
         f"rss_gib_{args.rss_envs}": round(rss, 3),
-        "ppo_update_s": round(t_ours, 3),
-        "ppo_update_plain_torch_s": round(t_plain, 3),
         "ppo_update_vs_torch": round(t_ours / t_plain, 3),
+        "detail": {
+            "raw_const_ctrl_steps_per_s": round(rate["raw_const"], 1),
+            "raw_thread_scaling": round(rate["raw"] / rate["raw_1thread"], 3),
+            "env_steps_per_s_1thread": round(rate["env_1thread"], 1),
+            "raw_steps_per_s_1thread": round(rate["raw_1thread"], 1),
+            "torchrl_mujocoenv_steps_per_s": round(rate[f"torchrl_{best_workers}"], 1),
+            "torchrl_mujocoenv_workers": best_workers,
+            "torchrl_mujocoenv_probe": {str(k): round(v, 1) for k, v in probe.items()},
+            "ppo_update_s": round(t_ours, 3),
+            "ppo_update_plain_torch_s": round(t_plain, 3),
+        },
         "targets": {"collector_vs_raw": ">= 0.85", "vs_torchrl_mujocoenv": ">= 3",
                     "thread_scaling": f">= {0.85 * cores:.2f} (0.85 x cores)", "rss_gib_4096": "<= 4",
                     "ppo_update_vs_torch": "<= 1.1"},
@@ -372,7 +460,7 @@ def main(argv: list[str] | None = None) -> None:
                                             "ppo_update_vs_torch <= 1.1.")
     parser.add_argument("--envs", type=int, default=512, help="simulations N (default 512)")
     parser.add_argument("--threads", type=int, default=0, help="MuJoCo threads (default 0 = all cores)")
-    parser.add_argument("--reps", type=int, default=5, help="timed repetitions per measurement (median)")
+    parser.add_argument("--reps", type=int, default=5, help="interleaved timed rounds (medians)")
     parser.add_argument("--window", type=int, default=25, help="control steps per timed window (from standing)")
     parser.add_argument("--rss-envs", type=int, default=4096, help="N for the peak-memory measurement")
     parser.add_argument("--update-frames", type=int, default=512 * 24, help="frames in the timed PPO update")

@@ -106,6 +106,9 @@ def make_networks(policy_dim: int, critic_dim: int, action_dim: int, cfg: Mappin
 class PPO:
     """One PPO learner: GAE over the collected [N, T] batch, then epochs x minibatches of RslPPOLoss."""
 
+    LOSS_KEYS = ("policy", "critic", "action", "loc", "scale", "action_log_prob", "advantage", "value_target",
+                 "state_value")
+
     def __init__(self, nets: Networks, cfg: Mapping[str, Any]):
         self.nets = nets
         self.cfg = cfg
@@ -140,7 +143,8 @@ class PPO:
         """
         with torch.no_grad():
             self.gae(batch)
-        flat = batch.reshape(-1)
+        # only what the loss reads: minibatch indexing then copies 9 tensors, not the whole rollout
+        flat = batch.select(*self.LOSS_KEYS).reshape(-1)
         n = flat.shape[0]
         mb_size = n // int(self.cfg["num_minibatches"])
         perm = torch.randperm(n, generator=generator)  # one permutation, reused by every epoch (RSL-RL)

@@ -209,6 +209,7 @@ class BlindDexEnv(EnvBase):
         """The current batch state as float32 tensors (computed on demand, cached until the next step)."""
         if self._state is None:
             self._state = self._read_state()
+            self._term_cache: dict[str, torch.Tensor] = {}
         return self._state
 
     def _read_state(self) -> SimState:
@@ -243,8 +244,13 @@ class BlindDexEnv(EnvBase):
         )
 
     def _frame(self, terms: tuple[str, ...]) -> dict[str, torch.Tensor]:
+        """Observation terms of the current state, each computed once per state (cached with it)."""
         s = self.state()
-        return {t: self.task.obs_terms[t](s) for t in terms}
+        cache = self._term_cache
+        for t in terms:
+            if t not in cache:
+                cache[t] = self.task.obs_terms[t](s)
+        return {t: cache[t] for t in terms}
 
     def _noisy(self, frame: torch.Tensor) -> torch.Tensor:
         """Add the task's uniform observation noise (per term, half-width in the term's units) to a frame."""
@@ -330,15 +336,22 @@ class BlindDexEnv(EnvBase):
         """Sum of weighted reward terms, times the control period (so weights are per second)."""
         parts = {}
         total = torch.zeros(self.num_envs)
-        for name, fn in self.task.reward_terms.items():
-            params = dict(self.task_cfg["rewards"][name])
-            weight = float(params.pop("weight"))
-            if weight == 0.0:
-                continue
+        for name, fn, weight, params in self._reward_spec():
             value = weight * fn(s, **params) * self.dt
             parts[name] = value
             total = total + value
         return total, parts
+
+    def _reward_spec(self) -> list[tuple[str, Any, float, dict[str, Any]]]:
+        """(name, term, weight, params) of every reward term with a non-zero weight, parsed once."""
+        if getattr(self, "_rewards", None) is None:
+            self._rewards = []
+            for name, fn in self.task.reward_terms.items():
+                params = dict(self.task_cfg["rewards"][name])
+                weight = float(params.pop("weight"))
+                if weight != 0.0:
+                    self._rewards.append((name, fn, weight, params))
+        return self._rewards
 
     def _set_seed(self, seed: int | None) -> None:
         if seed is not None:
