@@ -21,6 +21,10 @@ train:
   iterations: ${task.iterations}
   checkpoint_every: 100                  # iterations between atomic checkpoint writes (and at the end)
   torch_threads: 0                       # 0 = torch's default
+estimator:                               # proprioceptive state estimator (paper), trained beside every policy
+  hidden: [256, 256, 256, 128]           # ELU MLP on exactly the actor's input
+  input_eps: 1.0e-2                      # input standardization (x - mean) / (std + eps), as the actor's
+  target_eps: 1.0e-4                     # target standardization; the loss is MSE in standardized units
 eval:
   enabled: true                          # evaluate the final policy into <run dir>/eval.json
   episodes: 4096

@@ -55,10 +55,14 @@ def test_smoke_train_and_eval(smoke_runs, variant):
     for key in ("fps", "mean_reward", "lr", "kl", "loss_objective", "loss_critic", "entropy", "frames"):
         assert key in rows[-1]
     assert rows[-1]["frames"] == 2 * 8 * 8  # iterations x envs x steps per env
+    for r in rows:  # the estimator's optimizer runs at PPO's current (adaptive) learning rate
+        assert r["estimator/lr"] == r["lr"]
+        assert {"estimator/err", "estimator/rmse_projected_gravity", "estimator/rmse_base_lin_vel"} <= set(r)
     ev = json.loads((run_dir / "eval.json").read_text())
     assert ev["task"] == "locomotion" and ev["variant"] == variant and ev["seed"] == 0
     assert ev["episodes"] == 8
     assert 0.0 <= ev["metrics"]["survival_pct"] <= 100.0 and ev["metrics"]["lin_vel_err"] >= 0.0
+    assert ev["metrics"]["estimator_err"] > 0.0
     assert "it 2/2" in proc.stdout and "fps" in proc.stdout and "ETA" in proc.stdout
     if variant == WALKING_VARIANTS[0]:
         assert list((run_dir / "wandb").glob("offline-run-*")), "wandb offline files missing"

@@ -9,6 +9,8 @@ algo:
   steps_per_env: 8
   actor_hidden: [32, 32]
   critic_hidden: [32, 32]
+estimator:
+  hidden: [32, 32]
 task:
   episode_s: 2.0
 eval:

@@ -35,22 +35,31 @@ def task_metrics(task: str, episodes: Mapping[str, torch.Tensor]) -> dict[str, f
     if task == "locomotion":
         out["survival_pct"] = 100.0 * float(episodes["survived"].mean())
         out["lin_vel_err"] = float(episodes["lin_vel_err"].mean())
+    if "estimator_err" in episodes:
+        out["estimator_err"] = float(episodes["estimator_err"].mean())
     return out
 
 
 @torch.no_grad()
-def run_episodes(env, actor, episodes: int) -> dict[str, torch.Tensor]:
+def run_episodes(env, actor, episodes: int, estimator=None) -> dict[str, torch.Tensor]:
     """Run `actor` deterministically until every environment of `env` has finished one episode.
 
-    Returns per-episode tensors (return, length, survived, task metrics) of the first `episodes` envs.
+    Returns per-episode tensors (return, length, survived, task metrics) of the first `episodes` envs; with
+    an `estimator`, also `estimator_err`: the episode's mean over steps of the squared estimation error,
+    averaged over the standardized target dimensions.
     """
     n = env.num_envs
     counted = torch.zeros(n, dtype=torch.bool)
     collected: dict[str, torch.Tensor] = {}
+    err_sum, err_steps = torch.zeros(n), torch.zeros(n)
     env.pop_episode_stats()
     td = env.reset()
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         for _ in range(env.max_episode_steps + 1):
+            if estimator is not None:
+                sq = (estimator(td["policy"]) - estimator.standardize(td["estimator_target"])).pow(2).mean(-1)
+                err_sum += sq * ~counted
+                err_steps += (~counted).float()
             td = actor(td)
             td, td_next = env.step_and_maybe_reset(td)
             done = td["next", "done"].reshape(-1)
@@ -68,6 +77,8 @@ def run_episodes(env, actor, episodes: int) -> dict[str, torch.Tensor]:
             td = td_next
     if not counted.all():
         raise RuntimeError("evaluation ended before every environment finished an episode")
+    if estimator is not None:
+        collected["estimator_err"] = err_sum / err_steps.clamp_min(1)
     return {k: v[:episodes] for k, v in collected.items()}
 
 
@@ -109,7 +120,19 @@ def evaluate_run(
         except (RuntimeError, KeyError) as exc:
             raise CheckpointError(f"checkpoint does not fit the configured networks: {exc}") from None
         nets.actor.eval()
-        res = run_episodes(env, nets.actor, k)
+        estimator = None
+        if "estimator" in ckpt:
+            from blinddex.algos.estimator import Estimator
+
+            ecfg = cfg["estimator"]
+            estimator = Estimator(dims["policy"], dims["estimator_target"], list(ecfg["hidden"]),
+                                  float(ecfg["input_eps"]), float(ecfg["target_eps"]))
+            try:
+                estimator.load_state_dict(ckpt["estimator"]["estimator"])
+            except (RuntimeError, KeyError) as exc:
+                raise CheckpointError(f"checkpoint's estimator does not fit the configuration: {exc}") from None
+            estimator.eval()
+        res = run_episodes(env, nets.actor, k, estimator)
         for key, v in res.items():
             per_ep.setdefault(key, []).append(v)
         env.close()

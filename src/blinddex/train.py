@@ -89,6 +89,7 @@ def train(cfg: DictConfig) -> Path | None:
     """Train one run as configured; returns its directory (None if skipped because it had finished)."""
     from torchrl.collectors import Collector
 
+    from blinddex.algos.estimator import EstimatorLearner
     from blinddex.algos.ppo import PPO, make_networks
     from blinddex.envs import make_env
     from blinddex.evaluate import evaluate_run
@@ -111,8 +112,11 @@ def train(cfg: DictConfig) -> Path | None:
         "critic": env.observation_spec["critic"].shape[-1],
         "action": env.action_spec.shape[-1],
     }
+    dims["estimator_target"] = env.observation_spec["estimator_target"].shape[-1]
     nets = make_networks(dims["policy"], dims["critic"], dims["action"], plain["algo"])
     ppo = PPO(nets, plain["algo"])
+    est = EstimatorLearner(dims["policy"], dims["estimator_target"], plain["estimator"], plain["algo"],
+                           groups=env.estimator_target_layout)
 
     write_run_files(run_dir, plain)
     file_log = logging.FileHandler(run_dir / "train.log")
@@ -129,7 +133,7 @@ def train(cfg: DictConfig) -> Path | None:
         save_checkpoint(run_dir / "checkpoint.pt", {
             "iteration": it, "task": plain["task"]["name"], "variant": plain["variant"]["name"],
             "robot": plain["robot"]["name"], "dims": dims, "policy_layout": {k: [s.start, s.stop] for k, s in env.policy_layout.items()},
-            "ppo": ppo.state_dict(), "lr": ppo.lr, "torch_rng": torch.get_rng_state(),
+            "ppo": ppo.state_dict(), "estimator": est.state_dict(), "lr": ppo.lr, "torch_rng": torch.get_rng_state(),
             "env_rng": env.generator.get_state(), "update_rng": update_gen.get_state(),
         })
 
@@ -143,6 +147,7 @@ def train(cfg: DictConfig) -> Path | None:
         for it, batch in enumerate(collector, start=1):
             t_collected = time.monotonic()
             stats = ppo.update(batch, generator=update_gen)
+            stats.update(est.update(batch, lr=ppo.lr, generator=update_gen))  # separate net, PPO's current lr
             t_updated = time.monotonic()
             frames += batch.numel()
             ep = _episode_summary(env.pop_episode_stats())
@@ -157,7 +162,7 @@ def train(cfg: DictConfig) -> Path | None:
             progress.line(it, row["fps"], {
                 "reward": row["mean_reward"], "ep_len": row.get("episode/length"),
                 "survival": row.get("episode/survived"), "lin_vel_err": row.get("episode/lin_vel_err"),
-                "lr": stats["lr_mean"], "kl": stats["kl"],
+                "lr": stats["lr_mean"], "kl": stats["kl"], "est_err": stats["estimator/err"],
             })
             if it % int(plain["train"]["checkpoint_every"]) == 0 or it == iterations:
                 checkpoint(it)
