@@ -165,3 +165,11 @@ def test_plot_writes_learning_curve(smoke_runs, tmp_path):
     proc = run("blinddex.plot", str(root / "locomotion" / "imu_pe" / "seed0"), "--out", str(out), cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 10_000
+
+
+def test_se_feedback_trains_and_evaluates(tmp_path):
+    proc = run("blinddex.train", "variant=noimu_pe", "variant.se_feedback=true", "scale=smoke", "logger=none",
+               "eval.episodes=3", f"runs_root={tmp_path}", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    ev = json.loads((tmp_path / "locomotion" / "noimu_pe" / "seed0" / "eval.json").read_text())
+    assert ev["episodes"] == 3 and ev["metrics"]["estimator_err"] > 0

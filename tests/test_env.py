@@ -235,3 +235,53 @@ def test_imu_variant_sees_orientation(make_walking_env):
     _edit_base_orientation_and_ang_vel(env)
     env._state = None
     assert not torch.equal(before, torch.cat(list(env._frame(env.policy_terms).values()), -1))
+
+
+def _se_env(make_walking_env, n=3):
+    from conftest import compose_train
+
+    from blinddex.envs import make_env
+
+    cfg = compose_train("variant.se_feedback=true")
+    return make_env(cfg, num_envs=n, seed=0, nthread=1)
+
+
+def test_se_feedback_appends_previous_estimate_and_resets_to_initial(make_walking_env):
+    env = _se_env(make_walking_env)
+    sl = env.policy_layout["se_estimate"]
+    assert sl.stop == env.observation_spec["policy"].shape[-1] and sl.stop - sl.start == 9
+    env.se_initial = torch.arange(9, dtype=torch.float32)
+    td = env.reset()
+    assert torch.equal(td["policy"][:, sl], env.se_initial.expand(3, -1))
+    estimate = torch.randn(3, 9)
+    out = env.step(td.set("action", torch.zeros(3, 29)).set("estimate", estimate))["next"]
+    assert torch.equal(out["policy"][:, sl], estimate)
+    out = env._reset(TensorDict({"_reset": torch.tensor([[False], [True], [False]])}, batch_size=[3]))
+    assert torch.equal(out["policy"][1, sl], env.se_initial)
+    assert torch.equal(out["policy"][0, sl], estimate[0])
+    with pytest.raises(KeyError, match="estimate"):
+        env.step(out.set("action", torch.zeros(3, 29)).exclude("estimate"))
+
+
+def test_se_policy_input_holds_the_estimators_previous_output_under_the_collector(make_walking_env):
+    from tensordict.nn import TensorDictSequential
+    from test_ppo import TINY
+    from torchrl.collectors import Collector
+
+    from blinddex.algos.estimator import EstimatorLearner
+    from blinddex.algos.ppo import make_networks
+
+    env = _se_env(make_walking_env, n=4)
+    d = env.observation_spec["policy"].shape[-1]
+    nets = make_networks(d, env.observation_spec["critic"].shape[-1], 29, TINY)
+    est = EstimatorLearner(d, 9, dict(hidden=[16], input_eps=1e-2, target_eps=1e-4), TINY)
+    collector = Collector(env, TensorDictSequential(nets.actor, est.module), frames_per_batch=4 * 30,
+                          total_frames=4 * 30, auto_register_policy_transforms=False)
+    batch = next(iter(collector))
+    collector.shutdown()
+    sl = env.policy_layout["se_estimate"]
+    nxt, done = batch["next", "policy"][..., sl], batch["next", "done"][..., 0]
+    assert torch.equal(nxt[~done], batch["estimate"][~done])  # z_hat(t) is the input at t + 1
+    # and the estimator read the policy input that carried z_hat(t - 1)
+    with torch.no_grad():
+        assert torch.allclose(est.estimator.estimate(batch["policy"]), batch["estimate"], atol=1e-6)

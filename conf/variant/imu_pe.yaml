@@ -3,4 +3,5 @@ name: imu_pe
 label: "+IMU+PE"
 policy_terms: [projected_gravity, ang_vel, command, q_rel, qd, last_action]
 history: 1        # paper: K = 1 for locomotion
+se_feedback: false   # +SE: append the estimator's previous estimate to the actor's input (object tasks' blind_se)
 learner: ppo

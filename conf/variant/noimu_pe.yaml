@@ -3,4 +3,5 @@ name: noimu_pe
 label: "-IMU+PE"
 policy_terms: [command, q_rel, qd, last_action]
 history: 1
+se_feedback: false   # +SE: append the estimator's previous estimate to the actor's input (object tasks' blind_se)
 learner: ppo

@@ -132,7 +132,16 @@ def evaluate_run(
             except (RuntimeError, KeyError) as exc:
                 raise CheckpointError(f"checkpoint's estimator does not fit the configuration: {exc}") from None
             estimator.eval()
-        res = run_episodes(env, nets.actor, k, estimator)
+        policy = nets.actor
+        if env.se_feedback:
+            if estimator is None:
+                raise CheckpointError("a +SE variant's checkpoint must hold its estimator")
+            from tensordict.nn import TensorDictModule, TensorDictSequential
+
+            env.se_initial = estimator.target_norm.mean.clone()
+            policy = TensorDictSequential(nets.actor, TensorDictModule(estimator.estimate, in_keys=["policy"],
+                                                                       out_keys=["estimate"]))
+        res = run_episodes(env, policy, k, estimator)
         for key, v in res.items():
             per_ep.setdefault(key, []).append(v)
         env.close()

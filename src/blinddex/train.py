@@ -137,8 +137,14 @@ def train(cfg: DictConfig) -> Path | None:
             "env_rng": env.generator.get_state(), "update_rng": update_gen.get_state(),
         })
 
+    if env.se_feedback:  # +SE: the collector's policy also estimates, and the env feeds z_hat(t-1) back
+        from tensordict.nn import TensorDictSequential
+
+        collect_policy = TensorDictSequential(nets.actor, est.module)
+    else:
+        collect_policy = nets.actor
     collector = Collector(
-        env, nets.actor, frames_per_batch=n * steps, total_frames=n * steps * iterations,
+        env, collect_policy, frames_per_batch=n * steps, total_frames=n * steps * iterations,
         auto_register_policy_transforms=False,
     )
     frames = 0
@@ -148,6 +154,7 @@ def train(cfg: DictConfig) -> Path | None:
             t_collected = time.monotonic()
             stats = ppo.update(batch, generator=update_gen)
             stats.update(est.update(batch, lr=ppo.lr, generator=update_gen))  # separate net, PPO's current lr
+            env.se_initial = est.estimator.target_norm.mean.clone()  # +SE episode start: the targets' mean
             t_updated = time.monotonic()
             frames += batch.numel()
             ep = _episode_summary(env.pop_episode_stats())

@@ -129,6 +129,10 @@ class BlindDexEnv(EnvBase):
             )
         self.critic_terms = self.policy_terms + tuple(t for t in task_cls.privileged_terms if t not in self.policy_terms)
         self.history = int(variant_cfg["history"])
+        # +SE: the estimator's previous estimate z_hat(t-1) is appended to the actor's (and so the estimator's)
+        # input. The policy passes its estimate with the action as `estimate`; a new episode starts from
+        # `se_initial` (the trainer keeps it at the mean of the estimator's target statistics).
+        self.se_feedback = bool(variant_cfg.get("se_feedback", False))
         self.noise = {k: float(v) for k, v in (task_cfg.get("noise") or {}).items()}
         self._episode = _EpisodeStats(n, task_cls.metric_names, tuple(task_cls.reward_terms))
 
@@ -142,6 +146,12 @@ class BlindDexEnv(EnvBase):
         )
         self._hist = torch.zeros(n, self.history, self.frame_dim)
         self._hist[:] = self._noisy(torch.cat(list(frame.values()), -1))[:, None]
+        self.se_dim = sum(v.shape[-1] for v in self._frame(self.task.estimator_target_terms).values())
+        self.se_initial = torch.zeros(self.se_dim)
+        self._se_prev = torch.zeros(n, self.se_dim if self.se_feedback else 0)
+        if self.se_feedback:
+            start = self.history * self.frame_dim
+            self.policy_layout["se_estimate"] = slice(start, start + self.se_dim)
         self._make_specs()
 
     # ------------------------------------------------------------------ construction helpers
@@ -190,7 +200,7 @@ class BlindDexEnv(EnvBase):
         self.critic_layout = _layout(crit, 1)
         self.estimator_target_layout = _layout(est, 1)
         self.observation_spec = Composite(
-            policy=Unbounded(shape=(n, self.history * self.frame_dim)),
+            policy=Unbounded(shape=(n, self.history * self.frame_dim + self._se_prev.shape[-1])),
             critic=Unbounded(shape=(n, sum(v.shape[-1] for v in crit.values()))),
             estimator_target=Unbounded(shape=(n, sum(v.shape[-1] for v in est.values()))),
             shape=(n,),
@@ -262,7 +272,8 @@ class BlindDexEnv(EnvBase):
     def _observations(self) -> dict[str, torch.Tensor]:
         crit = torch.cat(list(self._frame(self.critic_terms).values()), -1)
         est = torch.cat(list(self._frame(self.task.estimator_target_terms).values()), -1)
-        return {"policy": self._hist.reshape(self.num_envs, -1).clone(), "critic": crit, "estimator_target": est}
+        policy = torch.cat([self._hist.reshape(self.num_envs, -1), self._se_prev], dim=-1)
+        return {"policy": policy, "critic": crit, "estimator_target": est}
 
     def _push_history(self, rows: torch.Tensor | None = None) -> None:
         frame = self._noisy(torch.cat(list(self._frame(self.policy_terms).values()), -1))
@@ -295,6 +306,8 @@ class BlindDexEnv(EnvBase):
         if len(ids):
             self._reset_rows(ids)
             self._push_history(ids)
+            if self.se_feedback:
+                self._se_prev[ids] = self.se_initial
         out = self._observations()
         false = torch.zeros(self.num_envs, 1, dtype=torch.bool)
         return TensorDict({**out, "done": false, "terminated": false.clone(), "truncated": false.clone()},
@@ -302,6 +315,11 @@ class BlindDexEnv(EnvBase):
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict["action"].to(torch.float32)
+        if self.se_feedback:
+            estimate = tensordict.get("estimate", None)
+            if estimate is None:
+                raise KeyError("a +SE variant needs the policy to pass its state estimate as 'estimate'")
+            self._se_prev = estimate.detach().to(torch.float32).clone()
         self._prev_action = self._action
         self._action = action.clone()
         self._qd_prev = self.state().qd.clone()
