@@ -108,9 +108,10 @@ def test_unknown_variant_lists_valid_ones(tmp_path):
 
 
 def test_unsupported_variant_for_task(tmp_path):
-    proc = run("blinddex.train", "variant.name=blind_se", "scale=smoke", "logger=none", f"runs_root={tmp_path}",
-               cwd=tmp_path)
+    proc = run("blinddex.train", "variant=blind_se", "scale=smoke", "logger=none", f"runs_root={tmp_path}",
+               cwd=tmp_path)  # an object-task variant: composes, then the walking task rejects it
     assert_clean_error(proc, "does not support variant 'blind_se'", "imu_pe, noimu_pe, noimu_nope")
+    assert not any(tmp_path.rglob("*.jsonl"))
 
 
 def test_missing_robot_asset(tmp_path):
@@ -146,8 +147,11 @@ def test_corrupt_checkpoint_is_named_and_nothing_overwritten(smoke_runs, tmp_pat
 def test_train_help_lists_groups(tmp_path):
     proc = run("blinddex.train", "--help", cwd=tmp_path)
     assert proc.returncode == 0
-    for group in ("task: locomotion", "variant: imu_pe, noimu_nope, noimu_pe", "scale: paper, quick, smoke"):
+    for group in ("task: locomotion", "scale: paper, quick, smoke", "logger: none, wandb_offline, wandb_online"):
         assert group in proc.stdout, proc.stdout
+    variants = proc.stdout.split("variant: ")[1].splitlines()[0]
+    for v in ("imu_pe", "noimu_pe", "noimu_nope", "privileged", "distilled", "blind_nose", "blind_se"):
+        assert v in variants
 
 
 def test_multirun_each_job_holds_its_results(tmp_path):

@@ -190,49 +190,48 @@ def test_rendering_model_keeps_meshes_and_layout():
     assert train_model.body_mass.sum() == pytest.approx(33.34, abs=0.05)
 
 
-# edits of privileged state that each walking variant's actor must not see
-def _edit_base_lin_vel(env):
-    v = env.robot.base_qvel_adr
-    env._qvel[:, v : v + 3] += torch.tensor([0.7, -0.4, 0.3], dtype=torch.float64)
+def _task_variant_grid():
+    from blinddex.config import group_options
+    from blinddex.envs.task import TASKS, get_task
+
+    get_task("locomotion")  # import the registry
+    return [(t, v) for t in sorted(TASKS) for v in TASKS[t].variants if v in group_options("variant")]
 
 
-def _edit_base_orientation_and_ang_vel(env):
-    b, v = env.robot.base_qpos_adr, env.robot.base_qvel_adr
-    quat = torch.tensor([0.9, 0.3, -0.2, 0.24], dtype=torch.float64)
-    env._qpos[:, b + 3 : b + 7] = quat / quat.norm()
-    env._qvel[:, v + 3 : v + 6] += torch.tensor([0.5, -1.0, 0.8], dtype=torch.float64)
+@pytest.mark.parametrize("task,variant", _task_variant_grid())
+def test_blind_policy_input_ignores_privileged_state(task, variant):
+    """For every registered task x variant: changing privileged state (joint states kept) leaves `policy`
+    bit-identical, while the critic sees the change."""
+    from conftest import compose_train
 
+    from blinddex.envs import make_env
 
-LEAKAGE = {
-    "imu_pe": [_edit_base_lin_vel],
-    "noimu_pe": [_edit_base_lin_vel, _edit_base_orientation_and_ang_vel],
-    "noimu_nope": [_edit_base_lin_vel, _edit_base_orientation_and_ang_vel],
-}
-
-
-@pytest.mark.parametrize("variant", WALKING_VARIANTS)
-def test_blind_policy_input_ignores_privileged_state(make_walking_env, variant):
-    """Changing privileged base state (keeping joint states) leaves `policy` bit-identical, the critic not."""
-    env = make_walking_env(variant, num_envs=3, noise=False)
+    cfg = compose_train(f"task={task}", f"variant={variant}")
+    cfg["task"]["noise"] = {}
+    env = make_env(cfg, num_envs=3, seed=0, nthread=1)
+    edits = env.task.privileged_edits(cfg["variant"])
+    assert edits or variant == "privileged", f"{task}/{variant} declares no privileged state"
     env.reset()
-    for edit in LEAKAGE[variant]:
+    for name, edit in edits.items():
         env._state = None
         before_pol = torch.cat(list(env._frame(env.policy_terms).values()), -1)
         before_crit = torch.cat(list(env._frame(env.critic_terms).values()), -1)
         edit(env)
         env._state = None
-        after_pol = torch.cat(list(env._frame(env.policy_terms).values()), -1)
-        after_crit = torch.cat(list(env._frame(env.critic_terms).values()), -1)
-        assert torch.equal(before_pol, after_pol), edit.__name__
-        assert not torch.equal(before_crit, after_crit), edit.__name__  # the edit did change the state
+        assert torch.equal(before_pol, torch.cat(list(env._frame(env.policy_terms).values()), -1)), name
+        assert not torch.equal(before_crit, torch.cat(list(env._frame(env.critic_terms).values()), -1)), name
+    env.close()
 
 
 def test_imu_variant_sees_orientation(make_walking_env):
+    """The edit the -IMU variants must not see does reach the +IMU actor (the leakage test can fail)."""
     env = make_walking_env("imu_pe", num_envs=2, noise=False)
     env.reset()
     env._state = None
     before = torch.cat(list(env._frame(env.policy_terms).values()), -1)
-    _edit_base_orientation_and_ang_vel(env)
+    from blinddex.envs.locomotion import edit_base_orientation_and_ang_vel
+
+    edit_base_orientation_and_ang_vel(env)
     env._state = None
     assert not torch.equal(before, torch.cat(list(env._frame(env.policy_terms).values()), -1))
 

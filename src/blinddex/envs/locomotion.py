@@ -62,6 +62,21 @@ def obs_feet_contact(s: SimState) -> torch.Tensor:
     return s.extras["feet_contact"].float()
 
 
+# ---------------------------------------------------------------------------- privileged-state edits
+def edit_base_lin_vel(env) -> None:
+    """Add a linear velocity to the pelvis (privileged for every walking variant)."""
+    v = env.robot.base_qvel_adr
+    env._qvel[:, v : v + 3] += torch.tensor([0.7, -0.4, 0.3], dtype=torch.float64)
+
+
+def edit_base_orientation_and_ang_vel(env) -> None:
+    """Tilt and turn the pelvis and change its angular velocity (what the IMU measures)."""
+    b, v = env.robot.base_qpos_adr, env.robot.base_qvel_adr
+    quat = torch.tensor([0.9, 0.3, -0.2, 0.24], dtype=torch.float64)
+    env._qpos[:, b + 3 : b + 7] = quat / quat.norm()
+    env._qvel[:, v + 3 : v + 6] += torch.tensor([0.5, -1.0, 0.8], dtype=torch.float64)
+
+
 # ---------------------------------------------------------------------------- reward terms
 def _vel_heading(s: SimState) -> torch.Tensor:
     return mdp.heading_frame_velocity(s.base_quat, s.base_lin_vel_w)
@@ -169,6 +184,13 @@ class LocomotionTask(Task):
         "alive": rew_alive,
     }
     metric_names = ("lin_vel_err",)
+
+    @classmethod
+    def privileged_edits(cls, variant):
+        edits = {"base_lin_vel": edit_base_lin_vel}
+        if not {"projected_gravity", "ang_vel"} & set(variant["policy_terms"]):  # -IMU: inertial state too
+            edits["base_orientation_and_ang_vel"] = edit_base_orientation_and_ang_vel
+        return edits
 
     def __init__(self, env, cfg):
         super().__init__(env, cfg)

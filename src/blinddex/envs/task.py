@@ -72,6 +72,15 @@ class Task:
         """(N,) bool: the episode ended by failure (no bootstrapping)."""
         raise NotImplementedError
 
+    @classmethod
+    def privileged_edits(cls, variant: Mapping[str, Any]) -> dict[str, Callable[["BlindDexEnv"], None]]:
+        """Edits of simulator state (qpos / qvel rows) that the variant's actor must not observe, by name.
+
+        The leakage test applies each one to a live environment, keeping the joint states, and requires the
+        `policy` observation to stay bit-identical (and the critic to change).
+        """
+        return {}
+
     def step_metrics(self, state: "SimState") -> dict[str, torch.Tensor]:
         """Per-step task metrics (N,), averaged over each episode by the environment."""
         return {}
