@@ -21,6 +21,7 @@ from torchrl.data import Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from blinddex.envs import mdp
+from blinddex.config import check_task_variant
 from blinddex.envs.task import get_task
 from blinddex.errors import ConfigError
 from blinddex.robot import build_g1_spec, compile_robot
@@ -82,11 +83,7 @@ class BlindDexEnv(EnvBase):
         self.num_envs = num_envs
         self.task_cfg, self.robot_cfg, self.variant_cfg = task_cfg, robot_cfg, variant_cfg
         task_cls = get_task(task_cfg["name"])
-        if variant_cfg["name"] not in task_cls.variants:
-            raise ConfigError(
-                f"task {task_cls.name!r} does not support variant {variant_cfg['name']!r}; "
-                f"valid variants: {', '.join(task_cls.variants)}"
-            )
+        check_task_variant(task_cls.name, variant_cfg["name"])
         spec = build_g1_spec(robot_cfg, visual=visual)
         task_cls.edit_spec(spec, task_cfg)
         self.model, self.robot = compile_robot(spec, robot_cfg)
@@ -107,8 +104,9 @@ class BlindDexEnv(EnvBase):
         self.q_default = torch.as_tensor(r.q_default, dtype=torch.float32)
         self._qpos_idx = torch.as_tensor(r.qpos_adr, dtype=torch.long)
         self._qvel_idx = torch.as_tensor(r.qvel_adr, dtype=torch.long)
-        self.joint_lower = torch.as_tensor(self.model.jnt_range[self._hinge_ids(), 0], dtype=torch.float32)
-        self.joint_upper = torch.as_tensor(self.model.jnt_range[self._hinge_ids(), 1], dtype=torch.float32)
+        hinge_range = self.model.jnt_range[self._hinge_ids()]
+        self.joint_lower = torch.as_tensor(hinge_range[:, 0], dtype=torch.float32)
+        self.joint_upper = torch.as_tensor(hinge_range[:, 1], dtype=torch.float32)
         self._init_domain_randomization()
 
         n, nu = num_envs, r.nu
