@@ -132,6 +132,7 @@ def test_domain_randomization_ranges(make_walking_env):
     assert torch.all(fr == fr[:, :1])  # one coefficient per environment
     assert fr[:, 0].std() > 0.05
     kp = env._gain[:, :, 0] / env._nominal_gain
+    assert kp.min() >= 0.9 - 1e-9 and kp.max() <= 1.1 + 1e-9 and kp.std() > 0.01
     assert torch.allclose(-env._bias[:, :, 1], env._gain[:, :, 0])  # position servo stays consistent
 
 
@@ -201,7 +202,7 @@ def _task_variant_grid():
 @pytest.mark.parametrize("task,variant", _task_variant_grid())
 def test_blind_policy_input_ignores_privileged_state(task, variant):
     """For every registered task x variant: changing privileged state (joint states kept) leaves `policy`
-    bit-identical, while the critic sees the change."""
+    bit-identical, while the critic sees the change. Football's blind variants: the ball's pose and velocity."""
     from conftest import compose_train
 
     from blinddex.envs import make_env
@@ -217,6 +218,7 @@ def test_blind_policy_input_ignores_privileged_state(task, variant):
         before_pol = torch.cat(list(env._frame(env.policy_terms).values()), -1)
         before_crit = torch.cat(list(env._frame(env.critic_terms).values()), -1)
         edit(env)
+        env.sim.forward()  # derived quantities (body poses, contact sensors) follow the edited state
         env._state = None
         assert torch.equal(before_pol, torch.cat(list(env._frame(env.policy_terms).values()), -1)), name
         assert not torch.equal(before_crit, torch.cat(list(env._frame(env.critic_terms).values()), -1)), name

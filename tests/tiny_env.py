@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import mujoco
 import mujoco.batch
-import numpy as np
 import torch
 from tensordict import TensorDict
 from torchrl.data import Categorical, Composite, Unbounded

@@ -15,51 +15,99 @@ import time
 from pathlib import Path
 from typing import Any, Mapping
 
+import numpy as np
 import torch
 import yaml
-from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from blinddex.errors import BlindDexError, CheckpointError
-from blinddex.runs import atomic_write_json, load_checkpoint
+from blinddex.runs import atomic_write_bytes, atomic_write_json, load_checkpoint
 
 log = logging.getLogger(__name__)
 
 
 def task_metrics(task: str, episodes: Mapping[str, torch.Tensor]) -> dict[str, float]:
-    """The paper's metrics from per-episode values. Walking: survival % and mean lin-vel error (m/s)."""
+    """The paper's metrics from per-episode values.
+
+    Walking: `survival_pct`, `lin_vel_err` (m/s). Football: `success_pct` (right-foot-ball contact > 1 s),
+    `loc_err_cm` (the estimator's ball-position error over the episode), `contact_time_s`, `contact_pct`
+    (episodes with any right-foot-ball contact) and `first_contact_s` (over those episodes). Every task:
+    `estimator_err` (MSE over standardized target dimensions) and `estimator_err_<group>` (mean Euclidean
+    error of each target group, in its units).
+    """
     out = {
         "mean_return": float(episodes["return"].mean()),
         "mean_episode_length": float(episodes["length"].mean()),
+        "termination_pct": 100.0 * float(1.0 - episodes["survived"].mean()),
     }
     if task == "locomotion":
         out["survival_pct"] = 100.0 * float(episodes["survived"].mean())
         out["lin_vel_err"] = float(episodes["lin_vel_err"].mean())
+    if task == "football":
+        out["success_pct"] = 100.0 * float(episodes["success"].mean())
+        if "est_err/ball_pos_cm" in episodes:
+            out["loc_err_cm"] = float(episodes["est_err/ball_pos_cm"].mean())
+        out["contact_time_s"] = float(episodes["contact_time"].mean())
+        first = episodes["first_contact_s"]
+        out["contact_pct"] = 100.0 * float((~first.isnan()).float().mean())
+        out["first_contact_s"] = float(first.nanmean()) if (~first.isnan()).any() else float("nan")
     if "estimator_err" in episodes:
         out["estimator_err"] = float(episodes["estimator_err"].mean())
+    for key, value in episodes.items():
+        if key.startswith("est_err/"):
+            out[f"estimator_err_{key[len('est_err/'):]}"] = float(value.mean())
     return out
 
 
 @torch.no_grad()
-def run_episodes(env, actor, episodes: int, estimator=None) -> dict[str, torch.Tensor]:
+def run_episodes(env, actor, episodes: int, estimator=None, record_steps: bool = False
+                 ) -> tuple[dict[str, torch.Tensor], dict[str, np.ndarray] | None]:
     """Run `actor` deterministically until every environment of `env` has finished one episode.
 
     Returns per-episode tensors (return, length, survived, task metrics) of the first `episodes` envs; with
-    an `estimator`, also `estimator_err`: the episode's mean over steps of the squared estimation error,
-    averaged over the standardized target dimensions.
+    an `estimator`, also `estimator_err` (the episode's mean over steps of the squared estimation error,
+    averaged over the standardized target dimensions) and `est_err/<group>` (the episode's mean Euclidean
+    error of each target group, in its units).
+
+    With `record_steps` and an estimator, also a per-step record of those episodes (see `STEP_RECORD`): the
+    time in the episode, the time since the robot first touched the task's object (NaN before; tasks
+    without an object have none) and each group's error.
     """
     n = env.num_envs
     counted = torch.zeros(n, dtype=torch.bool)
     collected: dict[str, torch.Tensor] = {}
+    groups = getattr(env, "estimator_error_groups", {})
     err_sum, err_steps = torch.zeros(n), torch.zeros(n)
+    group_sum = {g: torch.zeros(n) for g in groups}
+    contact_key = env.task.object_contact_key
+    first_touch = torch.full((n,), float("nan"))
+    record: dict[str, list[torch.Tensor]] = {}
     env.pop_episode_stats()
     td = env.reset()
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         for _ in range(env.max_episode_steps + 1):
             if estimator is not None:
-                sq = (estimator(td["policy"]) - estimator.standardize(td["estimator_target"])).pow(2).mean(-1)
-                err_sum += sq * ~counted
-                err_steps += (~counted).float()
+                active = ~counted
+                policy, target = td["policy"], td["estimator_target"]
+                sq = (estimator(policy) - estimator.standardize(target)).pow(2).mean(-1)
+                err_sum += sq * active
+                err_steps += active.float()
+                est = estimator.estimate(policy)
+                group_err = {g: scale * (est[:, sl] - target[:, sl]).norm(dim=-1) for g, (sl, scale) in groups.items()}
+                for g, e in group_err.items():
+                    group_sum[g] += e * active
+                if record_steps:
+                    t = env.state().step.float() * env.dt
+                    if contact_key is not None:
+                        touching = env.state().extras[contact_key]
+                        first_touch = torch.where(t == 0, torch.full_like(t, float("nan")), first_touch)
+                        first_touch = torch.where(touching & first_touch.isnan(), t, first_touch)
+                    rows = active.nonzero().squeeze(-1)
+                    record.setdefault("episode", []).append(rows.to(torch.int32))
+                    record.setdefault("t", []).append(t[rows])
+                    record.setdefault("since_contact", []).append((t - first_touch)[rows])
+                    for g, e in group_err.items():
+                        record.setdefault(f"err_{g}", []).append(e[rows])
             td = actor(td)
             td, td_next = env.step_and_maybe_reset(td)
             done = td["next", "done"].reshape(-1)
@@ -78,8 +126,27 @@ def run_episodes(env, actor, episodes: int, estimator=None) -> dict[str, torch.T
     if not counted.all():
         raise RuntimeError("evaluation ended before every environment finished an episode")
     if estimator is not None:
-        collected["estimator_err"] = err_sum / err_steps.clamp_min(1)
-    return {k: v[:episodes] for k, v in collected.items()}
+        steps = err_steps.clamp_min(1)
+        collected["estimator_err"] = err_sum / steps
+        for g, v in group_sum.items():
+            collected[f"est_err/{g}"] = v / steps
+    steps_out = None
+    if record:
+        cat = {k: torch.cat(v) for k, v in record.items()}
+        keep = cat["episode"] < episodes
+        steps_out = {k: v[keep].numpy().astype(np.int32 if k == "episode" else np.float16) for k, v in cat.items()}
+    return {k: v[:episodes] for k, v in collected.items()}, steps_out
+
+
+def format_metrics(metrics: Mapping[str, float | None]) -> str:
+    """One line of `name value` pairs (a metric without data prints as n/a)."""
+    return ", ".join(f"{k} {'n/a' if v is None else format(v, '.4g')}" for k, v in metrics.items())
+
+
+STEP_RECORD = """eval_steps.npz: one row per evaluated step (steps of the counted episodes only), float16 unless noted:
+episode (int32, the episode's index, as in eval.json's order), t (s since the episode started), since_contact
+(s since the robot first touched the object; NaN before the first touch), err_<group> (the estimator's
+Euclidean error of that target group, in the group's units, e.g. err_ball_pos_cm)."""
 
 
 def evaluate_run(
@@ -91,7 +158,8 @@ def evaluate_run(
     checkpoint: Path | None = None,
     out: Path | None = None,
 ) -> dict[str, Any]:
-    """Evaluate the run's checkpoint and write eval.json; returns its content."""
+    """Evaluate the run's checkpoint and write eval.json (and, for tasks with an object, eval_steps.npz beside
+    it: see `STEP_RECORD`); returns eval.json's content."""
     from blinddex.algos.ppo import make_networks
     from blinddex.envs import make_env
 
@@ -106,6 +174,7 @@ def evaluate_run(
                               f"{ckpt.get('task')}/{ckpt.get('variant')}, not {cfg['task']['name']}/{cfg['variant']['name']}")
     t0 = time.monotonic()
     per_ep: dict[str, list[torch.Tensor]] = {}
+    per_step: dict[str, list[np.ndarray]] = {}
     rounds = math.ceil(episodes / max_envs)
     for r in range(rounds):
         k = min(max_envs, episodes - r * max_envs)
@@ -141,9 +210,13 @@ def evaluate_run(
             env.se_initial = estimator.target_norm.mean.clone()
             policy = TensorDictSequential(nets.actor, TensorDictModule(estimator.estimate, in_keys=["policy"],
                                                                        out_keys=["estimate"]))
-        res = run_episodes(env, policy, k, estimator)
+        res, steps = run_episodes(env, policy, k, estimator, record_steps=env.task.object_contact_key is not None)
         for key, v in res.items():
             per_ep.setdefault(key, []).append(v)
+        if steps is not None:
+            steps["episode"] = steps["episode"] + r * max_envs
+            for key, v in steps.items():
+                per_step.setdefault(key, []).append(v)
         env.close()
     episodes_t = {k: torch.cat(v) for k, v in per_ep.items()}
     result = {
@@ -153,10 +226,20 @@ def evaluate_run(
         "episodes": int(episodes_t["return"].numel()),
         "iteration": ckpt.get("iteration"),
         "eval_seed": seed,
-        "metrics": task_metrics(cfg["task"]["name"], episodes_t),
+        "metrics": {k: (v if math.isfinite(v) else None)  # JSON has no NaN: a metric with no data is null
+                    for k, v in task_metrics(cfg["task"]["name"], episodes_t).items()},
         "seconds": round(time.monotonic() - t0, 2),
     }
-    atomic_write_json(Path(out) if out else run_dir / "eval.json", result)
+    out_path = Path(out) if out else run_dir / "eval.json"
+    if per_step:
+        import io
+
+        buf = io.BytesIO()
+        np.savez_compressed(buf, **{k: np.concatenate(v) for k, v in per_step.items()})
+        steps_path = out_path.with_name(out_path.stem + "_steps.npz")
+        atomic_write_bytes(steps_path, buf.getvalue())
+        result["steps_file"] = steps_path.name
+    atomic_write_json(out_path, result)
     return result
 
 
@@ -171,7 +254,7 @@ def _main(cfg) -> None:
         sys.exit(2)
     out = cfg.out or str(Path(cfg.run) / "eval.json")
     print(f"evaluated {result['episodes']} episodes in {result['seconds']} s -> {out}")
-    print("  " + ", ".join(f"{k} {v:.4g}" for k, v in result["metrics"].items()))
+    print("  " + format_metrics(result["metrics"]))
 
 
 def main() -> None:

@@ -91,12 +91,14 @@ def _set_option(spec: mujoco.MjSpec, option: Mapping[str, Any]) -> None:
         setattr(spec.option, key, value)
 
 
-def add_contact_sensor(spec: mujoco.MjSpec, name: str, body: str, other_geom: str = "floor") -> None:
-    """Contact sensor between all geoms of `body` and `other_geom`: data = (found, net force xyz in world)."""
+def add_contact_sensor(spec: mujoco.MjSpec, name: str, body: str, other_geom: str = "floor",
+                       subtree: bool = False) -> None:
+    """Contact sensor between the geoms of `body` (with `subtree`, of every body below it too) and `other_geom`:
+    data = (number of matched contacts, net force xyz in world)."""
     spec.add_sensor(
         name=name,
         type=mujoco.mjtSensor.mjSENS_CONTACT,
-        objtype=mujoco.mjtObj.mjOBJ_BODY,
+        objtype=mujoco.mjtObj.mjOBJ_XBODY if subtree else mujoco.mjtObj.mjOBJ_BODY,
         objname=body,
         reftype=mujoco.mjtObj.mjOBJ_GEOM,
         refname=other_geom,

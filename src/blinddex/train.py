@@ -12,6 +12,7 @@ metrics.jsonl, train.log, checkpoint.pt, wandb/ and, after the final evaluation,
 from __future__ import annotations
 
 import logging
+import math
 import sys
 import time
 from pathlib import Path
@@ -80,7 +81,8 @@ def _episode_summary(ep: dict[str, Any]) -> dict[str, float | None]:
     out: dict[str, float | None] = {"episodes": int(ep["return"].numel()) if "return" in ep else 0}
     for key, value in ep.items():
         if isinstance(value, torch.Tensor) and value.numel():
-            out[f"episode/{key}"] = float(value.float().mean())
+            mean = float(value.float().nanmean())  # NaN marks "did not happen" (e.g. no contact): skipped
+            out[f"episode/{key}"] = mean if math.isfinite(mean) else None
     out["sim_failures"] = ep.get("sim_failures", 0)
     return out
 
@@ -92,7 +94,7 @@ def train(cfg: DictConfig) -> Path | None:
     from blinddex.algos.estimator import EstimatorLearner
     from blinddex.algos.ppo import PPO, make_networks
     from blinddex.envs import make_env
-    from blinddex.evaluate import evaluate_run
+    from blinddex.evaluate import evaluate_run, format_metrics
 
     plain: dict[str, Any] = OmegaConf.to_container(cfg, resolve=True)  # type: ignore[assignment]
     check_task_variant(plain["task"]["name"], plain["variant"]["name"])
@@ -116,7 +118,7 @@ def train(cfg: DictConfig) -> Path | None:
     nets = make_networks(dims["policy"], dims["critic"], dims["action"], plain["algo"])
     ppo = PPO(nets, plain["algo"])
     est = EstimatorLearner(dims["policy"], dims["estimator_target"], plain["estimator"], plain["algo"],
-                           groups=env.estimator_target_layout)
+                           groups=env.estimator_error_groups)
 
     write_run_files(run_dir, plain)
     file_log = logging.FileHandler(run_dir / "train.log")
@@ -169,6 +171,7 @@ def train(cfg: DictConfig) -> Path | None:
             progress.line(it, row["fps"], {
                 "reward": row["mean_reward"], "ep_len": row.get("episode/length"),
                 "survival": row.get("episode/survived"), "lin_vel_err": row.get("episode/lin_vel_err"),
+                "success": row.get("episode/success"), "contact_s": row.get("episode/contact_time"),
                 "lr": stats["lr_mean"], "kl": stats["kl"], "est_err": stats["estimator/err"],
             })
             if it % int(plain["train"]["checkpoint_every"]) == 0 or it == iterations:
@@ -184,8 +187,7 @@ def train(cfg: DictConfig) -> Path | None:
         ev = plain["eval"]
         result = evaluate_run(run_dir, int(ev["episodes"]), int(ev["seed"]), int(ev["max_envs"]),
                               int(plain["env"]["nthread"]))
-        print(f"evaluation ({result['episodes']} episodes): "
-              + ", ".join(f"{k} {v:.4g}" for k, v in result["metrics"].items()))
+        print(f"evaluation ({result['episodes']} episodes): " + format_metrics(result["metrics"]))
     print(f"results in {run_dir}: metrics.jsonl, checkpoint.pt" + (", eval.json" if plain["eval"]["enabled"] else ""))
     logging.getLogger().removeHandler(file_log)
     return run_dir

@@ -62,14 +62,15 @@ class EstimatorLearner:
     """Trains the estimator on each collected batch with PPO's epochs x minibatches and PPO's current lr."""
 
     def __init__(self, policy_dim: int, target_dim: int, cfg: Mapping[str, Any], ppo_cfg: Mapping[str, Any],
-                 groups: Mapping[str, slice] | None = None):
+                 groups: Mapping[str, slice | tuple[slice, float]] | None = None):
         self.estimator = Estimator(policy_dim, target_dim, list(cfg["hidden"]), float(cfg["input_eps"]),
                                    float(cfg["target_eps"]))
         self.loss = EstimatorLoss(self.estimator)
         self.optimizer = torch.optim.Adam(self.estimator.net.parameters(), lr=float(ppo_cfg["lr"]))
         self.epochs, self.minibatches = int(ppo_cfg["num_epochs"]), int(ppo_cfg["num_minibatches"])
         self.max_grad_norm = float(ppo_cfg["max_grad_norm"])
-        self.groups = dict(groups or {})
+        # error groups: name -> (slice of the target, unit scale); `rmse_<name>` is reported in those units
+        self.groups = {k: v if isinstance(v, tuple) else (v, 1.0) for k, v in (groups or {}).items()}
         self.module = TensorDictModule(self.estimator.estimate, in_keys=["policy"], out_keys=["estimate"])
 
     @property
@@ -102,12 +103,13 @@ class EstimatorLearner:
 
     @torch.no_grad()
     def errors(self, td: TensorDictBase) -> dict[str, float]:
-        """`err`: MSE over standardized target dimensions; `rmse_<group>`: RMS error in the group's units."""
+        """`err`: MSE over standardized target dimensions; `rmse_<group>`: RMS of the group's Euclidean error,
+        in the group's units."""
         policy, target = td.get("policy"), td.get("estimator_target")
         out = {"err": float((self.estimator(policy) - self.estimator.standardize(target)).pow(2).mean())}
         est = self.estimator.estimate(policy)
-        for name, sl in self.groups.items():
-            out[f"rmse_{name}"] = float((est[..., sl] - target[..., sl]).pow(2).sum(-1).mean().sqrt())
+        for name, (sl, scale) in self.groups.items():
+            out[f"rmse_{name}"] = scale * float((est[..., sl] - target[..., sl]).pow(2).sum(-1).mean().sqrt())
         return out
 
     def state_dict(self) -> dict[str, Any]:

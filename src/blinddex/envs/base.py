@@ -27,6 +27,7 @@ from blinddex.errors import ConfigError
 from blinddex.robot import build_g1_spec, compile_robot
 
 log = logging.getLogger(__name__)
+_STAGE_VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
 
 
 @dataclass
@@ -46,7 +47,12 @@ class SimState:
     torque: torch.Tensor  # (N, 29) actuator forces of the last physics substep
     action: torch.Tensor  # (N, 29) a_t, the action just applied
     prev_action: torch.Tensor  # (N, 29) a_{t-1}
-    contact_force: dict[str, torch.Tensor]  # sensor name -> (N,) |net contact force| (last substep)
+    contact_force: dict[str, torch.Tensor]  # contact sensor name -> (N,) |net contact force| (last substep)
+    contact_count: dict[str, torch.Tensor]  # contact sensor name -> (N,) number of matched contacts (last substep)
+    body_pos: torch.Tensor  # (N, nbody, 3) world positions of the body frames (current)
+    body_quat: torch.Tensor  # (N, nbody, 4) world orientations of the body frames (current)
+    qpos: torch.Tensor  # (N, nq) the whole position state (objects' free joints included)
+    qvel: torch.Tensor  # (N, nv)
     step: torch.Tensor  # (N,) control steps since the episode started
     dt: float  # control period (s)
     extras: dict[str, torch.Tensor] = field(default_factory=dict)  # task-owned state (commands, ...)
@@ -100,6 +106,8 @@ class BlindDexEnv(EnvBase):
         self._ctrl = _torch_view(self.sim.bind("ctrl"))
         self._sensordata = _torch_view(self.sim.bind("sensordata"))
         self._actuator_force = _torch_view(self.sim.bind("actuator_force"))
+        self._xpos = _torch_view(self.sim.bind("xpos"))
+        self._xquat = _torch_view(self.sim.bind("xquat"))
         r = self.robot
         self.q_default = torch.as_tensor(r.q_default, dtype=torch.float32)
         self._qpos_idx = torch.as_tensor(r.qpos_adr, dtype=torch.long)
@@ -162,13 +170,21 @@ class BlindDexEnv(EnvBase):
         self._nominal_mass = torch.as_tensor(self.model.body_mass.copy())
         self._nominal_gain = torch.as_tensor(self.model.actuator_gainprm[:, 0].copy())
         self._nominal_bias = torch.as_tensor(self.model.actuator_biasprm[:, :3].copy())
-        self._body_mass = _torch_view(self.sim.expand("body_mass")) if dr.get("mass_scale") else None
-        self._geom_friction = _torch_view(self.sim.expand("geom_friction")) if dr.get("friction") else None
+        self._body_mass = self.expanded("body_mass") if dr.get("mass_scale") else None
+        self._geom_friction = self.expanded("geom_friction") if dr.get("friction") else None
         if dr.get("motor_strength"):
-            self._gain = _torch_view(self.sim.expand("actuator_gainprm"))
-            self._bias = _torch_view(self.sim.expand("actuator_biasprm"))
+            self._gain = self.expanded("actuator_gainprm")
+            self._bias = self.expanded("actuator_biasprm")
         else:
             self._gain = self._bias = None
+
+    def expanded(self, field: str) -> torch.Tensor:
+        """Live (N, ...) per-simulation view of a model field, made per-simulation on first use (shared by the
+        environment's and the task's randomization)."""
+        views = self.__dict__.setdefault("_expanded", {})
+        if field not in views:
+            views[field] = _torch_view(self.sim.expand(field))
+        return views[field]
 
     def _uniform(self, shape: tuple[int, ...], low: float, high: float) -> torch.Tensor:
         return low + (high - low) * torch.rand(shape, generator=self.generator, dtype=torch.float64)
@@ -188,7 +204,9 @@ class BlindDexEnv(EnvBase):
             s = self._uniform((k, self.model.nu), lo, hi)
             self._gain[ids, :, 0] = self._nominal_gain * s
             self._bias[ids, :, 1:3] = self._nominal_bias[:, 1:3] * s[..., None]
-        if self._body_mass is not None:
+        if hasattr(self, "task"):
+            self.task.randomize(ids)  # task-owned physics (object mass, friction, restitution)
+        if self._body_mass is not None or getattr(getattr(self, "task", None), "changes_mass", False):
             self.sim.set_const(ids.numpy())
 
     def _make_specs(self) -> None:
@@ -197,6 +215,10 @@ class BlindDexEnv(EnvBase):
         est = self._frame(self.task.estimator_target_terms)
         self.critic_layout = _layout(crit, 1)
         self.estimator_target_layout = _layout(est, 1)
+        units = self.task.estimator_units
+        # estimator error groups: metric name -> (slice of the target, scale to the reported unit)
+        self.estimator_error_groups = {units.get(k, (k, 1.0))[0]: (sl, float(units.get(k, (k, 1.0))[1]))
+                                       for k, sl in self.estimator_target_layout.items()}
         self.observation_spec = Composite(
             policy=Unbounded(shape=(n, self.history * self.frame_dim + self._se_prev.shape[-1])),
             critic=Unbounded(shape=(n, sum(v.shape[-1] for v in crit.values()))),
@@ -229,8 +251,8 @@ class BlindDexEnv(EnvBase):
         lin_w = qvel[:, v : v + 3]
         q = qpos[:, self._qpos_idx]
         sd = self._sensordata
-        contact = {name[len("contact_"):]: sd[:, adr + 1 : adr + 4].float().norm(dim=-1)
-                   for name, (adr, dim) in r.sensor_adr.items() if name.startswith("contact_")}
+        contacts = {name[len("contact_"):]: adr for name, (adr, dim) in r.sensor_adr.items()
+                    if name.startswith("contact_")}
         return SimState(
             base_pos=qpos[:, b : b + 3],
             base_quat=quat,
@@ -245,7 +267,12 @@ class BlindDexEnv(EnvBase):
             torque=self._actuator_force.float(),
             action=self._action,
             prev_action=self._prev_action,
-            contact_force=contact,
+            contact_force={k: sd[:, a + 1 : a + 4].float().norm(dim=-1) for k, a in contacts.items()},
+            contact_count={k: sd[:, a] for k, a in contacts.items()},
+            body_pos=self._xpos.float(),
+            body_quat=self._xquat.float(),
+            qpos=qpos,
+            qvel=qvel,
             step=self._step_count,
             dt=self.dt,
             extras=self.task.extras if hasattr(self, "task") else {},
@@ -293,6 +320,8 @@ class BlindDexEnv(EnvBase):
             self.task.reset(ids)
         self._ctrl[ids] = self.q_default.double()
         self.sim.forward(ids_np)
+        if hasattr(self, "task"):
+            self.task.after_reset(ids)
         self._qd_prev[ids] = self._qvel[ids][:, self._qvel_idx].float()
         self._state = None
 
@@ -325,7 +354,8 @@ class BlindDexEnv(EnvBase):
         self._ctrl.copy_((self.q_default + self.action_scale * action).double())
         failed = torch.zeros(self.num_envs, dtype=torch.bool)
         try:
-            self.sim.step(None, nstep=self.decimation)
+            # mjSTAGE_VEL: body poses are computed at the new state (free: the next step starts from them)
+            self.sim.step(None, nstep=self.decimation, stage=_STAGE_VEL)
         except mujoco.batch.SimulationError as err:  # those sims kept their state; reset them below
             failed[torch.as_tensor(np.asarray(err.ids), dtype=torch.long)] = True
             self.sim_errors += int(failed.sum())
@@ -340,8 +370,9 @@ class BlindDexEnv(EnvBase):
         truncated = (self._step_count >= self.max_episode_steps) | failed
         self._push_history()
         out = self._observations()
-        self._episode.update(reward, parts, self.task.step_metrics(s), terminated, truncated | terminated, failed)
         done = terminated | truncated
+        self._episode.update(reward, parts, self.task.step_metrics(s), terminated, done, failed,
+                             self.task.episode_metrics(done.nonzero().squeeze(-1)) if done.any() else {})
         return TensorDict(
             {**out, "reward": reward[:, None], "done": done[:, None], "terminated": terminated[:, None],
              "truncated": truncated[:, None]},
@@ -401,7 +432,9 @@ class _EpisodeStats:
         self._finished: list[dict[str, torch.Tensor]] = []
         self.sim_failures = 0
 
-    def update(self, reward, parts, metrics, terminated, done, failed) -> None:
+    def update(self, reward, parts, metrics, terminated, done, failed, at_end=None) -> None:
+        """One control step. `metrics` are per-step (averaged over the episode); `at_end` holds
+        per-episode values of the rows finishing now (done.nonzero() order), taken as they are."""
         self.ret += reward
         self.length += 1
         for k, v in metrics.items():
@@ -417,6 +450,7 @@ class _EpisodeStats:
                 "survived": (~terminated[rows]).float(),
                 **{k: (v[rows] / self.length[rows]).clone() for k, v in self.metric_sum.items()},
                 **{f"reward/{k}": v[rows].clone() for k, v in self.term_sum.items()},
+                **(at_end or {}),
             }
             self._finished.append(ep)
             self.ret[rows] = 0.0

@@ -25,7 +25,8 @@ def register(cls: type["Task"]) -> type["Task"]:
 
 def get_task(name: str) -> type["Task"]:
     """The task class called `name`; an unknown name lists the known ones."""
-    import blinddex.envs.locomotion  # noqa: F401  (registers the tasks)
+    import blinddex.envs.football  # noqa: F401  (registers the tasks)
+    import blinddex.envs.locomotion  # noqa: F401,F811
 
     if name not in TASKS:
         raise ConfigError(f"unknown task {name!r}; valid tasks: {', '.join(sorted(TASKS))}")
@@ -46,8 +47,14 @@ class Task:
     obs_terms: ClassVar[Mapping[str, Term]]
     privileged_terms: ClassVar[tuple[str, ...]]
     estimator_target_terms: ClassVar[tuple[str, ...]]
+    # how estimator errors are reported per target term: term -> (metric name, scale from the term's units)
+    estimator_units: ClassVar[Mapping[str, tuple[str, float]]] = {}
     reward_terms: ClassVar[Mapping[str, Term]]
     metric_names: ClassVar[tuple[str, ...]] = ()
+    episode_metric_names: ClassVar[tuple[str, ...]] = ()
+    changes_mass: ClassVar[bool] = False  # randomize() writes body masses or inertias (mj_setConst must follow)
+    # a (N,) bool in `extras` that is true while the robot touches the task's object (for contact timing)
+    object_contact_key: ClassVar[str | None] = None
 
     def __init__(self, env: "BlindDexEnv", cfg: Mapping[str, Any]):
         self.env = env
@@ -58,9 +65,15 @@ class Task:
     def edit_spec(cls, spec: mujoco.MjSpec, cfg: Mapping[str, Any]) -> None:
         """Add the task's objects and sensors to the robot's spec (default: nothing)."""
 
+    def randomize(self, ids: torch.Tensor) -> None:
+        """Resample task-owned physics of simulations `ids` (object mass, friction, ...) at reset."""
+
     def reset(self, ids: torch.Tensor) -> None:
         """Write the initial state of simulations `ids` into the state views and resample task state."""
         raise NotImplementedError
+
+    def after_reset(self, ids: torch.Tensor) -> None:
+        """Read derived quantities (body poses) of the reset rows once their state has been forwarded."""
 
     def pre_physics(self, action: torch.Tensor) -> None:
         """Events applied before the physics steps of one control step (pushes, command changes)."""
@@ -83,4 +96,9 @@ class Task:
 
     def step_metrics(self, state: "SimState") -> dict[str, torch.Tensor]:
         """Per-step task metrics (N,), averaged over each episode by the environment."""
+        return {}
+
+    def episode_metrics(self, rows: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Per-episode values (len(rows),) of the episodes ending now in `rows`, read before they reset
+        (keys: `episode_metric_names`)."""
         return {}

@@ -1,0 +1,72 @@
+# Football trapping (paper: "Active Football Localization and Trapping"): find a randomly placed ball by touch
+# and trap it under the right foot. The paper does not publish its weights or thresholds; the values below are
+# this project's, chosen as documented. Rewards are summed as weight * term * dt (dt = 0.02 s): weights are
+# "per second".
+name: football
+variants: [privileged, distilled, blind_nose, blind_se]   # documentation; the task module is the source of truth
+episode_s: 6.0             # paper: 6 s episodes (300 control steps)
+iterations: 5000           # paper: football policies train for 5000 PPO iterations
+soft_joint_limit: 0.9      # joint_pos_limits penalizes leaving the central 90 % of each joint's range
+success_contact_s: 1.0     # paper: success = total right-foot-ball contact time > 1 s within the episode
+
+kick_foot: right_ankle_roll_link     # the foot that traps the ball
+support_foot: left_ankle_roll_link   # the foot that must stay planted
+torso_body: torso_link               # the frame of the ball's position (estimator target, privileged state)
+sole_offset: [0.04, 0.0, -0.034]     # centre of the sole in the ankle-roll link's frame (from the foot capsules)
+
+ball:                      # FIFA size 5 (REFERENCE.md §6), one per environment, resampled at every reset
+  radius: 0.11             # m
+  mass: [0.41, 0.45]       # kg, uniform; inertia follows as a thin shell, 2/3 m r^2
+  friction: [0.5, 0.8]     # sliding friction, uniform (public football configs use 0.5-0.8)
+  torsional_friction: 0.005  # m
+  rolling_friction: [0.001, 0.005]  # m (rolling-resistance torque / normal force): a hard floor to short grass;
+                                    # a ball rolling at 1 m/s stops after ~1-4 s
+  # Bounciness: MuJoCo's soft contact with solref = (timeconst, dampratio); dampratio < 1 bounces. Measured in
+  # drops from 0.4-1 m at dt 0.005 (tests/test_football.py::test_ball_bounces): restitution ~0.3-0.55 over this
+  # range, the 0.35-0.5 of public configs. The ball has contact priority, so these govern its foot contacts too.
+  solref_timeconst: 0.03   # s (>= 2 dt for a stable contact)
+  dampratio: [0.25, 0.4]   # uniform
+  # Spawn rectangle, 0.3 m (forward) x 0.4 m (sideways), in the robot's starting frame (origin below the
+  # pelvis, x forward, y left; the robot always starts facing +x). The right foot stands at y = -0.12 with its
+  # toe at x = 0.14: the rectangle is centred on the right foot's line and its near edge leaves 1 cm between the
+  # ball and the toe.
+  spawn:
+    x: [0.22, 0.52]        # m ahead of the pelvis: 0.08-0.38 m ahead of the right toe
+    y: [-0.32, 0.08]       # m: from 0.20 m right of the right foot to 0.20 m left of it (in front of the left foot)
+
+init:                      # the robot starts standing in the default pose
+  joint_pos_noise: 0.05    # rad, uniform around q_default
+  base_vel_noise: 0.05     # m/s and rad/s, uniform, all 6 base velocity components
+
+termination:
+  max_tilt_deg: 45.0            # fall: pelvis tilt from upright
+  min_base_height: 0.5          # fall: pelvis height (m); standing is 0.76
+  # illegal contact: any robot part but the right foot touching the ball; any part but the feet touching the floor
+  max_ball_displacement: 0.5    # m: ball centre (horizontal) from where it was placed (kicked away)
+  max_foot_ball_force: 250.0    # N: right-foot-ball net contact force (standing on the ball: body weight 327 N)
+  max_support_foot_displacement: 0.15  # m: left foot (horizontal) from where it started (no walking away)
+
+noise:                     # uniform observation noise on the actor's input (half-width, term units)
+  projected_gravity: 0.05
+  ang_vel: 0.2
+  q_rel: 0.01
+  qd: 1.5
+
+domain_randomization:      # robot and floor, resampled per environment at every reset (the ball: see `ball`)
+  mass_scale: [0.9, 1.1]   # every robot link's mass times U[0.9, 1.1]
+  friction: [0.4, 1.2]     # sliding friction of the robot's geoms and the floor
+  motor_strength: [0.9, 1.1]  # Kp and Kd of each actuator times U[0.9, 1.1]
+
+rewards:
+  foot_above_ball: {weight: 2.0, std: 0.1}   # the dominant terms: the right sole over the ball ...
+  foot_ball_contact: {weight: 4.0}           # ... and touching it (success counts this contact's duration)
+  support_foot_motion: {weight: -1.0}        # (m/s)^2 of the left foot: keep it planted
+  lin_vel_z: {weight: -0.5}                  # balance
+  ang_vel_xy: {weight: -0.05}
+  flat_orientation: {weight: -2.0}
+  joint_torques: {weight: -1.5e-7}           # smooth motion
+  joint_acc: {weight: -2.5e-7}
+  action_rate: {weight: -0.01}
+  joint_pos_limits: {weight: -1.0}
+  upper_body_deviation: {weight: -0.1}
+  termination: {weight: -200.0}              # x dt = -4 per failure

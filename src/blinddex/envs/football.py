@@ -1,0 +1,347 @@
+"""Football trapping (paper: "Active Football Localization and Trapping").
+
+A size-5 ball is placed at random in a rectangle in front of the standing robot; the robot must find it by
+touch and trap it under its right foot. An episode succeeds when the right foot has touched the ball for more
+than 1 s in total. Every weight, range and threshold lives in conf/task/football.yaml.
+
+Contacts come from MuJoCo contact sensors (read one physics substep, 5 ms, before the end of a control step):
+the kicking foot and the ball, the whole robot and the ball, the whole robot and the floor, each foot and the
+floor. "Illegal" contacts are counted as a subtree sensor's matches minus the allowed body's matches.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import torch
+
+from blinddex.envs import mdp
+from blinddex.envs.base import SimState
+from blinddex.envs.task import Task, register
+from blinddex.envs.terms import (
+    obs_ang_vel,
+    obs_base_height,
+    obs_base_lin_vel,
+    obs_last_action,
+    obs_projected_gravity,
+    obs_q_rel,
+    obs_qd,
+    rew_action_rate,
+    rew_ang_vel_xy,
+    rew_flat_orientation,
+    rew_joint_acc,
+    rew_joint_pos_limits,
+    rew_joint_torques,
+    rew_lin_vel_z,
+    rew_termination,
+    rew_upper_body_deviation,
+)
+from blinddex.robot import add_contact_sensor
+
+BALL_BODY, BALL_GEOM, BALL_JOINT = "ball", "ball", "ball_joint"
+
+
+# ---------------------------------------------------------------------------- ball state
+def ball_pos_w(s: SimState) -> torch.Tensor:
+    """Ball centre in the world, (N, 3) (from the ball's free joint: always current)."""
+    a = s.extras["ball_qpos_adr"]
+    return s.qpos[:, a : a + 3]
+
+
+def ball_vel_w(s: SimState) -> torch.Tensor:
+    """Ball linear velocity in the world, (N, 3)."""
+    a = s.extras["ball_qvel_adr"]
+    return s.qvel[:, a : a + 3]
+
+
+def ball_ang_vel_w(s: SimState) -> torch.Tensor:
+    """Ball angular velocity in the world, (N, 3) (a free joint's qvel holds it in the ball's frame)."""
+    a, q = s.extras["ball_qvel_adr"], s.extras["ball_qpos_adr"] + 3
+    quat = s.qpos[:, q : q + 4]
+    return mdp.quat_rotate(quat / quat.norm(dim=-1, keepdim=True), s.qvel[:, a + 3 : a + 6])
+
+
+def _torso(s: SimState) -> tuple[torch.Tensor, torch.Tensor]:
+    b = s.extras["torso_body"]
+    return s.body_pos[:, b], s.body_quat[:, b]
+
+
+def ball_pos_torso(s: SimState) -> torch.Tensor:
+    """Ball centre relative to the torso, in the torso frame (m), (N, 3): the estimator's target."""
+    pos, quat = _torso(s)
+    return mdp.quat_rotate_inverse(quat, ball_pos_w(s) - pos)
+
+
+def kick_foot_point(s: SimState) -> torch.Tensor:
+    """Centre of the kicking foot's sole in the world, (N, 3)."""
+    b = s.extras["kick_foot_body"]
+    return s.body_pos[:, b] + mdp.quat_rotate(s.body_quat[:, b], s.extras["sole_offset"].expand(s.qpos.shape[0], 3))
+
+
+# ---------------------------------------------------------------------------- observation terms
+def obs_object_state(s: SimState) -> torch.Tensor:
+    """Ball position and linear velocity in the torso frame (privileged), (N, 6)."""
+    _, quat = _torso(s)
+    return torch.cat([ball_pos_torso(s), mdp.quat_rotate_inverse(quat, ball_vel_w(s))], dim=-1)
+
+
+def obs_ball_pos(s: SimState) -> torch.Tensor:
+    """Ball position in the torso frame (m), (N, 3)."""
+    return ball_pos_torso(s)
+
+
+def obs_foot_ball_contact(s: SimState) -> torch.Tensor:
+    """1 while the kicking foot touches the ball (privileged), (N, 1)."""
+    return s.extras["foot_ball_contact"].float()[:, None]
+
+
+def obs_feet_contact(s: SimState) -> torch.Tensor:
+    """1 where a foot touches the floor (privileged), (N, 2)."""
+    return torch.stack([s.contact_count[f] > 0 for f in s.extras["feet"]], dim=-1).float()
+
+
+# ---------------------------------------------------------------------------- privileged-state edits
+def edit_ball_pose_and_velocity(env) -> None:
+    """Move the ball and set it rolling (what a blind actor must not observe directly)."""
+    a, v = env.task.ball_qpos_adr, env.task.ball_qvel_adr
+    env._qpos[:, a : a + 2] += torch.tensor([0.12, -0.07], dtype=torch.float64)
+    env._qvel[:, v : v + 6] = torch.tensor([0.8, -0.3, 0.0, 2.0, 7.0, 0.5], dtype=torch.float64)
+
+
+# ---------------------------------------------------------------------------- reward terms
+def rew_foot_above_ball(s: SimState, std: float) -> torch.Tensor:
+    """exp(-d^2 / std^2), d the horizontal distance from the kicking foot's sole centre to the ball centre."""
+    d = kick_foot_point(s)[:, :2] - ball_pos_w(s)[:, :2]
+    return mdp.exp_tracking(mdp.l2(d), std)
+
+
+def rew_foot_ball_contact(s: SimState) -> torch.Tensor:
+    """1 while the kicking foot touches the ball."""
+    return s.extras["foot_ball_contact"].float()
+
+
+def rew_support_foot_motion(s: SimState) -> torch.Tensor:
+    """Squared horizontal speed (m^2/s^2) of the support foot: it should stay planted."""
+    return s.extras["support_foot_speed_sq"]
+
+
+@register
+class FootballTask(Task):
+    """Find the ball by touch and trap it under the right foot, from standing; 6 s episodes."""
+
+    name = "football"
+    variants = ("privileged", "distilled", "blind_nose", "blind_se")
+    obs_terms = {
+        "projected_gravity": obs_projected_gravity,
+        "ang_vel": obs_ang_vel,
+        "q_rel": obs_q_rel,
+        "qd": obs_qd,
+        "last_action": obs_last_action,
+        "object_state": obs_object_state,
+        "base_lin_vel": obs_base_lin_vel,
+        "base_height": obs_base_height,
+        "feet_contact": obs_feet_contact,
+        "foot_ball_contact": obs_foot_ball_contact,
+        "ball_pos": obs_ball_pos,
+    }
+    privileged_terms = ("object_state", "foot_ball_contact", "base_lin_vel", "base_height", "feet_contact")
+    estimator_target_terms = ("ball_pos",)
+    estimator_units = {"ball_pos": ("ball_pos_cm", 100.0)}  # the paper reports localization error in cm
+    reward_terms = {
+        "foot_above_ball": rew_foot_above_ball,
+        "foot_ball_contact": rew_foot_ball_contact,
+        "support_foot_motion": rew_support_foot_motion,
+        "lin_vel_z": rew_lin_vel_z,
+        "ang_vel_xy": rew_ang_vel_xy,
+        "flat_orientation": rew_flat_orientation,
+        "joint_torques": rew_joint_torques,
+        "joint_acc": rew_joint_acc,
+        "action_rate": rew_action_rate,
+        "joint_pos_limits": rew_joint_pos_limits,
+        "upper_body_deviation": rew_upper_body_deviation,
+        "termination": rew_termination,
+    }
+    metric_names = ("foot_ball_dist",)
+    episode_metric_names = ("contact_time", "success", "first_contact_s", "first_touch_s")
+    changes_mass = True
+    object_contact_key = "object_contact"
+
+    @classmethod
+    def edit_spec(cls, spec: mujoco.MjSpec, cfg) -> None:
+        """Add the ball (a free body at the origin; reset places it) and the contact sensors."""
+        b = cfg["ball"]
+        r = float(b["radius"])
+        body = spec.worldbody.add_body(name=BALL_BODY, pos=[0.0, 0.0, r])
+        body.add_freejoint(name=BALL_JOINT)
+        body.add_geom(
+            name=BALL_GEOM,
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[r, 0.0, 0.0],
+            mass=float(sum(b["mass"]) / 2.0),
+            typeinertia=mujoco.mjtGeomInertia.mjINERTIA_SHELL,  # a hollow ball: I = 2/3 m r^2
+            condim=6,  # sliding, torsional and rolling friction
+            priority=1,  # the ball's friction and solref govern all of its contacts
+            friction=[float(sum(b["friction"]) / 2.0), float(b["torsional_friction"]),
+                      float(sum(b["rolling_friction"]) / 2.0)],
+            solref=[float(b["solref_timeconst"]), float(sum(b["dampratio"]) / 2.0)],
+            contype=1,
+            conaffinity=3,
+            rgba=[0.85, 0.1, 0.1, 1.0],  # the paper draws the true ball red
+        )
+        add_contact_sensor(spec, "contact_ball_kick_foot", cfg["kick_foot"], BALL_GEOM)
+        add_contact_sensor(spec, "contact_ball_robot", "pelvis", BALL_GEOM, subtree=True)
+        add_contact_sensor(spec, "contact_robot_floor", "pelvis", "floor", subtree=True)
+
+    @classmethod
+    def privileged_edits(cls, variant):
+        if "object_state" in variant["policy_terms"]:
+            return {}  # the privileged actor reads the ball
+        return {"ball_pose_and_velocity": edit_ball_pose_and_velocity}
+
+    def __init__(self, env, cfg):
+        super().__init__(env, cfg)
+        n, m = self.num_envs, env.model
+        body = lambda name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)  # noqa: E731
+        self.ball_body = body(BALL_BODY)
+        self.ball_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, BALL_GEOM)
+        joint = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, BALL_JOINT)
+        self.ball_qpos_adr, self.ball_qvel_adr = int(m.jnt_qposadr[joint]), int(m.jnt_dofadr[joint])
+        feet = tuple(env.robot_cfg["feet"])
+        if cfg["kick_foot"] not in feet or cfg["support_foot"] not in feet:
+            raise ValueError(f"football kick_foot / support_foot must be among robot.feet {feet}")
+        lo, hi = env.joint_lower, env.joint_upper
+        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo) * float(cfg["soft_joint_limit"])
+        upper = torch.tensor([j.startswith(("waist", "left_shoulder", "right_shoulder", "left_elbow", "right_elbow",
+                                            "left_wrist", "right_wrist")) for j in env.robot.joint_names])
+        self.extras = {
+            "ball_qpos_adr": self.ball_qpos_adr,
+            "ball_qvel_adr": self.ball_qvel_adr,
+            "torso_body": body(cfg["torso_body"]),
+            "kick_foot_body": body(cfg["kick_foot"]),
+            "support_foot_body": body(cfg["support_foot"]),
+            "feet": feet,
+            "sole_offset": torch.tensor(cfg["sole_offset"], dtype=torch.float32),
+            "soft_lower": mid - half,
+            "soft_upper": mid + half,
+            "upper_body_mask": upper.float(),
+            "terminated": torch.zeros(n, dtype=torch.bool),
+            "foot_ball_contact": torch.zeros(n, dtype=torch.bool),
+            "object_contact": torch.zeros(n, dtype=torch.bool),  # any robot part touches the ball
+            "contact_time": torch.zeros(n),  # s of kicking-foot-ball contact this episode
+            "first_contact_s": torch.full((n,), math.nan),  # first kicking-foot-ball contact
+            "first_touch_s": torch.full((n,), math.nan),  # first robot-ball contact (contact timing)
+            "ball_spawn_xy": torch.zeros(n, 2),
+            "support_foot_start_xy": torch.zeros(n, 2),
+            "support_foot_prev_xy": torch.zeros(n, 2),
+            "support_foot_speed_sq": torch.zeros(n),
+        }
+        self._mass = env.expanded("body_mass")
+        self._inertia = env.expanded("body_inertia")
+        self._friction = env.expanded("geom_friction")
+        self._solref = env.expanded("geom_solref")
+
+    # -------------------------------------------------------------------- events
+    def _uniform(self, k: int, bounds) -> torch.Tensor:
+        lo, hi = float(bounds[0]), float(bounds[1])
+        return lo + (hi - lo) * torch.rand(k, generator=self.env.generator, dtype=torch.float64)
+
+    def randomize(self, ids: torch.Tensor) -> None:
+        """Per-env ball physics: mass (inertia follows, a shell), sliding and rolling friction, bounciness."""
+        b, k = self.cfg["ball"], len(ids)
+        r = float(b["radius"])
+        mass = self._uniform(k, b["mass"])
+        self._mass[ids, self.ball_body] = mass
+        self._inertia[ids, self.ball_body] = (2.0 / 3.0 * mass * r * r)[:, None].expand(-1, 3)
+        self._friction[ids, self.ball_geom, 0] = self._uniform(k, b["friction"])
+        self._friction[ids, self.ball_geom, 1] = float(b["torsional_friction"])
+        self._friction[ids, self.ball_geom, 2] = self._uniform(k, b["rolling_friction"])
+        self._solref[ids, self.ball_geom, 0] = float(b["solref_timeconst"])
+        self._solref[ids, self.ball_geom, 1] = self._uniform(k, b["dampratio"])
+
+    def reset(self, ids: torch.Tensor) -> None:
+        """Robot standing (heading +x, small joint noise), ball at rest inside the spawn rectangle."""
+        env, init = self.env, self.cfg["init"]
+        k, g, r = len(ids), env.generator, env.robot
+        qpos, qvel = env._qpos, env._qvel
+        jitter = (2.0 * torch.rand(k, r.nu, generator=g) - 1.0) * float(init["joint_pos_noise"])
+        q = (env.q_default + jitter).clamp(env.joint_lower, env.joint_upper)
+        qpos[ids[:, None], env._qpos_idx[None, :]] = q.double()
+        v = r.base_qvel_adr
+        qvel[ids, v : v + 6] = ((2.0 * torch.rand(k, 6, generator=g) - 1.0) * float(init["base_vel_noise"])).double()
+        spawn = self.cfg["ball"]["spawn"]
+        xy = torch.stack([self._uniform(k, spawn["x"]), self._uniform(k, spawn["y"])], dim=-1)
+        a, av = self.ball_qpos_adr, self.ball_qvel_adr
+        qpos[ids, a : a + 2] = xy
+        qpos[ids, a + 2] = float(self.cfg["ball"]["radius"])
+        qpos[ids, a + 3 : a + 7] = torch.tensor([1.0, 0.0, 0.0, 0.0], dtype=torch.float64)
+        qvel[ids, av : av + 6] = 0.0
+        ex = self.extras
+        ex["ball_spawn_xy"][ids] = xy.float()
+        for key in ("foot_ball_contact", "object_contact"):
+            ex[key][ids] = False
+        ex["contact_time"][ids] = 0.0
+        ex["first_contact_s"][ids] = math.nan
+        ex["first_touch_s"][ids] = math.nan
+        ex["support_foot_speed_sq"][ids] = 0.0
+
+    def post_physics(self, s: SimState) -> None:
+        """Contact state, contact time and first-contact times, support-foot speed; once per control step."""
+        ex = self.extras
+        foot_ball = s.contact_count["ball_kick_foot"] > 0
+        touch = s.contact_count["ball_robot"] > 0
+        t = s.step.float() * s.dt
+        ex["foot_ball_contact"] = foot_ball
+        ex["object_contact"] = touch
+        ex["contact_time"] += foot_ball.float() * s.dt
+        ex["first_contact_s"] = torch.where(foot_ball & ex["first_contact_s"].isnan(), t, ex["first_contact_s"])
+        ex["first_touch_s"] = torch.where(touch & ex["first_touch_s"].isnan(), t, ex["first_touch_s"])
+        xy = s.body_pos[:, ex["support_foot_body"], :2]
+        ex["support_foot_speed_sq"] = mdp.l2((xy - ex["support_foot_prev_xy"]) / s.dt)
+        ex["support_foot_prev_xy"] = xy.clone()
+
+    def after_reset(self, ids: torch.Tensor) -> None:
+        """Record where the support foot starts, once the reset state has been forwarded."""
+        xy = self.env._xpos[ids, self.extras["support_foot_body"], :2].float()
+        self.extras["support_foot_start_xy"][ids] = xy
+        self.extras["support_foot_prev_xy"][ids] = xy
+
+    # -------------------------------------------------------------------- terminations and metrics
+    def termination_parts(self, s: SimState) -> dict[str, torch.Tensor]:
+        """Each failure condition, (N,) bool, by name."""
+        t, ex = self.cfg["termination"], self.extras
+        feet_floor = sum(s.contact_count[f] for f in ex["feet"])
+        ball_xy = ball_pos_w(s)[:, :2]
+        support_xy = s.body_pos[:, ex["support_foot_body"], :2]
+        force = s.contact_force["ball_kick_foot"]
+        return {
+            "fall": (s.projected_gravity[:, 2] > -math.cos(math.radians(float(t["max_tilt_deg"]))))
+            | (s.base_pos[:, 2] < float(t["min_base_height"])),
+            "illegal_ball_contact": s.contact_count["ball_robot"] > s.contact_count["ball_kick_foot"],
+            "illegal_ground_contact": s.contact_count["robot_floor"] > feet_floor,
+            "ball_displacement": (ball_xy - ex["ball_spawn_xy"]).norm(dim=-1) > float(t["max_ball_displacement"]),
+            "ball_force": force > float(t["max_foot_ball_force"]),
+            "support_foot_motion": (support_xy - ex["support_foot_start_xy"]).norm(dim=-1)
+            > float(t["max_support_foot_displacement"]),
+        }
+
+    def terminations(self, s: SimState) -> torch.Tensor:
+        parts = self.termination_parts(s)
+        out = torch.zeros(self.num_envs, dtype=torch.bool)
+        for v in parts.values():
+            out |= v
+        return out
+
+    def step_metrics(self, s: SimState) -> dict[str, torch.Tensor]:
+        d = (kick_foot_point(s)[:, :2] - ball_pos_w(s)[:, :2]).norm(dim=-1)
+        return {"foot_ball_dist": d}
+
+    def episode_metrics(self, rows: torch.Tensor) -> dict[str, torch.Tensor]:
+        ex = self.extras
+        contact = ex["contact_time"][rows].clone()
+        return {
+            "contact_time": contact,
+            "success": (contact > float(self.cfg["success_contact_s"])).float(),
+            "first_contact_s": ex["first_contact_s"][rows].clone(),
+            "first_touch_s": ex["first_touch_s"][rows].clone(),
+        }

@@ -1,0 +1,83 @@
+"""Terms shared by every task: the standard proprioceptive observations and the balance / smoothness penalties.
+
+Each term is a pure function of the batch state, `(SimState, **params) -> (N, d)` or `(N,)`.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from blinddex.envs import mdp
+from blinddex.envs.base import SimState
+
+
+# ---------------------------------------------------------------------------- proprioceptive observations
+def obs_projected_gravity(s: SimState) -> torch.Tensor:
+    """Gravity direction in the pelvis (IMU) frame, (N, 3)."""
+    return s.projected_gravity
+
+def obs_ang_vel(s: SimState) -> torch.Tensor:
+    """Pelvis IMU angular velocity (rad/s), (N, 3)."""
+    return s.base_ang_vel_b
+
+def obs_q_rel(s: SimState) -> torch.Tensor:
+    """Joint encoder positions relative to the default pose, (N, 29)."""
+    return s.q_rel
+
+def obs_qd(s: SimState) -> torch.Tensor:
+    """Joint encoder velocities, (N, 29)."""
+    return s.qd
+
+def obs_last_action(s: SimState) -> torch.Tensor:
+    """The action applied in the last control step (a_{t-1} for the next decision), (N, 29)."""
+    return s.action
+
+def obs_base_lin_vel(s: SimState) -> torch.Tensor:
+    """Pelvis linear velocity in the pelvis frame (privileged), (N, 3)."""
+    return s.base_lin_vel_b
+
+def obs_base_height(s: SimState) -> torch.Tensor:
+    """Pelvis height above the floor (privileged), (N, 1)."""
+    return s.base_pos[:, 2:3]
+
+
+# ---------------------------------------------------------------------------- balance and smoothness penalties
+def rew_lin_vel_z(s: SimState) -> torch.Tensor:
+    """Squared vertical pelvis velocity."""
+    return s.base_lin_vel_w[:, 2] ** 2
+
+def rew_ang_vel_xy(s: SimState) -> torch.Tensor:
+    """Squared roll and pitch rates."""
+    return mdp.l2(s.base_ang_vel_b[:, :2])
+
+def rew_flat_orientation(s: SimState) -> torch.Tensor:
+    """Squared horizontal components of projected gravity (0 when upright)."""
+    return mdp.l2(s.projected_gravity[:, :2])
+
+def rew_joint_torques(s: SimState) -> torch.Tensor:
+    """Sum of squared actuator torques (Nm^2)."""
+    return mdp.l2(s.torque)
+
+def rew_joint_acc(s: SimState) -> torch.Tensor:
+    """Sum of squared joint accelerations over the control step ((rad/s^2)^2)."""
+    return mdp.l2((s.qd - s.qd_prev) / s.dt)
+
+def rew_action_rate(s: SimState) -> torch.Tensor:
+    """Sum of squared action changes |a_t - a_{t-1}|^2."""
+    return mdp.l2(s.action - s.prev_action)
+
+def rew_joint_pos_limits(s: SimState) -> torch.Tensor:
+    """Total violation (rad) of the soft joint limits."""
+    return mdp.soft_limit_violation(s.q, s.extras["soft_lower"], s.extras["soft_upper"])
+
+def rew_upper_body_deviation(s: SimState) -> torch.Tensor:
+    """Sum of |q - q_default| over the waist and arm joints."""
+    return torch.sum(s.q_rel.abs() * s.extras["upper_body_mask"], dim=-1)
+
+def rew_termination(s: SimState) -> torch.Tensor:
+    """1 on the step an episode ends by failure (a fall), else 0."""
+    return s.extras["terminated"].float()
+
+def rew_alive(s: SimState) -> torch.Tensor:
+    """1 per step alive."""
+    return torch.ones_like(s.base_pos[:, 0])
