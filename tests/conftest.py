@@ -46,3 +46,27 @@ def make_walking_env():
     yield _make
     for env in envs:
         env.close()
+
+
+@pytest.fixture
+def make_football_env():
+    """Factory: a small football env; `noise=False` and `dr=False` switch off noise and robot randomization."""
+    from blinddex.envs import make_env
+
+    envs = []
+
+    def _make(variant: str = "blind_nose", num_envs: int = 4, seed: int = 0, noise: bool = False, dr: bool = False,
+              **task):
+        cfg = compose_train("task=football", f"variant={variant}")
+        if not noise:
+            cfg["task"]["noise"] = {}
+        if not dr:
+            cfg["task"]["domain_randomization"] = {}
+        cfg["task"].update(task)
+        env = make_env(cfg, num_envs=num_envs, seed=seed, nthread=1)
+        envs.append(env)
+        return env
+
+    yield _make
+    for env in envs:
+        env.close()

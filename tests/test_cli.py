@@ -177,3 +177,48 @@ def test_se_feedback_trains_and_evaluates(tmp_path):
     assert proc.returncode == 0, proc.stderr[-3000:]
     ev = json.loads((tmp_path / "locomotion" / "noimu_pe" / "seed0" / "eval.json").read_text())
     assert ev["episodes"] == 3 and ev["metrics"]["estimator_err"] > 0
+
+
+def test_football_smoke_train_evaluate_and_step_record(tmp_path):
+    import numpy as np
+
+    proc = run("blinddex.train", "task=football", "variant=blind_nose", "seed=0", "scale=smoke", "logger=none",
+               f"runs_root={tmp_path}", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    run_dir = tmp_path / "football" / "blind_nose" / "seed0"
+    row = json.loads((run_dir / "metrics.jsonl").read_text().splitlines()[-1])
+    assert "estimator/rmse_ball_pos_cm" in row and row["estimator/rmse_ball_pos_cm"] > 0
+    ev = json.loads((run_dir / "eval.json").read_text())
+    m = ev["metrics"]
+    assert ev["task"] == "football" and ev["episodes"] == 8
+    assert 0.0 <= m["success_pct"] <= 100.0 and m["loc_err_cm"] > 0 and m["contact_time_s"] >= 0
+    assert m["loc_err_cm"] == m["estimator_err_ball_pos_cm"]
+    steps = np.load(run_dir / ev["steps_file"])
+    assert {"episode", "t", "since_contact", "err_ball_pos_cm"} <= set(steps.files)
+    ep, t, since = steps["episode"], steps["t"].astype(float), steps["since_contact"].astype(float)
+    assert set(ep.tolist()) == set(range(8))
+    # per episode: time advances by one control step, and "since contact" is NaN before the first touch
+    for e in range(8):
+        te, se = t[ep == e], since[ep == e]
+        assert te[0] == 0.0 and np.allclose(np.diff(te), 0.02, atol=2e-3)
+        touched = ~np.isnan(se)
+        if touched.any():
+            first = touched.argmax()
+            assert touched[first:].all() and np.allclose(se[first:], te[first:] - te[first], atol=5e-3)
+    assert abs(float(steps["err_ball_pos_cm"].astype(float).mean()) - m["loc_err_cm"]) < 0.05 * m["loc_err_cm"] + 0.5
+
+
+def test_render_writes_video_and_strip_with_the_estimate(tmp_path):
+    proc = run("blinddex.train", "task=football", "variant=blind_se", "scale=smoke", "logger=none",
+               "eval.enabled=false", f"runs_root={tmp_path}", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    run_dir = tmp_path / "football" / "blind_se" / "seed0"
+    out = tmp_path / "ep.png"
+    proc = run("blinddex.render", "--run", str(run_dir), "--seconds", "0.5", "--frames", "3", "--size", "96",
+               "--out", str(out), cwd=tmp_path)
+    if "could not render" in proc.stderr and "EGL" in proc.stderr:
+        pytest.skip(f"no OpenGL context here: {proc.stderr.strip()}")
+    assert proc.returncode == 0, proc.stderr
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    video = out.with_suffix(".mp4")
+    assert video.stat().st_size > 1000 and b"ftyp" in video.read_bytes()[:64]

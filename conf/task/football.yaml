@@ -28,10 +28,11 @@ ball:                      # FIFA size 5 (REFERENCE.md §6), one per environment
   dampratio: [0.25, 0.4]   # uniform
   # Spawn rectangle, 0.3 m (forward) x 0.4 m (sideways), in the robot's starting frame (origin below the
   # pelvis, x forward, y left; the robot always starts facing +x). The right foot stands at y = -0.12 with its
-  # toe at x = 0.14: the rectangle is centred on the right foot's line and its near edge leaves 1 cm between the
-  # ball and the toe.
+  # toe at x = 0.14; the bent knees put the shins further forward at the ball's height. The rectangle is centred
+  # on the right foot's line; its near edge is 1 cm beyond the closest ball position that touches a shin under
+  # the reset's joint noise (x = 0.24; measured), so a ball never starts touching the robot.
   spawn:
-    x: [0.22, 0.52]        # m ahead of the pelvis: 0.08-0.38 m ahead of the right toe
+    x: [0.27, 0.57]        # m ahead of the pelvis: 0.13-0.43 m ahead of the right toe
     y: [-0.32, 0.08]       # m: from 0.20 m right of the right foot to 0.20 m left of it (in front of the left foot)
 
 init:                      # the robot starts standing in the default pose

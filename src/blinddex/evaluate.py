@@ -149,6 +149,45 @@ episode (int32, the episode's index, as in eval.json's order), t (s since the ep
 Euclidean error of that target group, in the group's units, e.g. err_ball_pos_cm)."""
 
 
+def load_policy(cfg: Mapping[str, Any], ckpt: Mapping[str, Any], env) -> tuple[Any, Any]:
+    """The deterministic-ready actor of a checkpoint for `env`, and its estimator (None if it has none).
+
+    For +SE variants the returned policy also writes `estimate` (the env feeds it back) and `env.se_initial`
+    is set from the estimator's target statistics, as in training.
+    """
+    from blinddex.algos.ppo import make_networks
+
+    dims = ckpt["dims"]
+    nets = make_networks(dims["policy"], dims["critic"], dims["action"], cfg["algo"])
+    try:
+        nets.actor.load_state_dict(ckpt["ppo"]["actor"])
+    except (RuntimeError, KeyError) as exc:
+        raise CheckpointError(f"checkpoint does not fit the configured networks: {exc}") from None
+    nets.actor.eval()
+    estimator = None
+    if "estimator" in ckpt:
+        from blinddex.algos.estimator import Estimator
+
+        ecfg = cfg["estimator"]
+        estimator = Estimator(dims["policy"], dims["estimator_target"], list(ecfg["hidden"]),
+                              float(ecfg["input_eps"]), float(ecfg["target_eps"]))
+        try:
+            estimator.load_state_dict(ckpt["estimator"]["estimator"])
+        except (RuntimeError, KeyError) as exc:
+            raise CheckpointError(f"checkpoint's estimator does not fit the configuration: {exc}") from None
+        estimator.eval()
+    policy = nets.actor
+    if env.se_feedback:
+        if estimator is None:
+            raise CheckpointError("a +SE variant's checkpoint must hold its estimator")
+        from tensordict.nn import TensorDictModule, TensorDictSequential
+
+        env.se_initial = estimator.target_norm.mean.clone()
+        policy = TensorDictSequential(nets.actor, TensorDictModule(estimator.estimate, in_keys=["policy"],
+                                                                   out_keys=["estimate"]))
+    return policy, estimator
+
+
 def evaluate_run(
     run_dir: Path,
     episodes: int,
@@ -160,7 +199,6 @@ def evaluate_run(
 ) -> dict[str, Any]:
     """Evaluate the run's checkpoint and write eval.json (and, for tasks with an object, eval_steps.npz beside
     it: see `STEP_RECORD`); returns eval.json's content."""
-    from blinddex.algos.ppo import make_networks
     from blinddex.envs import make_env
 
     run_dir = Path(run_dir)
@@ -183,33 +221,7 @@ def evaluate_run(
         if env.observation_spec["policy"].shape[-1] != dims["policy"]:
             raise CheckpointError(f"checkpoint observation layout ({dims['policy']} policy dims) does not match "
                                   f"the environment ({env.observation_spec['policy'].shape[-1]})")
-        nets = make_networks(dims["policy"], dims["critic"], dims["action"], cfg["algo"])
-        try:
-            nets.actor.load_state_dict(ckpt["ppo"]["actor"])
-        except (RuntimeError, KeyError) as exc:
-            raise CheckpointError(f"checkpoint does not fit the configured networks: {exc}") from None
-        nets.actor.eval()
-        estimator = None
-        if "estimator" in ckpt:
-            from blinddex.algos.estimator import Estimator
-
-            ecfg = cfg["estimator"]
-            estimator = Estimator(dims["policy"], dims["estimator_target"], list(ecfg["hidden"]),
-                                  float(ecfg["input_eps"]), float(ecfg["target_eps"]))
-            try:
-                estimator.load_state_dict(ckpt["estimator"]["estimator"])
-            except (RuntimeError, KeyError) as exc:
-                raise CheckpointError(f"checkpoint's estimator does not fit the configuration: {exc}") from None
-            estimator.eval()
-        policy = nets.actor
-        if env.se_feedback:
-            if estimator is None:
-                raise CheckpointError("a +SE variant's checkpoint must hold its estimator")
-            from tensordict.nn import TensorDictModule, TensorDictSequential
-
-            env.se_initial = estimator.target_norm.mean.clone()
-            policy = TensorDictSequential(nets.actor, TensorDictModule(estimator.estimate, in_keys=["policy"],
-                                                                       out_keys=["estimate"]))
+        policy, estimator = load_policy(cfg, ckpt, env)
         res, steps = run_episodes(env, policy, k, estimator, record_steps=env.task.object_contact_key is not None)
         for key, v in res.items():
             per_ep.setdefault(key, []).append(v)

@@ -1,7 +1,12 @@
-"""Render a policy (or zero actions) in one simulation to a strip of PNG frames, to look at what is trained.
+"""Render one episode of a policy (or of zero / random actions) to an MP4 and a strip of PNG frames.
 
-    python -m blinddex.render --run runs/locomotion/imu_pe/seed0 --seconds 3 --out frames.png
-    python -m blinddex.render --task locomotion --seconds 1            # zero actions, no run needed
+    python -m blinddex.render --run runs/football/blind_se/seed0 --seconds 6      # frames.png + episode.mp4
+    python -m blinddex.render --task football --actions random --seconds 2       # no run needed
+    python -m blinddex.render --task locomotion --seconds 1 --no-video
+
+Where the run has a state estimator whose target is an object's position (football), the estimated object is
+drawn as a transparent green sphere beside the true one (red), as in the paper's figures; the strip's titles
+give the time and the estimator's error.
 
 Needs an OpenGL context: MUJOCO_GL=egl (set by default here) works headless where libEGL is installed.
 """
@@ -12,83 +17,166 @@ import argparse
 import os
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+ESTIMATE_RGBA = (0.1, 0.9, 0.2, 0.35)  # transparent green, the paper's colour for estimates
 
-def render_strip(run: Path | None, task: str, seconds: float, frames: int, out: Path, size: int = 320) -> Path:
-    """Simulate one episode with the run's deterministic policy (zero actions without a run), save `frames`
-    evenly spaced frames side by side as one PNG."""
+
+def _config(run: Path | None, task: str, variant: str | None) -> tuple[dict[str, Any], dict[str, Any] | None]:
+    import yaml
+
+    from blinddex.errors import BlindDexError
+    from blinddex.runs import load_checkpoint
+
+    if run is not None:
+        if not (run / "config.yaml").is_file():
+            raise BlindDexError(f"{run} is not a blinddex run directory (no config.yaml)")
+        return yaml.safe_load((run / "config.yaml").read_text()), load_checkpoint(run / "checkpoint.pt")
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from blinddex.config import CONF_DIR, check_task_variant
+    from blinddex.envs.task import get_task
+
+    variant = variant or get_task(task).variants[0]
+    check_task_variant(task, variant)
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose("train", [f"task={task}", f"variant={variant}", "logger=none"])
+    return OmegaConf.to_container(cfg, resolve=True), None
+
+
+def _add_sphere(scene, pos: np.ndarray, radius: float, rgba) -> None:
+    """Append a sphere to the renderer's scene (drawn with the next render)."""
+    import mujoco
+
+    if scene.ngeom >= scene.maxgeom:
+        return
+    mujoco.mjv_initGeom(scene.geoms[scene.ngeom], mujoco.mjtGeom.mjGEOM_SPHERE, np.array([radius, 0.0, 0.0]),
+                        np.asarray(pos, dtype=np.float64), np.eye(3).ravel(), np.asarray(rgba, dtype=np.float32))
+    scene.ngeom += 1
+
+
+def render_episode(run: Path | None, task: str, seconds: float, frames: int, out_png: Path,
+                   out_mp4: Path | None, size: int = 360, actions: str = "zero", variant: str | None = None,
+                   seed: int = 0) -> dict[str, Any]:
+    """Simulate one episode (the run's deterministic policy, else `actions`), write the video and the strip.
+
+    Returns {"png", "mp4", "steps", "estimate_err"}: the paths, the steps simulated, and the estimator's
+    error per rendered step (the object's units scaled as the task reports them, e.g. cm), if any.
+    """
     os.environ.setdefault("MUJOCO_GL", "egl")
     import mujoco
     import torch
-    import yaml
     from torchrl.envs.utils import ExplorationType, set_exploration_type
 
     from blinddex.envs import make_env
+    from blinddex.evaluate import load_policy
 
-    if run is not None:
-        from blinddex.algos.ppo import make_networks
-        from blinddex.runs import load_checkpoint
-
-        cfg = yaml.safe_load((run / "config.yaml").read_text())
-        ckpt = load_checkpoint(run / "checkpoint.pt")
-        d = ckpt["dims"]
-        nets = make_networks(d["policy"], d["critic"], d["action"], cfg["algo"])
-        nets.actor.load_state_dict(ckpt["ppo"]["actor"])
-        actor = nets.actor.eval()
-    else:
-        from blinddex.config import CONF_DIR
-        from hydra import compose, initialize_config_dir
-        from omegaconf import OmegaConf
-
-        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-            cfg = OmegaConf.to_container(compose("train", [f"task={task}", "logger=none"]), resolve=True)
-        actor = None
-    env = make_env(cfg, num_envs=1, seed=0, nthread=1, visual=True)
+    cfg, ckpt = _config(run, task, variant)
+    env = make_env(cfg, num_envs=1, seed=seed, nthread=1, visual=True)
+    policy, estimator = load_policy(cfg, ckpt, env) if ckpt is not None else (None, None)
+    gen = torch.Generator().manual_seed(seed)
     renderer = mujoco.Renderer(env.model, size, size)
     cam = mujoco.MjvCamera()
-    cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
-    cam.trackbodyid = env.robot.base_body
-    cam.distance, cam.elevation, cam.azimuth = 2.6, -15.0, 135.0
-    steps = int(round(seconds / env.dt))
+    view = env.task.camera
+    if "lookat" in view:  # a fixed view of the task's workspace
+        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        cam.lookat[:] = view["lookat"]
+    else:  # follow the pelvis
+        cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+        cam.trackbodyid = env.robot.base_body
+    cam.distance, cam.elevation, cam.azimuth = view["distance"], view["elevation"], view["azimuth"]
+    steps = min(int(round(seconds / env.dt)), env.max_episode_steps)
     keep = set(np.linspace(0, steps - 1, frames).round().astype(int).tolist())
-    images = []
-    td = env.reset()
+    video, strip, titles, errors = [], [], [], []
     model, data = env.sim.get_model(0), mujoco.MjData(env.model)
+    td = env.reset()
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
         for t in range(steps):
-            td = actor(td) if actor is not None else td.set("action", torch.zeros(1, env.robot.nu))
-            td = env.step(td)["next"]
+            s = env.state()
+            marker = None
+            if estimator is not None:
+                est = estimator.estimate(td["policy"])
+                marker = env.task.estimate_marker(s, est)
+                target = td["estimator_target"]
+                (sl, scale), = list(env.estimator_error_groups.values())[:1]
+                errors.append(float(scale * (est[:, sl] - target[:, sl]).norm(dim=-1)[0]))
+            env.sim.get_data(0, data)
+            mujoco.mj_forward(model, data)
+            renderer.update_scene(data, camera=cam)
+            if marker is not None:
+                pos, radius = marker
+                _add_sphere(renderer.scene, pos[0].double().numpy(), radius, ESTIMATE_RGBA)
+            image = renderer.render().copy()
+            video.append(image)
             if t in keep:
-                env.sim.get_data(0, data)
-                mujoco.mj_forward(model, data)
-                renderer.update_scene(data, camera=cam)
-                images.append(renderer.render().copy())
+                strip.append(image)
+                titles.append(f"t = {t * env.dt:.2f} s" + (f", err {errors[-1]:.1f} {env.task.estimate_unit}"
+                                                           if errors and env.task.estimate_unit else ""))
+            if policy is not None:
+                td = policy(td)
+            elif actions == "random":
+                td = td.set("action", 0.5 * torch.randn(1, env.robot.nu, generator=gen))
+            else:
+                td = td.set("action", torch.zeros(1, env.robot.nu))
+            td = env.step(td)["next"]
             if bool(td["done"].any()):
                 break
     renderer.close()
-    strip = np.concatenate(images, axis=1)
-    import matplotlib.image
+    env.close()
+    _save_strip(strip, titles, out_png)
+    if out_mp4 is not None:
+        import imageio.v2 as imageio
 
-    matplotlib.image.imsave(out, strip)
-    return out
+        with imageio.get_writer(out_mp4, fps=round(1.0 / env.dt), codec="libx264", quality=7,
+                                macro_block_size=8) as writer:
+            for image in video:
+                writer.append_data(image)
+    return {"png": out_png, "mp4": out_mp4, "steps": len(video), "estimate_err": errors}
+
+
+def _save_strip(images: list[np.ndarray], titles: list[str], out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(images), figsize=(2.6 * len(images), 2.9), squeeze=False)
+    for ax, image, title in zip(axes[0], images, titles):
+        ax.imshow(image)
+        ax.set_title(title, fontsize=9)
+        ax.axis("off")
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m blinddex.render", description=__doc__.splitlines()[0])
-    parser.add_argument("--run", type=Path, default=None, help="run directory (default: zero actions)")
+    parser.add_argument("--run", type=Path, default=None, help="run directory (default: no policy, see --actions)")
     parser.add_argument("--task", default="locomotion", help="task when no run is given")
-    parser.add_argument("--seconds", type=float, default=2.0)
-    parser.add_argument("--frames", type=int, default=6)
+    parser.add_argument("--variant", default=None, help="variant when no run is given (default: the task's first)")
+    parser.add_argument("--actions", choices=("zero", "random"), default="zero",
+                        help="actions when no run is given: zero (hold q_default) or random N(0, 0.5^2)")
+    parser.add_argument("--seconds", type=float, default=2.0, help="episode length to render (capped at its time-out)")
+    parser.add_argument("--frames", type=int, default=6, help="frames in the PNG strip")
+    parser.add_argument("--size", type=int, default=360, help="frame width and height in pixels")
+    parser.add_argument("--seed", type=int, default=0, help="environment seed (initial state, object placement)")
     parser.add_argument("--out", type=Path, default=None, help="PNG path (default <run>/frames.png or frames.png)")
+    parser.add_argument("--video", type=Path, default=None, help="MP4 path (default: the PNG's name with .mp4)")
+    parser.add_argument("--no-video", action="store_true", help="write the PNG strip only")
     args = parser.parse_args(argv)
     out = args.out or ((args.run / "frames.png") if args.run else Path("frames.png"))
+    video = None if args.no_video else (args.video or out.with_suffix(".mp4"))
     try:
-        print(f"frames: {render_strip(args.run, args.task, args.seconds, args.frames, out)}")
-    except Exception as exc:  # no GL context, unreadable run
+        res = render_episode(args.run, args.task, args.seconds, args.frames, out, video, args.size, args.actions,
+                             args.variant, args.seed)
+    except Exception as exc:  # no GL context, unreadable run, bad task
         print(f"error: could not render ({type(exc).__name__}: {exc})", file=sys.stderr)
         sys.exit(2)
+    print(f"frames: {res['png']}" + (f"\nvideo: {res['mp4']} ({res['steps']} steps)" if res["mp4"] else ""))
 
 
 if __name__ == "__main__":

@@ -166,6 +166,8 @@ class FootballTask(Task):
     episode_metric_names = ("contact_time", "success", "first_contact_s", "first_touch_s")
     changes_mass = True
     object_contact_key = "object_contact"
+    camera = {"lookat": (0.25, -0.1, 0.4), "distance": 2.3, "elevation": -28.0, "azimuth": 145.0}
+    estimate_unit = "cm"
 
     @classmethod
     def edit_spec(cls, spec: mujoco.MjSpec, cfg) -> None:
@@ -331,6 +333,11 @@ class FootballTask(Task):
         for v in parts.values():
             out |= v
         return out
+
+    def estimate_marker(self, s: SimState, estimate: torch.Tensor) -> tuple[torch.Tensor, float]:
+        """The estimated ball (torso frame) in the world, drawn with the ball's radius."""
+        pos, quat = _torso(s)
+        return pos + mdp.quat_rotate(quat, estimate[:, :3]), float(self.cfg["ball"]["radius"])
 
     def step_metrics(self, s: SimState) -> dict[str, torch.Tensor]:
         d = (kick_foot_point(s)[:, :2] - ball_pos_w(s)[:, :2]).norm(dim=-1)

@@ -55,6 +55,9 @@ class Task:
     changes_mass: ClassVar[bool] = False  # randomize() writes body masses or inertias (mj_setConst must follow)
     # a (N,) bool in `extras` that is true while the robot touches the task's object (for contact timing)
     object_contact_key: ClassVar[str | None] = None
+    # rendering: the camera (tracking the pelvis, or fixed on `lookat`), and the unit of the estimate's error
+    camera: ClassVar[Mapping[str, float]] = {"distance": 2.6, "elevation": -15.0, "azimuth": 135.0}
+    estimate_unit: ClassVar[str] = ""
 
     def __init__(self, env: "BlindDexEnv", cfg: Mapping[str, Any]):
         self.env = env
@@ -93,6 +96,10 @@ class Task:
         `policy` observation to stay bit-identical (and the critic to change).
         """
         return {}
+
+    def estimate_marker(self, state: "SimState", estimate: torch.Tensor) -> tuple[torch.Tensor, float] | None:
+        """Where to draw the estimator's output in the world, ((N, 3), radius), or None (nothing to draw)."""
+        return None
 
     def step_metrics(self, state: "SimState") -> dict[str, torch.Tensor]:
         """Per-step task metrics (N,), averaged over each episode by the environment."""

@@ -1,0 +1,259 @@
+"""Football: ball physics, placement, contact accounting, terminations, terms, evaluation metrics."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+from states import make_state, quat_axis_angle
+
+from blinddex.envs import football as fb
+
+G = 9.81
+
+
+def _ball(env):
+    a, v = env.task.ball_qpos_adr, env.task.ball_qvel_adr
+    return slice(a, a + 7), slice(v, v + 6)
+
+
+def _isolate_ball(env, x=-3.5, z=None, vel=(0, 0, 0, 0, 0, 0)):
+    """Put every env's ball far behind the robot (nothing to hit), with a given velocity."""
+    qp, qv = _ball(env)
+    r = float(env.task_cfg["ball"]["radius"])
+    env._qpos[:, qp] = torch.tensor([x, 0.0, r if z is None else z, 1.0, 0.0, 0.0, 0.0], dtype=torch.float64)
+    env._qvel[:, qv] = torch.tensor(vel, dtype=torch.float64)
+    env.sim.forward()
+
+
+def test_ball_model_is_a_size5_shell(make_football_env):
+    env = make_football_env(num_envs=8, dr=True)
+    t, r = env.task, 0.11
+    mass = t._mass[:, t.ball_body]
+    assert mass.min() >= 0.41 and mass.max() <= 0.45 and mass.std() > 0.002
+    assert torch.allclose(t._inertia[:, t.ball_body], (2.0 / 3.0 * mass * r * r)[:, None].expand(-1, 3))
+    assert env.model.geom_size[t.ball_geom, 0] == pytest.approx(r)
+    fr = t._friction[:, t.ball_geom]
+    assert fr[:, 0].min() >= 0.5 and fr[:, 0].max() <= 0.8 and fr[:, 0].std() > 0.01  # its own, not the floor's
+    assert fr[:, 2].min() >= 0.001 and fr[:, 2].max() <= 0.005
+    # the robot model is unchanged by the ball (33.34 kg G1)
+    robot_mass = env._body_mass[:, 1 : t.ball_body].sum(-1) if t.ball_body > 1 else None
+    assert robot_mass is not None and robot_mass.mean() == pytest.approx(33.34, rel=0.05)
+
+
+def test_ball_rolls_without_sliding_and_slows_by_rolling_friction(make_football_env):
+    env = make_football_env(num_envs=6)
+    env.reset()
+    r, v0 = 0.11, 1.0
+    _isolate_ball(env, vel=(v0, 0, 0, 0, v0 / r, 0))  # rolling along +x: v_x = w_y r
+    env.sim.step(None, nstep=200)  # 1 s
+    env._state = None
+    qp, qv = _ball(env)
+    v = env._qvel[:, qv.start].float()
+    w_world = fb.ball_ang_vel_w(env.state())
+    # still rolling, not sliding: MuJoCo's soft friction lets the contact creep by a few % under rolling resistance
+    assert torch.allclose(v, w_world[:, 1] * r, rtol=0.05, atol=0.01)
+    assert torch.all(env._qvel[:, qv.start + 1].abs() < 1e-3)  # straight line
+    mu_roll = env.task._friction[:, env.task.ball_geom, 2].float()
+    decel = mu_roll * G / (r * (1.0 + 2.0 / 3.0))  # rolling resistance on a hollow ball
+    assert torch.all(v < v0) and torch.all(v > 0.5)
+    assert torch.allclose(v0 - v, decel, rtol=0.3, atol=0.03)
+
+
+def test_a_sliding_ball_starts_to_roll(make_football_env):
+    env = make_football_env(num_envs=4)
+    env.reset()
+    r, v0 = 0.11, 1.5
+    _isolate_ball(env, vel=(v0, 0, 0, 0, 0, 0))  # launched without spin: friction spins it up
+    env.sim.step(None, nstep=100)  # 0.5 s
+    env._state = None
+    qp, qv = _ball(env)
+    v = env._qvel[:, qv.start].float()
+    w = fb.ball_ang_vel_w(env.state())[:, 1]
+    assert torch.allclose(v, w * r, rtol=0.05, atol=0.01)
+    # a shell keeps v0 / (1 + 2/3) = 0.6 v0 once rolling (minus a little rolling resistance)
+    assert torch.all(v < 0.6 * v0 + 0.02) and torch.all(v > 0.6 * v0 - 0.2)
+
+
+def test_ball_bounces(make_football_env):
+    """Restitution (from the rebound height) lies in the documented 0.25-0.65 for the configured damping."""
+    env = make_football_env(num_envs=6)
+    env.reset()
+    h0, r = 0.8, 0.11
+    _isolate_ball(env, z=h0)
+    qp, _ = _ball(env)
+    z = []
+    for _ in range(160):  # 0.8 s: the drop and the first rebound's peak
+        env.sim.step(None, nstep=1)
+        z.append(env._qpos[:, qp.start + 2].clone())
+    z = torch.stack(z)
+    low = z.argmin(0)
+    peak = torch.stack([z[i:, k].max() for k, i in enumerate(low.tolist())])
+    e = ((peak - r) / (h0 - r)).sqrt()
+    assert torch.all(e > 0.25) and torch.all(e < 0.65), e
+    damp = env.task._solref[:, env.task.ball_geom, 1]
+    assert damp.min() >= 0.25 and damp.max() <= 0.4
+    # less damping bounces higher
+    order = damp.argsort()
+    assert e[order[0]] > e[order[-1]]
+
+
+def test_resets_place_the_ball_at_rest_inside_the_rectangle_and_cover_it(make_football_env):
+    env = make_football_env(num_envs=64)
+    qp, qv = _ball(env)
+    xs, ys = [], []
+    for _ in range(12):
+        env.reset()
+        s = env.state()
+        xs.append(env._qpos[:, qp.start].clone())
+        ys.append(env._qpos[:, qp.start + 1].clone())
+        assert torch.allclose(env._qpos[:, qp.start + 2], torch.tensor(0.11, dtype=torch.float64))
+        assert torch.all(env._qvel[:, qv] == 0)
+        assert torch.all(s.contact_count["ball_robot"] == 0)  # never placed touching the robot
+    x, y = torch.cat(xs), torch.cat(ys)
+    assert x.min() >= 0.27 and x.max() <= 0.57 and y.min() >= -0.32 and y.max() <= 0.08
+    cells = set(zip(((x - 0.27) / 0.1).floor().clamp(0, 2).int().tolist(),
+                    ((y + 0.32) / 0.4 * 3).floor().clamp(0, 2).int().tolist()))
+    assert len(cells) == 9  # every third of the rectangle in both directions
+    assert x.max() - x.min() > 0.28 and y.max() - y.min() > 0.37
+    # the rectangle is in front of the right foot: centred on its line, clear of its toe
+    right = env.state().body_pos[:, env.task.extras["kick_foot_body"]]
+    assert right[:, 1].mean() == pytest.approx(-0.12, abs=0.01)
+
+
+def test_contact_sensors_see_the_right_foot_and_illegal_parts(make_football_env):
+    env = make_football_env(num_envs=2)
+    env.reset()
+    qp, _ = _ball(env)
+    s = env.state()
+    for row, foot in ((0, "kick_foot_body"), (1, "support_foot_body")):
+        p = s.body_pos[row, env.task.extras[foot]]  # the ball on the floor, pressed against that foot's toe
+        env._qpos[row, qp] = torch.tensor([p[0] + 0.20, p[1], 0.11, 1, 0, 0, 0], dtype=torch.float64)
+    env.sim.forward()
+    env._state = None
+    s = env.state()
+    count = s.contact_count
+    assert count["ball_kick_foot"][0] > 0 and count["ball_robot"][0] == count["ball_kick_foot"][0]
+    assert count["ball_kick_foot"][1] == 0 and count["ball_robot"][1] > 0
+    parts = env.task.termination_parts(s)
+    assert parts["illegal_ball_contact"].tolist() == [False, True]
+
+
+def _constructed(env, **kw):
+    m = env.model
+    s = make_state(n=1, nbody=m.nbody, nq=m.nq, nv=m.nv, extras=env.task.extras, **kw)
+    feet = env.task.extras["feet"]
+    s.contact_count = {feet[0]: torch.tensor([4.0]), feet[1]: torch.tensor([4.0]), "robot_floor": torch.tensor([8.0]),
+                       "ball_kick_foot": torch.tensor([0.0]), "ball_robot": torch.tensor([0.0])}
+    s.contact_force = {"ball_kick_foot": torch.tensor([0.0])}
+    a = env.task.ball_qpos_adr
+    s.qpos[0, a : a + 3] = torch.tensor([0.3, -0.1, 0.11])
+    s.qpos[0, a + 3] = 1.0
+    env.task.extras["ball_spawn_xy"][:] = torch.tensor([0.3, -0.1])
+    env.task.extras["support_foot_start_xy"][:] = torch.tensor([0.0, 0.12])
+    s.body_pos[0, env.task.extras["support_foot_body"]] = torch.tensor([0.0, 0.12, 0.04])
+    return s
+
+
+def test_each_termination_is_triggered_by_its_condition_only(make_football_env):
+    env = make_football_env(num_envs=1)
+    env.reset()
+    task = env.task
+    base = task.termination_parts(_constructed(env))
+    assert not any(bool(v) for v in base.values()), base
+
+    def only(name, s):
+        parts = task.termination_parts(s)
+        assert [k for k, v in parts.items() if bool(v)] == [name]
+        assert bool(task.terminations(s))
+
+    only("fall", _constructed(env, base_quat=quat_axis_angle([1, 0, 0], math.radians(50))))
+    only("fall", _constructed(env, base_pos=torch.tensor([[0.0, 0.0, 0.45]])))
+    s = _constructed(env)
+    s.contact_count["ball_robot"] = torch.tensor([2.0])  # touching the ball, not with the right foot
+    only("illegal_ball_contact", s)
+    s = _constructed(env)
+    s.contact_count["ball_robot"] = s.contact_count["ball_kick_foot"] = torch.tensor([3.0])  # the right foot: legal
+    assert not task.terminations(s)
+    s = _constructed(env)
+    s.contact_count["robot_floor"] = torch.tensor([9.0])  # a contact with the floor that no foot accounts for
+    only("illegal_ground_contact", s)
+    s = _constructed(env)
+    s.qpos[0, task.ball_qpos_adr] += 0.51
+    only("ball_displacement", s)
+    s = _constructed(env)
+    s.qpos[0, task.ball_qpos_adr] += 0.45  # within 0.5 m
+    assert not task.terminations(s)
+    s = _constructed(env)
+    s.contact_force["ball_kick_foot"] = torch.tensor([251.0])
+    only("ball_force", s)
+    s = _constructed(env)
+    s.body_pos[0, task.extras["support_foot_body"], 0] += 0.16
+    only("support_foot_motion", s)
+
+
+def test_contact_time_accounting_against_a_scripted_contact(make_football_env):
+    env = make_football_env(num_envs=3)
+    env.reset()
+    task, dt = env.task, env.dt
+    on = {0: range(21, 81), 1: range(21, 61), 2: range(0)}  # 60 steps = 1.2 s, 40 steps = 0.8 s, never
+    m = env.model
+    for step in range(1, 101):
+        s = make_state(n=3, nbody=m.nbody, nq=m.nq, nv=m.nv, extras=task.extras)
+        c = torch.tensor([float(step in on[i]) for i in range(3)])
+        s.contact_count = {"ball_kick_foot": c, "ball_robot": c}
+        s.step = torch.full((3,), step)
+        task.post_physics(s)
+    ep = task.episode_metrics(torch.arange(3))
+    assert torch.allclose(ep["contact_time"], torch.tensor([1.2, 0.8, 0.0]), atol=1e-5)
+    assert ep["success"].tolist() == [1.0, 0.0, 0.0]  # > 1 s of contact
+    assert ep["first_contact_s"][:2].tolist() == pytest.approx([21 * dt, 21 * dt])
+    assert math.isnan(ep["first_contact_s"][2])
+    task.reset(torch.tensor([0]))  # a new episode starts from zero
+    assert task.extras["contact_time"][0] == 0 and math.isnan(task.extras["first_contact_s"][0])
+
+
+def test_object_state_and_foot_above_ball_by_hand(make_football_env):
+    env = make_football_env(num_envs=1)
+    env.reset()
+    m, ex = env.model, env.task.extras
+    s = make_state(n=1, nbody=m.nbody, nq=m.nq, nv=m.nv, extras=ex)
+    s.body_pos[0, ex["torso_body"]] = torch.tensor([0.0, 0.0, 0.8])
+    s.body_quat[0, ex["torso_body"]] = quat_axis_angle([0, 0, 1], math.pi / 2)[0]  # torso yawed +90 deg
+    a, v = env.task.ball_qpos_adr, env.task.ball_qvel_adr
+    s.qpos[0, a : a + 7] = torch.tensor([1.0, 0.0, 0.11, 1, 0, 0, 0])
+    s.qvel[0, v : v + 3] = torch.tensor([0.5, 0.0, 0.0])
+    expected = torch.tensor([[0.0, -1.0, -0.69, 0.0, -0.5, 0.0]])  # world +x is the torso's -y
+    assert torch.allclose(fb.obs_object_state(s), expected, atol=1e-6)
+    # the right sole centre at (0.34, -0.1); the ball 0.1 m away horizontally -> exp(-1)
+    s.body_pos[0, ex["kick_foot_body"]] = torch.tensor([0.3, -0.1, 0.3])
+    s.qpos[0, a : a + 3] = torch.tensor([0.40, -0.02, 0.11])
+    assert fb.rew_foot_above_ball(s, std=0.1).item() == pytest.approx(math.exp(-1.0), rel=1e-4)
+
+
+def test_estimator_target_is_the_ball_in_the_torso_frame(make_football_env):
+    env = make_football_env(num_envs=3)
+    td = env.reset()
+    s = env.state()
+    t = env.task.extras["torso_body"]
+    world = fb.ball_pos_w(s)
+    back = s.body_pos[:, t] + fb.mdp.quat_rotate(s.body_quat[:, t], td["estimator_target"])
+    assert torch.allclose(back, world, atol=1e-5)
+    assert env.estimator_error_groups == {"ball_pos_cm": (slice(0, 3), 100.0)}
+
+
+def test_football_metrics_from_episodes():
+    from blinddex.evaluate import task_metrics
+
+    ep = {
+        "return": torch.tensor([1.0, 2.0, 3.0, 4.0]), "length": torch.full((4,), 300.0),
+        "survived": torch.tensor([1.0, 1.0, 0.0, 1.0]), "success": torch.tensor([1.0, 0.0, 0.0, 1.0]),
+        "contact_time": torch.tensor([1.5, 0.4, 0.0, 2.1]),
+        "first_contact_s": torch.tensor([0.5, 1.0, float("nan"), 1.5]),
+        "est_err/ball_pos_cm": torch.tensor([4.0, 8.0, 12.0, 8.0]), "estimator_err": torch.ones(4),
+    }
+    m = task_metrics("football", ep)
+    assert m["success_pct"] == 50.0 and m["loc_err_cm"] == 8.0 and m["termination_pct"] == 25.0
+    assert m["contact_pct"] == 75.0 and m["first_contact_s"] == pytest.approx(1.0)
+    assert m["contact_time_s"] == pytest.approx(1.0)
