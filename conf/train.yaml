@@ -13,6 +13,8 @@ seed: 0
 runs_root: runs                          # relative to the directory you launch from
 run_dir: ${runs_root}/${task.name}/${variant.name}/seed${seed}
 force: false                             # true: move an existing run dir aside (<dir>.old-<time>) and start over
+teacher: null                            # distilled (DAgger) only: teacher run dir or checkpoint; null = the
+                                         # same task/seed's privileged run under runs_root
 
 env:
   num_envs: 4096

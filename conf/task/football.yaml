@@ -59,8 +59,12 @@ domain_randomization:      # robot and floor, resampled per environment at every
   motor_strength: [0.9, 1.1]  # Kp and Kd of each actuator times U[0.9, 1.1]
 
 rewards:
-  foot_above_ball: {weight: 2.0, std: 0.1}   # the dominant terms: the right sole over the ball ...
-  foot_ball_contact: {weight: 4.0}           # ... and touching it (success counts this contact's duration)
+  foot_above_ball: {weight: 5.0, std: 0.2}   # the dominant terms: the right sole over the ball (a kernel wide
+  foot_ball_contact: {weight: 10.0}          # enough to be felt from the rectangle's far corner) and touching it
+  # Survival bonus. Without it the per-step balance and smoothness penalties (~ -0.09 per step under the initial
+  # exploration noise) make an early fall (-4) cheaper than a 6 s episode: in a quick-scale privileged run the
+  # episode length fell from 38 to 30 steps over 34 iterations. With +0.1 per step, standing pays.
+  alive: {weight: 5.0}
   support_foot_motion: {weight: -1.0}        # (m/s)^2 of the left foot: keep it planted
   lin_vel_z: {weight: -0.5}                  # balance
   ang_vel_xy: {weight: -0.05}

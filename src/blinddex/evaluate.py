@@ -160,7 +160,8 @@ def load_policy(cfg: Mapping[str, Any], ckpt: Mapping[str, Any], env) -> tuple[A
     dims = ckpt["dims"]
     nets = make_networks(dims["policy"], dims["critic"], dims["action"], cfg["algo"])
     try:
-        nets.actor.load_state_dict(ckpt["ppo"]["actor"])
+        learner = ckpt["ppo"] if "ppo" in ckpt else ckpt["dagger"]  # PPO or a DAgger student
+        nets.actor.load_state_dict(learner["actor"])
     except (RuntimeError, KeyError) as exc:
         raise CheckpointError(f"checkpoint does not fit the configured networks: {exc}") from None
     nets.actor.eval()

@@ -98,7 +98,18 @@ def train(cfg: DictConfig) -> Path | None:
 
     plain: dict[str, Any] = OmegaConf.to_container(cfg, resolve=True)  # type: ignore[assignment]
     check_task_variant(plain["task"]["name"], plain["variant"]["name"])
+    learner = plain["variant"].get("learner", "ppo")
+    if learner not in ("ppo", "dagger"):
+        raise BlindDexError(f"variant {plain['variant']['name']!r} names an unknown learner {learner!r} (ppo, dagger)")
     run_dir = Path(plain["run_dir"])
+    if (run_dir / "eval.json").exists() and not plain["force"]:
+        prepare_run_dir(run_dir, False)  # says it is skipped
+        return None
+    teacher = None
+    if learner == "dagger":  # fail before anything is written when there is no usable teacher
+        from blinddex.algos.dagger import load_teacher
+
+        teacher = load_teacher(plain)
     if not prepare_run_dir(run_dir, bool(plain["force"])):
         return None
     if plain["train"]["torch_threads"]:
@@ -108,7 +119,8 @@ def train(cfg: DictConfig) -> Path | None:
     n, steps = int(plain["env"]["num_envs"]), int(plain["algo"]["steps_per_env"])
     iterations = int(plain["train"]["iterations"])
 
-    env = make_env(plain, num_envs=n, seed=seed, nthread=int(plain["env"]["nthread"]))  # may raise AssetError
+    env = make_env(plain, num_envs=n, seed=seed, nthread=int(plain["env"]["nthread"]),  # may raise AssetError
+                   teacher_variant=teacher[0]["variant"] if teacher else None)
     dims = {
         "policy": env.observation_spec["policy"].shape[-1],
         "critic": env.observation_spec["critic"].shape[-1],
@@ -116,7 +128,11 @@ def train(cfg: DictConfig) -> Path | None:
     }
     dims["estimator_target"] = env.observation_spec["estimator_target"].shape[-1]
     nets = make_networks(dims["policy"], dims["critic"], dims["action"], plain["algo"])
-    ppo = PPO(nets, plain["algo"])
+    update_gen = torch.Generator().manual_seed(seed + 1)
+    if teacher is None:
+        algo = PPO(nets, plain["algo"])
+    else:
+        algo = _make_dagger(plain, env, nets, teacher, iterations, torch.Generator().manual_seed(seed + 2))
     est = EstimatorLearner(dims["policy"], dims["estimator_target"], plain["estimator"], plain["algo"],
                            groups=env.estimator_error_groups)
 
@@ -129,22 +145,23 @@ def train(cfg: DictConfig) -> Path | None:
     metrics = MetricsLog(run_dir / "metrics.jsonl")
     wandb_log = _WandbLogger(plain, run_dir)
     progress = Progress(iterations)
-    update_gen = torch.Generator().manual_seed(seed + 1)
 
     def checkpoint(it: int) -> None:
         save_checkpoint(run_dir / "checkpoint.pt", {
             "iteration": it, "task": plain["task"]["name"], "variant": plain["variant"]["name"],
             "robot": plain["robot"]["name"], "dims": dims, "policy_layout": {k: [s.start, s.stop] for k, s in env.policy_layout.items()},
-            "ppo": ppo.state_dict(), "estimator": est.state_dict(), "lr": ppo.lr, "torch_rng": torch.get_rng_state(),
+            "learner": learner, "teacher": str(teacher[2]) if teacher else None,
+            ("ppo" if teacher is None else "dagger"): algo.state_dict(), "estimator": est.state_dict(), "lr": algo.lr, "torch_rng": torch.get_rng_state(),
             "env_rng": env.generator.get_state(), "update_rng": update_gen.get_state(),
         })
 
+    if teacher is not None:
+        algo.set_iteration(1)
+    collect_policy = nets.actor if teacher is None else algo.policy
     if env.se_feedback:  # +SE: the collector's policy also estimates, and the env feeds z_hat(t-1) back
         from tensordict.nn import TensorDictSequential
 
-        collect_policy = TensorDictSequential(nets.actor, est.module)
-    else:
-        collect_policy = nets.actor
+        collect_policy = TensorDictSequential(collect_policy, est.module)
     collector = Collector(
         env, collect_policy, frames_per_batch=n * steps, total_frames=n * steps * iterations,
         auto_register_policy_transforms=False,
@@ -154,8 +171,8 @@ def train(cfg: DictConfig) -> Path | None:
     try:
         for it, batch in enumerate(collector, start=1):
             t_collected = time.monotonic()
-            stats = ppo.update(batch, generator=update_gen)
-            stats.update(est.update(batch, lr=ppo.lr, generator=update_gen))  # separate net, PPO's current lr
+            stats = algo.update(batch, generator=update_gen)
+            stats.update(est.update(batch, lr=algo.lr, generator=update_gen))  # separate net, the learner's lr
             env.se_initial = est.estimator.target_norm.mean.clone()  # +SE episode start: the targets' mean
             t_updated = time.monotonic()
             frames += batch.numel()
@@ -172,8 +189,12 @@ def train(cfg: DictConfig) -> Path | None:
                 "reward": row["mean_reward"], "ep_len": row.get("episode/length"),
                 "survival": row.get("episode/survived"), "lin_vel_err": row.get("episode/lin_vel_err"),
                 "success": row.get("episode/success"), "contact_s": row.get("episode/contact_time"),
-                "lr": stats["lr_mean"], "kl": stats["kl"], "est_err": stats["estimator/err"],
+                "lr": stats.get("lr_mean", stats["lr"]), "kl": stats.get("kl"),
+                "imitation": stats.get("dagger/action_err"), "beta": stats.get("dagger/beta"),
+                "est_err": stats["estimator/err"],
             })
+            if teacher is not None:
+                algo.set_iteration(it + 1)  # beta of the next batch
             if it % int(plain["train"]["checkpoint_every"]) == 0 or it == iterations:
                 checkpoint(it)
     finally:
@@ -191,6 +212,30 @@ def train(cfg: DictConfig) -> Path | None:
     print(f"results in {run_dir}: metrics.jsonl, checkpoint.pt" + (", eval.json" if plain["eval"]["enabled"] else ""))
     logging.getLogger().removeHandler(file_log)
     return run_dir
+
+
+def _make_dagger(plain, env, nets, teacher, iterations: int, generator: torch.Generator):
+    """The DAgger learner for a distilled run: the teacher's actor restored from its checkpoint, checked against
+    the environment's `teacher_policy` layout."""
+    from blinddex.algos.dagger import DAgger
+    from blinddex.algos.ppo import make_networks
+    from blinddex.errors import CheckpointError
+
+    teacher_cfg, ckpt, path = teacher
+    tdim = env.observation_spec["teacher_policy"].shape[-1]
+    layout = {k: [s.start, s.stop] for k, s in env.teacher_layout.items()}
+    if ckpt["dims"]["policy"] != tdim or ckpt.get("policy_layout") != layout or ckpt["dims"]["action"] != env.action_spec.shape[-1]:
+        raise CheckpointError(f"teacher {path}: its observation layout ({ckpt['dims']['policy']} dims) does not "
+                              f"match this environment's teacher input ({tdim} dims)")
+    d = ckpt["dims"]
+    tnets = make_networks(d["policy"], d["critic"], d["action"], teacher_cfg["algo"])
+    try:
+        tnets.actor.load_state_dict(ckpt["ppo"]["actor"])
+        tnets.critic.load_state_dict(ckpt["ppo"]["critic"])
+    except (RuntimeError, KeyError) as exc:
+        raise CheckpointError(f"teacher {path} does not fit its configured networks: {exc}") from None
+    log.info("DAgger teacher: %s (iteration %s)", path, ckpt.get("iteration"))
+    return DAgger(nets, tnets, plain["variant"]["dagger"], iterations, generator)
 
 
 def _main(cfg: DictConfig) -> None:

@@ -84,6 +84,7 @@ class BlindDexEnv(EnvBase):
         seed: int = 0,
         device: str = "cpu",
         visual: bool = False,
+        teacher_variant_cfg: Mapping[str, Any] | None = None,
     ):
         super().__init__(device=device, batch_size=torch.Size([num_envs]))
         self.num_envs = num_envs
@@ -135,6 +136,16 @@ class BlindDexEnv(EnvBase):
             )
         self.critic_terms = self.policy_terms + tuple(t for t in task_cls.privileged_terms if t not in self.policy_terms)
         self.history = int(variant_cfg["history"])
+        # DAgger: the teacher's input (`teacher_policy`), built from the teacher variant's terms and history
+        self.teacher_terms: tuple[str, ...] = ()
+        if teacher_variant_cfg is not None:
+            if teacher_variant_cfg.get("se_feedback"):
+                raise ConfigError("a DAgger teacher must not use state-estimate feedback (+SE)")
+            self.teacher_terms = tuple(teacher_variant_cfg["policy_terms"])
+            self.teacher_history = int(teacher_variant_cfg["history"])
+            unknown = [t for t in self.teacher_terms if t not in task_cls.obs_terms]
+            if unknown:
+                raise ConfigError(f"the teacher's variant asks for terms task {task_cls.name!r} lacks: {unknown}")
         # +SE: the estimator's previous estimate z_hat(t-1) is appended to the actor's (and so the estimator's)
         # input. The policy passes its estimate with the action as `estimate`; a new episode starts from
         # `se_initial` (the trainer keeps it at the mean of the estimator's target statistics).
@@ -152,6 +163,14 @@ class BlindDexEnv(EnvBase):
         )
         self._hist = torch.zeros(n, self.history, self.frame_dim)
         self._hist[:] = self._noisy(torch.cat(list(frame.values()), -1))[:, None]
+        if self.teacher_terms:
+            tframe = self._frame(self.teacher_terms)
+            self.teacher_layout = _layout(tframe, self.teacher_history)
+            self._teacher_noise_scale = torch.cat(
+                [torch.full((v.shape[-1],), self.noise.get(k, 0.0)) for k, v in tframe.items()])
+            tdim = self._teacher_noise_scale.shape[0]
+            self._thist = torch.zeros(n, self.teacher_history, tdim)
+            self._thist[:] = self._noisy(torch.cat(list(tframe.values()), -1), self._teacher_noise_scale)[:, None]
         self.se_dim = sum(v.shape[-1] for v in self._frame(self.task.estimator_target_terms).values())
         self.se_initial = torch.zeros(self.se_dim)
         self._se_prev = torch.zeros(n, self.se_dim if self.se_feedback else 0)
@@ -225,6 +244,8 @@ class BlindDexEnv(EnvBase):
             estimator_target=Unbounded(shape=(n, sum(v.shape[-1] for v in est.values()))),
             shape=(n,),
         )
+        if self.teacher_terms:
+            self.observation_spec["teacher_policy"] = Unbounded(shape=(n, self._thist.shape[1] * self._thist.shape[2]))
         self.action_spec = Unbounded(shape=(n, self.robot.nu))
         self.reward_spec = Unbounded(shape=(n, 1))
         self.done_spec = Composite(
@@ -287,25 +308,29 @@ class BlindDexEnv(EnvBase):
                 cache[t] = self.task.obs_terms[t](s)
         return {t: cache[t] for t in terms}
 
-    def _noisy(self, frame: torch.Tensor) -> torch.Tensor:
+    def _noisy(self, frame: torch.Tensor, scale: torch.Tensor | None = None) -> torch.Tensor:
         """Add the task's uniform observation noise (per term, half-width in the term's units) to a frame."""
         if not any(self.noise.values()):
             return frame
         u = 2.0 * torch.rand(frame.shape, generator=self.generator) - 1.0
-        return frame + u * self._noise_scale
+        return frame + u * (self._noise_scale if scale is None else scale)
 
     def _observations(self) -> dict[str, torch.Tensor]:
         crit = torch.cat(list(self._frame(self.critic_terms).values()), -1)
         est = torch.cat(list(self._frame(self.task.estimator_target_terms).values()), -1)
         policy = torch.cat([self._hist.reshape(self.num_envs, -1), self._se_prev], dim=-1)
-        return {"policy": policy, "critic": crit, "estimator_target": est}
+        out = {"policy": policy, "critic": crit, "estimator_target": est}
+        if self.teacher_terms:
+            out["teacher_policy"] = self._thist.reshape(self.num_envs, -1)
+        return out
 
     def _push_history(self, rows: torch.Tensor | None = None) -> None:
         frame = self._noisy(torch.cat(list(self._frame(self.policy_terms).values()), -1))
-        if rows is None:
-            self._hist = torch.cat([self._hist[:, 1:], frame[:, None]], dim=1)
-        else:  # a new episode: the whole history is the first frame
-            self._hist[rows] = frame[rows, None].expand(-1, self.history, -1)
+        self._hist = _pushed(self._hist, frame, rows)
+        if self.teacher_terms:
+            tframe = self._noisy(torch.cat(list(self._frame(self.teacher_terms).values()), -1),
+                                 self._teacher_noise_scale)
+            self._thist = _pushed(self._thist, tframe, rows)
 
     # ------------------------------------------------------------------ TorchRL interface
     def _reset_rows(self, ids: torch.Tensor) -> None:
@@ -408,6 +433,14 @@ class BlindDexEnv(EnvBase):
     def pop_episode_stats(self) -> dict[str, Any]:
         """Statistics of the episodes finished since the last call (see `_EpisodeStats.pop`)."""
         return self._episode.pop()
+
+
+def _pushed(hist: torch.Tensor, frame: torch.Tensor, rows: torch.Tensor | None) -> torch.Tensor:
+    """History (N, K, d) with `frame` appended (oldest dropped); for reset `rows`, filled with their frame."""
+    if rows is None:
+        return torch.cat([hist[:, 1:], frame[:, None]], dim=1)
+    hist[rows] = frame[rows, None].expand(-1, hist.shape[1], -1)  # a new episode: every entry is its first frame
+    return hist
 
 
 def _layout(frame: dict[str, torch.Tensor], history: int) -> dict[str, slice]:

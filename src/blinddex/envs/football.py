@@ -28,6 +28,7 @@ from blinddex.envs.terms import (
     obs_q_rel,
     obs_qd,
     rew_action_rate,
+    rew_alive,
     rew_ang_vel_xy,
     rew_flat_orientation,
     rew_joint_acc,
@@ -161,9 +162,10 @@ class FootballTask(Task):
         "joint_pos_limits": rew_joint_pos_limits,
         "upper_body_deviation": rew_upper_body_deviation,
         "termination": rew_termination,
+        "alive": rew_alive,
     }
     metric_names = ("foot_ball_dist",)
-    episode_metric_names = ("contact_time", "success", "first_contact_s", "first_touch_s")
+    episode_metric_names = ("contact_time", "success", "first_contact_s", "first_touch_s")  # and ended_by/<cause>
     changes_mass = True
     object_contact_key = "object_contact"
     camera = {"lookat": (0.25, -0.1, 0.4), "distance": 2.3, "elevation": -28.0, "azimuth": 145.0}
@@ -238,6 +240,7 @@ class FootballTask(Task):
             "support_foot_prev_xy": torch.zeros(n, 2),
             "support_foot_speed_sq": torch.zeros(n),
         }
+        self._last_parts: dict[str, torch.Tensor] = {}
         self._mass = env.expanded("body_mass")
         self._inertia = env.expanded("body_inertia")
         self._friction = env.expanded("geom_friction")
@@ -329,6 +332,7 @@ class FootballTask(Task):
 
     def terminations(self, s: SimState) -> torch.Tensor:
         parts = self.termination_parts(s)
+        self._last_parts = parts  # why each episode ended, reported with its episode metrics
         out = torch.zeros(self.num_envs, dtype=torch.bool)
         for v in parts.values():
             out |= v
@@ -351,4 +355,5 @@ class FootballTask(Task):
             "success": (contact > float(self.cfg["success_contact_s"])).float(),
             "first_contact_s": ex["first_contact_s"][rows].clone(),
             "first_touch_s": ex["first_touch_s"][rows].clone(),
+            **{f"ended_by/{k}": v[rows].float() for k, v in self._last_parts.items()},
         }

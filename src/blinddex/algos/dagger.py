@@ -1,0 +1,170 @@
+"""DAgger: a blind student imitates a privileged teacher on the states the student itself visits.
+
+Paper ("Distilled"): the student has Blind-SE's input (proprioception, K = 5) and the actor MLP of every
+policy; the teacher is a finished `privileged` PPO run. Per iteration:
+
+1. collect a batch with the *mixture* policy: in each environment and step the teacher's deterministic action
+   is executed with probability beta, the student's deterministic action otherwise (beta decays linearly from
+   `beta_start` to 0 over `beta_decay_iterations`; 0 from the start is pure on-policy DAgger);
+2. every visited state is labelled with the teacher's deterministic action;
+3. the student regresses the labels with TorchRL's `BCLoss` (MSE) and Adam, for `num_epochs` x
+   `num_minibatches` steps on that batch (online DAgger: the latest batch only, no aggregation buffer);
+4. the student's input normalizer then absorbs the batch (the same timing as PPO's).
+
+The teacher's parameters and normalizer are frozen (requires_grad False, never updated).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from tensordict.nn import TensorDictModule
+from torch import nn
+from torchrl.objectives import BCLoss
+
+from blinddex.algos.ppo import Networks
+
+
+def mean_action_module(nets: Networks, in_key: str, out_key: str) -> TensorDictModule:
+    """The actor's deterministic (mean) action as a module reading `in_key` (shares the actor's parameters)."""
+    loc_net = nets.actor.module[0].module[0]  # ProbabilisticActor -> (loc net, scale) -> loc net
+    return TensorDictModule(loc_net.module, in_keys=[in_key], out_keys=[out_key])
+
+
+class MixturePolicy(nn.Module):
+    """Acts with the teacher with probability `beta` (per env and step), else with the student; always writes
+    the teacher's action as `teacher_action` (the label) and the student's as `student_action`."""
+
+    def __init__(self, student: nn.Module, teacher: nn.Module, generator: torch.Generator):
+        super().__init__()
+        self.student, self.teacher = student, teacher
+        self.generator = generator
+        self.beta = 0.0
+
+    def forward(self, policy: torch.Tensor, teacher_policy: torch.Tensor):
+        with torch.no_grad():
+            teacher = self.teacher(teacher_policy)
+            student = self.student(policy)
+            if self.beta > 0.0:
+                use_teacher = torch.rand(policy.shape[0], 1, generator=self.generator) < self.beta
+                action = torch.where(use_teacher, teacher, student)
+            else:
+                action = student
+        return action, teacher, student
+
+
+def frozen(module: nn.Module) -> nn.Module:
+    for p in module.parameters():
+        p.requires_grad_(False)
+    return module.eval()
+
+
+class DAgger:
+    """The student's supervised update on one collected batch (see the module docstring)."""
+
+    def __init__(self, student: Networks, teacher: Networks, cfg: Mapping[str, Any], iterations: int,
+                 generator: torch.Generator | None = None):
+        self.student, self.cfg = student, cfg
+        self.iterations = iterations
+        self.teacher = teacher
+        for net in (teacher.actor, teacher.critic):
+            frozen(net)
+        student_mean = student.actor.module[0].module[0].module  # normalizer + MLP
+        teacher_mean = teacher.actor.module[0].module[0].module
+        self.policy = TensorDictModule(
+            MixturePolicy(student_mean, teacher_mean, generator or torch.Generator().manual_seed(0)),
+            in_keys=["policy", "teacher_policy"], out_keys=["action", "teacher_action", "student_action"],
+        )
+        # BCLoss reads the label at its action key and the student writes its prediction there
+        self.loss = BCLoss(mean_action_module(student, "policy", "action"), loss_function="l2")
+        self.params = [p for p in student_mean.parameters() if p.requires_grad]
+        self.optimizer = torch.optim.Adam(self.params, lr=float(cfg["lr"]))
+
+    @property
+    def lr(self) -> float:
+        return float(self.optimizer.param_groups[0]["lr"])
+
+    def beta(self, iteration: int) -> float:
+        """Probability of executing the teacher's action in `iteration` (1-based): linear decay to 0."""
+        start, span = float(self.cfg["beta_start"]), int(self.cfg["beta_decay_iterations"])
+        if span <= 0:
+            return 0.0
+        return max(0.0, start * (1.0 - (iteration - 1) / span))
+
+    def set_iteration(self, iteration: int) -> None:
+        self.policy.module.beta = self.beta(iteration)
+
+    def update(self, batch: TensorDictBase, generator: torch.Generator | None = None) -> dict[str, float]:
+        flat = batch.select("policy", "teacher_action", "student_action").reshape(-1)
+        # before the update: how far the acting student was from its labels (squared error per action dim)
+        action_err = float((flat["student_action"] - flat["teacher_action"]).pow(2).mean())
+        data = TensorDict({"policy": flat["policy"], "action": flat["teacher_action"]}, batch_size=flat.batch_size)
+        n = data.shape[0]
+        mbs = int(self.cfg["num_minibatches"])
+        mb = n // mbs
+        perm = torch.randperm(n, generator=generator)
+        total, steps = 0.0, 0
+        for _ in range(int(self.cfg["num_epochs"])):
+            for i in range(mbs):
+                loss = self.loss(data[perm[i * mb : (i + 1) * mb]])["loss_bc"]
+                self.optimizer.zero_grad(set_to_none=True)
+                loss.backward()
+                nn.utils.clip_grad_norm_(self.params, float(self.cfg["max_grad_norm"]))
+                self.optimizer.step()
+                total += float(loss.detach())
+                steps += 1
+        self.student.actor_norm.update(flat["policy"])
+        return {"dagger/loss": total / steps, "dagger/action_err": action_err, "dagger/beta": self.policy.module.beta,
+                "lr": self.lr}
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"actor": self.student.actor.state_dict(), "optimizer": self.optimizer.state_dict()}
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        self.student.actor.load_state_dict(state["actor"])
+        self.optimizer.load_state_dict(state["optimizer"])
+
+
+def teacher_location(cfg: Mapping[str, Any]) -> "Path":
+    """Where the teacher's checkpoint is: `teacher` (a run directory or a checkpoint file) or, by default, the
+    same task and seed's `teacher_variant` run under the same runs root."""
+    from pathlib import Path
+
+    given = cfg.get("teacher")
+    if given:
+        path = Path(given)
+        return path / "checkpoint.pt" if path.is_dir() else path
+    v = cfg["variant"]
+    return Path(cfg["runs_root"]) / cfg["task"]["name"] / v["teacher_variant"] / f"seed{cfg['seed']}" / "checkpoint.pt"
+
+
+def load_teacher(cfg: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any], "Path"]:
+    """The teacher's run config and checkpoint for the DAgger run `cfg`; one clear error if there is none or
+    it was trained on another task, robot or variant."""
+    import yaml
+
+    from blinddex.errors import CheckpointError, ConfigError
+    from blinddex.runs import load_checkpoint
+
+    path = teacher_location(cfg)
+    task, want = cfg["task"]["name"], cfg["variant"]["teacher_variant"]
+    if not path.is_file():
+        raise ConfigError(
+            f"variant {cfg['variant']['name']!r} distills a {want!r} teacher, but there is no teacher checkpoint at "
+            f"{path}; train it first (python -m blinddex.train task={task} variant={want} seed={cfg['seed']}) "
+            f"or pass teacher=<run dir or checkpoint>")
+    cfg_path = path.parent / "config.yaml"
+    if not cfg_path.is_file():
+        raise CheckpointError(f"teacher checkpoint {path} has no config.yaml beside it (not a blinddex run)")
+    teacher_cfg = yaml.safe_load(cfg_path.read_text())
+    ckpt = load_checkpoint(path)
+    got = (ckpt.get("task"), ckpt.get("variant"), ckpt.get("robot"))
+    if got != (task, want, cfg["robot"]["name"]):
+        raise CheckpointError(
+            f"teacher {path} was trained on task/variant/robot {'/'.join(map(str, got))}, not "
+            f"{task}/{want}/{cfg['robot']['name']}")
+    if "ppo" not in ckpt:
+        raise CheckpointError(f"teacher {path} holds no PPO actor")
+    return teacher_cfg, ckpt, path
