@@ -197,14 +197,11 @@ def test_football_smoke_train_evaluate_and_step_record(tmp_path):
     assert {"episode", "t", "since_contact", "err_ball_pos_cm"} <= set(steps.files)
     ep, t, since = steps["episode"], steps["t"].astype(float), steps["since_contact"].astype(float)
     assert set(ep.tolist()) == set(range(8))
-    # per episode: time advances by one control step, and "since contact" is NaN before the first touch
+    # per episode: time advances by one control step; "since contact" is t minus one time of first touch
     for e in range(8):
         te, se = t[ep == e], since[ep == e]
         assert te[0] == 0.0 and np.allclose(np.diff(te), 0.02, atol=2e-3)
-        touched = ~np.isnan(se)
-        if touched.any():
-            first = touched.argmax()
-            assert touched[first:].all() and np.allclose(se[first:], te[first:] - te[first], atol=5e-3)
+        assert np.isnan(se).all() or (not np.isnan(se).any() and np.allclose(te - se, (te - se)[0], atol=5e-3))
     assert abs(float(steps["err_ball_pos_cm"].astype(float).mean()) - m["loc_err_cm"]) < 0.05 * m["loc_err_cm"] + 0.5
 
 

@@ -257,3 +257,15 @@ def test_football_metrics_from_episodes():
     assert m["success_pct"] == 50.0 and m["loc_err_cm"] == 8.0 and m["termination_pct"] == 25.0
     assert m["contact_pct"] == 75.0 and m["first_contact_s"] == pytest.approx(1.0)
     assert m["contact_time_s"] == pytest.approx(1.0)
+
+
+def test_time_since_first_contact_by_hand():
+    from blinddex.evaluate import time_since_first_contact
+
+    episode = torch.tensor([0, 0, 0, 1, 1, 2, 2, 2])
+    t = torch.tensor([0.0, 0.02, 0.04, 0.0, 0.02, 0.0, 0.02, 0.04])
+    contact = torch.tensor([False, True, False, False, False, False, False, True])
+    since = time_since_first_contact(episode, t, contact, 3)
+    assert torch.allclose(since[[0, 1, 2]], torch.tensor([-0.02, 0.0, 0.02]))
+    assert since[[3, 4]].isnan().all()  # never touched
+    assert torch.allclose(since[[5, 6, 7]], torch.tensor([-0.04, -0.02, 0.0]))

@@ -70,8 +70,8 @@ def run_episodes(env, actor, episodes: int, estimator=None, record_steps: bool =
     error of each target group, in its units).
 
     With `record_steps` and an estimator, also a per-step record of those episodes (see `STEP_RECORD`): the
-    time in the episode, the time since the robot first touched the task's object (NaN before; tasks
-    without an object have none) and each group's error.
+    time in the episode, the time relative to the robot's first touch of the task's object, and each group's
+    error.
     """
     n = env.num_envs
     counted = torch.zeros(n, dtype=torch.bool)
@@ -80,7 +80,6 @@ def run_episodes(env, actor, episodes: int, estimator=None, record_steps: bool =
     err_sum, err_steps = torch.zeros(n), torch.zeros(n)
     group_sum = {g: torch.zeros(n) for g in groups}
     contact_key = env.task.object_contact_key
-    first_touch = torch.full((n,), float("nan"))
     record: dict[str, list[torch.Tensor]] = {}
     env.pop_episode_stats()
     td = env.reset()
@@ -98,14 +97,12 @@ def run_episodes(env, actor, episodes: int, estimator=None, record_steps: bool =
                     group_sum[g] += e * active
                 if record_steps:
                     t = env.state().step.float() * env.dt
-                    if contact_key is not None:
-                        touching = env.state().extras[contact_key]
-                        first_touch = torch.where(t == 0, torch.full_like(t, float("nan")), first_touch)
-                        first_touch = torch.where(touching & first_touch.isnan(), t, first_touch)
+                    touching = (env.state().extras[contact_key] if contact_key is not None
+                                else torch.zeros(n, dtype=torch.bool))
                     rows = active.nonzero().squeeze(-1)
                     record.setdefault("episode", []).append(rows.to(torch.int32))
                     record.setdefault("t", []).append(t[rows])
-                    record.setdefault("since_contact", []).append((t - first_touch)[rows])
+                    record.setdefault("contact", []).append(touching[rows])
                     for g, e in group_err.items():
                         record.setdefault(f"err_{g}", []).append(e[rows])
             td = actor(td)
@@ -133,9 +130,17 @@ def run_episodes(env, actor, episodes: int, estimator=None, record_steps: bool =
     steps_out = None
     if record:
         cat = {k: torch.cat(v) for k, v in record.items()}
+        cat["since_contact"] = time_since_first_contact(cat["episode"], cat["t"], cat.pop("contact"), n)
         keep = cat["episode"] < episodes
         steps_out = {k: v[keep].numpy().astype(np.int32 if k == "episode" else np.float16) for k, v in cat.items()}
     return {k: v[:episodes] for k, v in collected.items()}, steps_out
+
+
+def time_since_first_contact(episode: torch.Tensor, t: torch.Tensor, contact: torch.Tensor, n: int) -> torch.Tensor:
+    """Per recorded step, t minus the first time its episode (0..n-1) had contact; NaN for episodes without any."""
+    ep = episode.long()
+    first = torch.full((n,), float("inf")).scatter_reduce(0, ep[contact], t[contact], reduce="amin")
+    return t - torch.where(first.isinf(), torch.nan, first)[ep]
 
 
 def format_metrics(metrics: Mapping[str, float | None]) -> str:
@@ -144,9 +149,9 @@ def format_metrics(metrics: Mapping[str, float | None]) -> str:
 
 
 STEP_RECORD = """eval_steps.npz: one row per evaluated step (steps of the counted episodes only), float16 unless noted:
-episode (int32, the episode's index, as in eval.json's order), t (s since the episode started), since_contact
-(s since the robot first touched the object; NaN before the first touch), err_<group> (the estimator's
-Euclidean error of that target group, in the group's units, e.g. err_ball_pos_cm)."""
+episode (int32, the episode's index), t (s since the episode started), since_contact (t minus the time of the
+robot's first touch of the object in that episode: negative before it, NaN in episodes without a touch),
+err_<group> (the estimator's Euclidean error of that target group, in the group's units, e.g. err_ball_pos_cm)."""
 
 
 def load_policy(cfg: Mapping[str, Any], ckpt: Mapping[str, Any], env) -> tuple[Any, Any]:

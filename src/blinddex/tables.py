@@ -1,0 +1,226 @@
+"""The paper's tables from evaluated runs: mean ± std over seeds, the best seed, the paper's values beside.
+
+    python -m blinddex.tables runs                       # every table with at least one run, as Markdown
+    python -m blinddex.tables runs --task football --format latex
+    python -m blinddex.tables runs --format csv --seeds 0-4
+
+Every `eval.json` under ROOT is one run (its task, variant and seed are read from it). Runs are grouped by
+(task, variant) and shown in the paper's row order. "± std" is the sample standard deviation over seeds
+(ddof = 1; shown as ± n/a for a single seed). The best seed is the one with the highest `best_by` metric
+(success), and every "best" column is that seed's value, as in the paper. The paper's published values
+(`paper_tables.yaml`) are printed beside ours. Missing seeds (of `--seeds`), unfinished runs (a run directory
+without eval.json) and unreadable eval.json files are listed under the table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+import yaml
+
+PAPER_TABLES = Path(__file__).with_name("paper_tables.yaml")
+
+
+def paper_tables() -> dict[str, Any]:
+    """The paper's tables as data (see paper_tables.yaml)."""
+    return yaml.safe_load(PAPER_TABLES.read_text())
+
+
+@dataclass
+class Scan:
+    """What a runs root holds: one row per evaluated run, and what could not be used."""
+
+    runs: pd.DataFrame
+    unfinished: list[Path] = field(default_factory=list)
+    unreadable: list[tuple[Path, str]] = field(default_factory=list)
+
+
+def scan(root: Path) -> Scan:
+    """Find every run under `root`: eval.json files (read), and run directories without one (unfinished)."""
+    root = Path(root)
+    rows, unreadable = [], []
+    for path in sorted(root.rglob("eval.json")):
+        try:
+            ev = json.loads(path.read_text())
+            row = {"task": str(ev["task"]), "variant": str(ev["variant"]), "seed": int(ev["seed"]),
+                   "episodes": int(ev["episodes"]), "run": str(path.parent)}
+            row.update({k: (math.nan if v is None else float(v)) for k, v in ev["metrics"].items()})
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            unreadable.append((path, f"{type(exc).__name__}: {exc}"))
+            continue
+        rows.append(row)
+    finished = {Path(r["run"]) for r in rows} | {p.parent for p, _ in unreadable}
+    unfinished = sorted(p.parent for p in root.rglob("config.yaml")
+                        if p.parent not in finished and (p.parent / "metrics.jsonl").exists())
+    return Scan(pd.DataFrame(rows), unfinished, unreadable)
+
+
+def parse_seeds(text: str) -> list[int]:
+    """'0-4' -> [0, 1, 2, 3, 4]; '0,2,5' -> [0, 2, 5]; ranges and values may be mixed ('0-2,7')."""
+    out: list[int] = []
+    for part in filter(None, (p.strip() for p in text.split(","))):
+        lo, sep, hi = part.partition("-")
+        if sep:
+            if not lo.isdigit() or not hi.isdigit() or int(hi) < int(lo):
+                raise ValueError(f"bad seed range {part!r}: expected A-B with A <= B")
+            out.extend(range(int(lo), int(hi) + 1))
+        elif part.isdigit():
+            out.append(int(part))
+        else:
+            raise ValueError(f"bad seed {part!r}")
+    return out
+
+
+def aggregate(runs: pd.DataFrame, task: str, spec: dict[str, Any]) -> pd.DataFrame:
+    """One row per variant of the table (paper order): seeds found, mean and std of each column's metric, and
+    the best seed's values. Variants without runs get NaN."""
+    columns = [c["metric"] for c in spec["columns"]]
+    out = []
+    mine = runs[runs["task"] == task] if len(runs) else runs
+    for variant in spec["rows"]:
+        group = mine[mine["variant"] == variant] if len(mine) else mine
+        row: dict[str, Any] = {"variant": variant, "seeds": sorted(group["seed"].tolist()) if len(group) else []}
+        best = None
+        if spec.get("best_by") and len(group) and spec["best_by"] in group and group[spec["best_by"]].notna().any():
+            best = group.loc[group[spec["best_by"]].idxmax()]
+        row["best_seed"] = int(best["seed"]) if best is not None else None
+        for metric in columns:
+            values = group[metric] if len(group) and metric in group else pd.Series(dtype=float)
+            row[f"{metric}_mean"] = float(values.mean()) if values.notna().any() else math.nan
+            row[f"{metric}_std"] = float(values.std(ddof=1)) if values.notna().sum() > 1 else math.nan
+            row[f"{metric}_best"] = float(best[metric]) if best is not None and metric in best else math.nan
+        out.append(row)
+    return pd.DataFrame(out)
+
+
+def _num(x: float | None, digits: int) -> str:
+    return "n/a" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
+
+
+def _pm(mean, std, digits: int, latex: bool = False) -> str:
+    if mean is None or (isinstance(mean, float) and math.isnan(mean)):
+        return "-"
+    sign = " $\\pm$ " if latex else " ± "
+    return f"{_num(mean, digits)}{sign}{_num(std, digits)}"
+
+
+def table_cells(task: str, spec: dict[str, Any], agg: pd.DataFrame, latex: bool = False) -> tuple[list[str], list[list[str]]]:
+    """Header and rows of one table: per column, ours (mean ± std, best) and the paper's (mean ± std, best)."""
+    header = ["Policy", "seeds"]
+    for c in spec["columns"]:
+        header += [f"{c['label']} ours", *(["ours best"] if c.get("best") else []),
+                   "paper", *(["paper best"] if c.get("best") else [])]
+    body = []
+    for _, row in agg.iterrows():
+        v = row["variant"]
+        cells = [spec["rows"][v], str(len(row["seeds"]))]
+        paper = (spec.get("paper") or {}).get(v) or {}
+        for c in spec["columns"]:
+            m, d = c["metric"], int(c["digits"])
+            shown = c.get("rows") is None or v in c["rows"]
+            cells.append(_pm(row[f"{m}_mean"], row[f"{m}_std"], d, latex) if shown else "-")
+            if c.get("best"):
+                cells.append(_num(row[f"{m}_best"], d) if shown and pd.notna(row["best_seed"]) else "-")
+            p = paper.get(m)
+            cells.append(_pm(p[0], p[1], d, latex) if p else "-")
+            if c.get("best"):
+                cells.append(_num(p[2], d) if p and len(p) > 2 else "-")
+        body.append(cells)
+    return header, body
+
+
+def render(task: str, spec: dict[str, Any], agg: pd.DataFrame, fmt: str) -> str:
+    header, body = table_cells(task, spec, agg, latex=fmt == "latex")
+    if fmt == "csv":
+        import csv
+        import io
+
+        buf = io.StringIO()
+        writer = csv.writer(buf)
+        writer.writerow(["task", *header])
+        for cells in body:
+            writer.writerow([task, *cells])
+        return buf.getvalue().rstrip("\n")
+    if fmt == "latex":
+        lines = [f"% {spec['caption']}", "\\begin{tabular}{l" + "c" * (len(header) - 1) + "}", "\\toprule",
+                 " & ".join(h.replace("%", "\\%") for h in header) + " \\\\", "\\midrule"]
+        lines += [" & ".join(c.replace("%", "\\%") for c in cells) + " \\\\" for cells in body]
+        lines += ["\\bottomrule", "\\end{tabular}"]
+        return "\n".join(lines)
+    lines = [f"### {task}: {spec['caption']}", "", "| " + " | ".join(header) + " |",
+             "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(cells) + " |" for cells in body]
+    return "\n".join(lines)
+
+
+def notes(task: str, spec: dict[str, Any], agg: pd.DataFrame, found: Scan, seeds: list[int]) -> list[str]:
+    """What is missing for this table: seeds per variant, unfinished runs and unreadable files of the task."""
+    out = []
+    for _, row in agg.iterrows():
+        missing = [s for s in seeds if s not in row["seeds"]]
+        if missing:
+            out.append(f"{spec['rows'][row['variant']]} ({row['variant']}): missing seeds {missing}")
+        if pd.notna(row["best_seed"]):
+            out.append(f"{spec['rows'][row['variant']]}: best seed {int(row['best_seed'])} (by {spec['best_by']})")
+    for path in found.unfinished:
+        if f"/{task}/" in f"/{path.as_posix()}/":
+            out.append(f"unfinished run (no eval.json): {path}")
+    for path, why in found.unreadable:
+        if f"/{task}/" in f"/{path.as_posix()}/":
+            out.append(f"unreadable {path}: {why}")
+    return out
+
+
+def build(root: Path, task: str | None = None, fmt: str = "md", seeds: list[int] | None = None) -> str:
+    """Every requested table with at least one run (or the one `task` asked for), with its notes."""
+    tables = paper_tables()
+    if task is not None and task not in tables:
+        raise ValueError(f"no paper table for task {task!r}; tables: {', '.join(tables)}")
+    found = scan(root)
+    seeds = list(range(5)) if seeds is None else seeds
+    present = set(found.runs["task"]) if len(found.runs) else set()
+    pending = {t for t in tables for p in [*found.unfinished, *(u for u, _ in found.unreadable)]
+               if f"/{t}/" in f"/{p.as_posix()}/"}
+    chosen = [task] if task else [t for t in tables if t in present or t in pending]
+    parts = []
+    for t in chosen:
+        spec = tables[t]
+        agg = aggregate(found.runs, t, spec)
+        text = render(t, spec, agg, fmt)
+        extra = notes(t, spec, agg, found, seeds)
+        if extra and fmt != "csv":
+            prefix = "% " if fmt == "latex" else "- "
+            text += "\n\n" + "\n".join(prefix + line for line in extra)
+        parts.append(text)
+    if not parts:
+        return f"no evaluated runs under {root}"
+    footer = "" if fmt == "csv" else ("\n\n" + ("% " if fmt == "latex" else "")
+                                       + "± is the sample standard deviation over seeds (ddof = 1)")
+    return "\n\n".join(parts) + footer
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m blinddex.tables", description=__doc__.splitlines()[0])
+    parser.add_argument("root", type=Path, help="runs root (searched recursively for eval.json)")
+    parser.add_argument("--task", default=None, help="one table only (locomotion, football, skateboard, suitcase)")
+    parser.add_argument("--format", choices=("md", "csv", "latex"), default="md")
+    parser.add_argument("--seeds", default="0-4", help="the seeds each row should have (default 0-4, as the paper)")
+    args = parser.parse_args(argv)
+    try:
+        if not args.root.is_dir():
+            raise ValueError(f"runs root {args.root} is not a directory")
+        print(build(args.root, args.task, args.format, parse_seeds(args.seeds)))
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        sys.exit(2)
+
+
+if __name__ == "__main__":
+    main()

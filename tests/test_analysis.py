@@ -1,0 +1,123 @@
+"""The analysis stage on a synthetic runs root with known numbers: tables, figures, the notebook."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from blinddex import figures, tables
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _run(root: Path, task: str, variant: str, seed: int, metrics: dict | None, curve=None, steps=None):
+    run = root / task / variant / f"seed{seed}"
+    run.mkdir(parents=True)
+    (run / "config.yaml").write_text(yaml.safe_dump({"task": {"name": task}, "variant": {"name": variant},
+                                                     "seed": seed}))
+    rows = curve or [{"iteration": 1, "mean_reward": 0.0}]
+    (run / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    if metrics is not None:
+        (run / "eval.json").write_text(json.dumps({"task": task, "variant": variant, "seed": seed, "episodes": 64,
+                                                   "metrics": metrics}))
+    if steps is not None:
+        np.savez_compressed(run / "eval_steps.npz", **steps)
+    return run
+
+
+def _steps(rng, drop_to: float):
+    """Two episodes: the error falls from ~20 cm to `drop_to` at first contact (t = 0.5 s)."""
+    t = np.tile(np.arange(0, 2.0, 0.02), 2)
+    since = t - 0.5
+    err = np.where(since < 0, 20.0, drop_to) + rng.normal(0, 0.5, t.shape)
+    return {"episode": np.repeat([0, 1], len(t) // 2).astype(np.int32), "t": t.astype(np.float16),
+            "since_contact": since.astype(np.float16), "err_ball_pos_cm": err.astype(np.float16)}
+
+
+@pytest.fixture
+def root(tmp_path):
+    rng = np.random.default_rng(0)
+    r = tmp_path / "runs"
+    for seed, (succ, loc) in enumerate([(90.0, 12.0), (95.0, 10.0), (100.0, 11.0)]):
+        curve = [{"iteration": i, "episode/success": succ / 100 * i / 3, "episode/length": 100.0 * i,
+                  "episode/contact_time": 0.1 * i, "estimator/rmse_ball_pos_cm": loc + 3 - i} for i in (1, 2, 3)]
+        _run(r, "football", "blind_nose", seed, {"success_pct": succ, "loc_err_cm": loc}, curve,
+             _steps(rng, drop_to=loc / 5))
+    _run(r, "football", "privileged", 0, {"success_pct": 99.0, "loc_err_cm": 1.0})
+    _run(r, "football", "privileged", 3, {"success_pct": 97.0, "loc_err_cm": None})  # a metric without data
+    _run(r, "football", "blind_se", 1, None)  # unfinished: no eval.json
+    bad = _run(r, "football", "distilled", 0, None)
+    (bad / "eval.json").write_text("{not json")
+    _run(r, "locomotion", "imu_pe", 0, {"survival_pct": 50.0, "lin_vel_err": 0.5, "estimator_err": 0.25})
+    _run(r, "locomotion", "imu_pe", 1, {"survival_pct": 60.0, "lin_vel_err": 0.7, "estimator_err": 0.35})
+    return r
+
+
+def test_aggregation_mean_std_and_best_seed(root):
+    found = tables.scan(root)
+    agg = tables.aggregate(found.runs, "football", tables.paper_tables()["football"]).set_index("variant")
+    row = agg.loc["blind_nose"]
+    assert row["seeds"] == [0, 1, 2]
+    assert row["success_pct_mean"] == pytest.approx(95.0) and row["success_pct_std"] == pytest.approx(5.0)  # ddof=1
+    assert row["loc_err_cm_mean"] == pytest.approx(11.0) and row["loc_err_cm_std"] == pytest.approx(1.0)
+    assert row["best_seed"] == 2 and row["loc_err_cm_best"] == 11.0  # best by success; its own loc error
+    priv = agg.loc["privileged"]
+    assert priv["seeds"] == [0, 3] and priv["success_pct_mean"] == pytest.approx(98.0)
+    assert priv["loc_err_cm_mean"] == 1.0  # the null metric is skipped, not averaged as 0
+    assert math.isnan(agg.loc["blind_se"]["success_pct_mean"]) and agg.loc["blind_se"]["seeds"] == []
+
+
+def test_tables_print_rounded_values_paper_values_and_what_is_missing(root):
+    text = tables.build(root, "football", "md", seeds=[0, 1, 2])
+    lines = text.splitlines()
+    header = next(line for line in lines if line.startswith("| Policy"))
+    order = [line.split("|")[1].strip() for line in lines if line.startswith("| ") and line is not header]
+    assert order == ["Privileged", "Distilled", "Blind-SE", "Blind+SE"]  # the paper's row order
+    blind = next(line for line in lines if line.startswith("| Blind-SE"))
+    cells = [c.strip() for c in blind.split("|")[1:-1]]
+    assert cells[:6] == ["Blind-SE", "3", "95.0 ± 5.0", "100.0", "92.9 ± 1.2", "94.3"]
+    assert cells[6:] == ["11.00 ± 1.00", "11.00", "9.51 ± 1.11", "8.97"]
+    assert "Privileged (privileged): missing seeds [1, 2]" in text
+    assert "unfinished run (no eval.json):" in text and "blind_se" in text
+    assert "unreadable" in text and "distilled/seed0/eval.json" in text
+    assert "sample standard deviation" in text
+    csv = tables.build(root, "locomotion", "csv", seeds=[0, 1])
+    assert csv.splitlines()[1].startswith("locomotion,+IMU+PE,2,55.0 ± 7.1,96.1 ± 0.5,0.6000 ± 0.1414")
+    latex = tables.build(root, "football", "latex")
+    assert "\\begin{tabular}" in latex and "95.0 $\\pm$ 5.0" in latex and "Success (\\%)" in latex
+
+
+def test_tables_cli_and_bad_input(root, tmp_path):
+    from test_cli import assert_clean_error, run
+
+    proc = run("blinddex.tables", str(root), "--task", "football", cwd=tmp_path)
+    assert proc.returncode == 0 and "Blind-SE" in proc.stdout, proc.stderr
+    assert_clean_error(run("blinddex.tables", str(tmp_path / "nope"), cwd=tmp_path), "not a directory")
+    assert_clean_error(run("blinddex.tables", str(root), "--task", "juggling", cwd=tmp_path), "juggling", "football")
+    assert_clean_error(run("blinddex.tables", str(root), "--seeds", "4-1", cwd=tmp_path), "bad seed range")
+
+
+def test_figures_write_png(root, tmp_path):
+    written = figures.build(root, tmp_path / "figs")
+    names = sorted(p.name for p in written)
+    assert names == ["football_contact_timing.png", "football_learning.png", "locomotion_learning.png"]
+    for p in written:
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 10_000
+
+
+def test_notebook_runs_on_the_synthetic_root(root, capsys):
+    nb = json.loads((REPO / "analysis" / "tables.ipynb").read_text())
+    code = ["".join(c["source"]) for c in nb["cells"] if c["cell_type"] == "code"]
+    assert code[0].startswith("ROOT = ")
+    scope: dict = {}
+    exec(f"ROOT = {str(root)!r}", scope)
+    for source in code[1:]:
+        exec(compile(source, "tables.ipynb", "exec"), scope)
+    out = capsys.readouterr().out
+    assert "Blind-SE" in out and "95.0 ± 5.0" in out
+    assert (root / "figures" / "football_contact_timing.png").is_file()
