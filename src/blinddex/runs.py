@@ -91,6 +91,23 @@ class MetricsLog:
         self._f.close()
 
 
+def truncate_metrics(path: Path, last_iteration: int) -> int:
+    """Keep the rows of metrics.jsonl up to `last_iteration` (a resumed run re-logs the rest); a line cut by a
+    kill is dropped. Rewritten atomically; returns the number of rows kept."""
+    if not path.exists():
+        return 0
+    kept = []
+    for line in path.read_text().splitlines():
+        try:
+            row = json.loads(line)
+        except ValueError:
+            continue
+        if int(row.get("iteration", 0)) <= last_iteration:
+            kept.append(line)
+    atomic_write_bytes(path, "".join(line + "\n" for line in kept).encode())
+    return len(kept)
+
+
 def read_metrics(path: Path) -> list[dict[str, Any]]:
     """All rows of a metrics.jsonl."""
     with open(path) as f:
@@ -107,14 +124,14 @@ def format_duration(seconds: float) -> str:
 class Progress:
     """One console line per iteration: iteration, frames/s, key metrics, elapsed and ETA."""
 
-    def __init__(self, total: int, stream=sys.stdout):
-        self.total = total
+    def __init__(self, total: int, stream=sys.stdout, first: int = 1):
+        self.total, self.first = total, first  # `first` > 1 when a run resumes
         self.start = time.monotonic()
         self.stream = stream
 
     def line(self, it: int, fps: float, fields: Mapping[str, Any]) -> str:
         elapsed = time.monotonic() - self.start
-        eta = elapsed / max(it, 1) * (self.total - it)
+        eta = elapsed / max(it - self.first + 1, 1) * (self.total - it)
         parts = [f"it {it:>{len(str(self.total))}}/{self.total}", f"{fps:,.0f} fps"]
         for key, value in fields.items():
             if value is None:

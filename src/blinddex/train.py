@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import logging
 import math
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -21,34 +23,74 @@ from typing import Any
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from blinddex.config import CONF_DIR, check_task_variant, precheck_group_overrides
-from blinddex.errors import BlindDexError
-from blinddex.runs import MetricsLog, Progress, save_checkpoint, write_run_files
+from blinddex.config import CONF_DIR, check_task_variant, expand_ranges, precheck_group_overrides
+from blinddex.errors import BlindDexError, CheckpointError
+from blinddex.runs import MetricsLog, Progress, load_checkpoint, save_checkpoint, truncate_metrics, write_run_files
 
 log = logging.getLogger("blinddex.train")
 
 
-def prepare_run_dir(run_dir: Path, force: bool) -> bool:
-    """Make `run_dir` ready for a new run. Returns False when the run already finished (skip it).
+# config keys that may differ when an unfinished run is started again (they do not change what is trained)
+RESUME_MAY_DIFFER = ("force", "teacher", "env.nthread", "train.torch_threads", "train.checkpoint_every",
+                     "train.iterations", "eval.", "logger.")
 
-    Nothing is deleted: with force=true an existing run is renamed to <dir>.old-<time> first.
+
+def _flat(d: Any, prefix: str = "") -> dict[str, Any]:
+    if not isinstance(d, dict):
+        return {prefix.rstrip("."): d}
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        out.update(_flat(v, f"{prefix}{k}."))
+    return out
+
+
+def config_differences(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
+    """Keys whose values differ between two resolved configs, ignoring `RESUME_MAY_DIFFER`."""
+    a, b = _flat(old), _flat(new)
+    keys = sorted(set(a) | set(b))
+    return [k for k in keys if a.get(k) != b.get(k) and not any(k == p or k.startswith(p) for p in RESUME_MAY_DIFFER)]
+
+
+def prepare_run_dir(run_dir: Path, force: bool, cfg: dict[str, Any] | None = None) -> str:
+    """What to do with `run_dir`: "new" (start), "resume" (continue an unfinished run of the same config from
+    its files) or "skip" (it finished: eval.json is present).
+
+    Nothing is deleted: with force=true an existing run is renamed to <dir>.old-<time> first. An unfinished
+    run of a different config is an error (its differences are listed).
     """
+    import yaml
+
     if not run_dir.exists() or not any(run_dir.iterdir()):
-        return True
+        return "new"
     if force:
         backup = run_dir.with_name(f"{run_dir.name}.old-{time.strftime('%Y%m%d-%H%M%S')}")
         run_dir.rename(backup)
         print(f"force=true: moved the existing run to {backup}")
-        return True
+        return "new"
     if (run_dir / "eval.json").exists():
         print(f"run {run_dir} already finished (eval.json present); skipping it (force=true retrains)")
-        return False
+        return "skip"
     if (run_dir / "checkpoint.pt").exists() or (run_dir / "metrics.jsonl").exists():
-        raise BlindDexError(
-            f"run directory {run_dir} holds an unfinished run; pass force=true to move it aside and start over, "
-            f"or choose another seed / runs_root"
-        )
-    return True
+        cfg_path = run_dir / "config.yaml"
+        if cfg is None or not cfg_path.is_file():
+            raise BlindDexError(
+                f"run directory {run_dir} holds an unfinished run without its config.yaml; pass force=true to move "
+                f"it aside and start over, or choose another seed / runs_root")
+        diff = config_differences(yaml.safe_load(cfg_path.read_text()), cfg)
+        if diff:
+            raise BlindDexError(
+                f"run directory {run_dir} holds an unfinished run of another config (differs in {', '.join(diff[:6])}"
+                f"{' ...' if len(diff) > 6 else ''}); pass force=true to move it aside, or choose another runs_root")
+        return "resume"
+    return "new"
+
+
+class _Preempted(Exception):
+    """A SIGTERM / SIGUSR1 arrived: the run checkpointed at the end of its iteration and stops."""
+
+    def __init__(self, signum: int, previous: Any):
+        super().__init__(signum)
+        self.signum, self.previous = signum, previous
 
 
 class _WandbLogger:
@@ -110,7 +152,8 @@ def train(cfg: DictConfig) -> Path | None:
         from blinddex.algos.dagger import load_teacher
 
         teacher = load_teacher(plain)
-    if not prepare_run_dir(run_dir, bool(plain["force"])):
+    mode = prepare_run_dir(run_dir, bool(plain["force"]), plain)
+    if mode == "skip":
         return None
     if plain["train"]["torch_threads"]:
         torch.set_num_threads(int(plain["train"]["torch_threads"]))
@@ -136,7 +179,26 @@ def train(cfg: DictConfig) -> Path | None:
     est = EstimatorLearner(dims["policy"], dims["estimator_target"], plain["estimator"], plain["algo"],
                            groups=env.estimator_error_groups)
 
-    write_run_files(run_dir, plain)
+    start_it, frames = 0, 0
+    if mode == "resume" and (run_dir / "checkpoint.pt").exists():
+        ckpt = load_checkpoint(run_dir / "checkpoint.pt")
+        try:
+            algo.load_state_dict(ckpt["ppo" if teacher is None else "dagger"])
+            est.load_state_dict(ckpt["estimator"])
+        except (KeyError, RuntimeError, ValueError) as exc:
+            raise CheckpointError(f"checkpoint {run_dir / 'checkpoint.pt'} does not fit this run: {exc}") from None
+        torch.set_rng_state(ckpt["torch_rng"])
+        env.generator.set_state(ckpt["env_rng"])
+        update_gen.set_state(ckpt["update_rng"])
+        if teacher is not None and "mixture_rng" in ckpt:
+            algo.policy.module.generator.set_state(ckpt["mixture_rng"])
+        start_it, frames = int(ckpt["iteration"]), int(ckpt.get("frames", 0))
+        env.se_initial = est.estimator.target_norm.mean.clone()
+    if mode == "resume":
+        kept = truncate_metrics(run_dir / "metrics.jsonl", start_it)
+        print(f"resuming {run_dir} from iteration {start_it} (metrics.jsonl keeps {kept} rows)")
+    else:
+        write_run_files(run_dir, plain)
     file_log = logging.FileHandler(run_dir / "train.log")
     file_log.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
     logging.getLogger().addHandler(file_log)
@@ -144,11 +206,12 @@ def train(cfg: DictConfig) -> Path | None:
              run_dir, plain["task"]["name"], plain["variant"]["name"], seed, n, iterations, dims["policy"], dims["critic"])
     metrics = MetricsLog(run_dir / "metrics.jsonl")
     wandb_log = _WandbLogger(plain, run_dir)
-    progress = Progress(iterations)
+    progress = Progress(iterations, first=start_it + 1)
 
     def checkpoint(it: int) -> None:
         save_checkpoint(run_dir / "checkpoint.pt", {
-            "iteration": it, "task": plain["task"]["name"], "variant": plain["variant"]["name"],
+            "iteration": it, "frames": frames,
+            **({"mixture_rng": algo.policy.module.generator.get_state()} if teacher is not None else {}), "task": plain["task"]["name"], "variant": plain["variant"]["name"],
             "robot": plain["robot"]["name"], "dims": dims, "policy_layout": {k: [s.start, s.stop] for k, s in env.policy_layout.items()},
             "learner": learner, "teacher": str(teacher[2]) if teacher else None,
             ("ppo" if teacher is None else "dagger"): algo.state_dict(), "estimator": est.state_dict(), "lr": algo.lr, "torch_rng": torch.get_rng_state(),
@@ -156,20 +219,29 @@ def train(cfg: DictConfig) -> Path | None:
         })
 
     if teacher is not None:
-        algo.set_iteration(1)
+        algo.set_iteration(start_it + 1)
     collect_policy = nets.actor if teacher is None else algo.policy
     if env.se_feedback:  # +SE: the collector's policy also estimates, and the env feeds z_hat(t-1) back
         from tensordict.nn import TensorDictSequential
 
         collect_policy = TensorDictSequential(collect_policy, est.module)
+    remaining = iterations - start_it
     collector = Collector(
-        env, collect_policy, frames_per_batch=n * steps, total_frames=n * steps * iterations,
+        env, collect_policy, frames_per_batch=n * steps, total_frames=n * steps * max(remaining, 1),
         auto_register_policy_transforms=False,
-    )
-    frames = 0
+    ) if remaining > 0 else None
+    stop: dict[str, Any] = {}
+
+    def on_signal(signum, frame):  # SIGTERM / SIGUSR1 (Slurm preemption): stop after this iteration
+        stop["signum"] = signum
+
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        for sig in (signal.SIGTERM, signal.SIGUSR1):
+            previous[sig] = signal.signal(sig, on_signal)
     t_last = time.monotonic()
     try:
-        for it, batch in enumerate(collector, start=1):
+        for it, batch in enumerate(collector if collector is not None else [], start=start_it + 1):
             t_collected = time.monotonic()
             stats = algo.update(batch, generator=update_gen)
             stats.update(est.update(batch, lr=algo.lr, generator=update_gen))  # separate net, the learner's lr
@@ -195,10 +267,16 @@ def train(cfg: DictConfig) -> Path | None:
             })
             if teacher is not None:
                 algo.set_iteration(it + 1)  # beta of the next batch
-            if it % int(plain["train"]["checkpoint_every"]) == 0 or it == iterations:
+            if it % int(plain["train"]["checkpoint_every"]) == 0 or it == iterations or stop:
                 checkpoint(it)
+            if stop:
+                log.warning("signal %d: checkpointed iteration %d; stopping (start again to resume)", stop["signum"], it)
+                raise _Preempted(stop["signum"], previous.get(stop["signum"]))
     finally:
-        collector.shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        if collector is not None:
+            collector.shutdown()
         metrics.close()
         wandb_log.finish()
     log.info("training finished: %d iterations, %d frames; checkpoint %s", iterations, frames, run_dir / "checkpoint.pt")
@@ -244,6 +322,10 @@ def _main(cfg: DictConfig) -> None:
     except BlindDexError as exc:
         print(f"error: {exc}", file=sys.stderr)
         sys.exit(2)
+    except _Preempted as exc:
+        if callable(exc.previous):  # e.g. submitit's handler: requeue this job
+            exc.previous(exc.signum, None)
+        sys.exit(128 + exc.signum)
 
 
 def main() -> None:
@@ -254,6 +336,7 @@ def main() -> None:
               file=sys.stderr)
         sys.exit(2)
     try:
+        sys.argv[1:] = expand_ranges(sys.argv[1:])  # seed=0-4 -> seed=0,1,2,3,4 (before Hydra parses it)
         precheck_group_overrides(sys.argv[1:])
     except BlindDexError as exc:
         print(f"error: {exc}", file=sys.stderr)

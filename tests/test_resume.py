@@ -1,0 +1,108 @@
+"""Preemption-safe runs: kill -9 and resume, SIGTERM checkpoints and exits, range expansion, sweeps."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+from test_cli import REPO, assert_clean_error, run
+
+from blinddex.config import expand_ranges
+from blinddex.errors import ConfigError
+
+ITS = 30
+ARGS = ["task=football", "variant=blind_nose", "scale=smoke", "logger=none", f"train.iterations={ITS}",
+        "train.checkpoint_every=4", "eval.episodes=2"]
+
+
+def _start(root: Path) -> subprocess.Popen:
+    env = {**os.environ, "WANDB_SILENT": "true"}
+    return subprocess.Popen([sys.executable, "-m", "blinddex.train", *ARGS, f"runs_root={root}"], cwd=root,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+
+
+def _wait_rows(path: Path, rows: int, proc: subprocess.Popen, timeout: float = 120.0) -> None:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if path.exists() and len(path.read_text().splitlines()) >= rows:
+            return
+        assert proc.poll() is None, proc.communicate()[1][-2000:]
+        time.sleep(0.05)
+    raise TimeoutError(f"{path} did not reach {rows} rows")
+
+
+def _iterations(run_dir: Path) -> list[int]:
+    return [json.loads(line)["iteration"] for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
+
+
+def test_kill_9_then_resume_continues_from_the_checkpoint(tmp_path):
+    run_dir = tmp_path / "football" / "blind_nose" / "seed0"
+    proc = _start(tmp_path)
+    _wait_rows(run_dir / "metrics.jsonl", 6, proc)
+    proc.kill()  # SIGKILL: no handler runs
+    proc.wait()
+    ckpt_it = torch.load(run_dir / "checkpoint.pt", weights_only=False)["iteration"]
+    assert ckpt_it >= 4 and ckpt_it % 4 == 0 and not (run_dir / "eval.json").exists()
+    done = run("blinddex.train", *ARGS, f"runs_root={tmp_path}", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert f"resuming {run_dir} from iteration {ckpt_it}" in done.stdout
+    assert _iterations(run_dir) == list(range(1, ITS + 1))  # as an uninterrupted run: continuous, no duplicates
+    assert torch.load(run_dir / "checkpoint.pt", weights_only=False)["iteration"] == ITS
+    assert (run_dir / "eval.json").exists()
+    rows = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
+    assert rows[-1]["frames"] == ITS * 8 * 8  # frames count on from the checkpoint
+
+
+def test_sigterm_checkpoints_at_the_iteration_and_exits(tmp_path):
+    run_dir = tmp_path / "football" / "blind_nose" / "seed0"
+    proc = _start(tmp_path)
+    _wait_rows(run_dir / "metrics.jsonl", 3, proc)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + signal.SIGTERM, err[-2000:]
+    logged = _iterations(run_dir)
+    assert torch.load(run_dir / "checkpoint.pt", weights_only=False)["iteration"] == logged[-1] < ITS
+    done = run("blinddex.train", *ARGS, f"runs_root={tmp_path}", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert _iterations(run_dir) == list(range(1, ITS + 1))
+
+
+def test_an_unfinished_run_of_another_config_is_not_resumed(tmp_path):
+    run_dir = tmp_path / "football" / "blind_nose" / "seed0"
+    proc = _start(tmp_path)
+    _wait_rows(run_dir / "metrics.jsonl", 5, proc)
+    proc.kill()
+    proc.wait()
+    before = (run_dir / "metrics.jsonl").read_text()
+    other = run("blinddex.train", *ARGS, "algo.lr=1e-3", f"runs_root={tmp_path}", cwd=tmp_path)
+    assert_clean_error(other, "another config", "algo.lr", "force=true")
+    assert (run_dir / "metrics.jsonl").read_text() == before
+
+
+def test_range_expansion():
+    assert expand_ranges(["-m", "seed=0-4", "variant=blind_se,blind_nose"]) == [
+        "-m", "seed=0,1,2,3,4", "variant=blind_se,blind_nose"]
+    assert expand_ranges(["seed=3"]) == ["seed=3"]
+    assert expand_ranges(["seed=0,2-4,9"]) == ["seed=0,2,3,4,9"]
+    assert expand_ranges(["seed=range(0,5)", "algo.lr=1e-4", "d=-3"]) == ["seed=range(0,5)", "algo.lr=1e-4", "d=-3"]
+    for bad in ("seed=4-1", "seed=1-2-3", "seed=3-"):
+        with pytest.raises(ConfigError, match="malformed range"):
+            expand_ranges([bad])
+
+
+def test_design_command_sweeps_a_seed_range(tmp_path):
+    proc = run("blinddex.train", "-m", "task=football", "variant=blind_se,blind_nose", "seed=0-1", "scale=smoke",
+               "logger=none", "eval.episodes=2", f"runs_root={tmp_path}", cwd=tmp_path, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    for v in ("blind_se", "blind_nose"):
+        for seed in (0, 1):
+            assert (tmp_path / "football" / v / f"seed{seed}" / "eval.json").is_file()
+    assert_clean_error(run("blinddex.train", "-m", "seed=4-1", cwd=tmp_path), "malformed range", "4-1")
+
