@@ -106,3 +106,37 @@ def test_design_command_sweeps_a_seed_range(tmp_path):
             assert (tmp_path / "football" / v / f"seed{seed}" / "eval.json").is_file()
     assert_clean_error(run("blinddex.train", "-m", "seed=4-1", cwd=tmp_path), "malformed range", "4-1")
 
+
+
+@pytest.mark.parametrize("name,jobs,stages,implemented", [
+    ("walking", 15, 1, True), ("football", 20, 2, True), ("skateboard", 20, 2, False), ("suitcase", 30, 2, False)])
+def test_each_sweep_files_dry_run_lists_its_jobs(tmp_path, name, jobs, stages, implemented):
+    proc = run("blinddex.sweep", str(REPO / "sweeps" / f"{name}.yaml"), "--dry-run", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert f"{jobs} jobs in {stages} stage(s)" in proc.stdout
+    listed = [line for line in proc.stdout.splitlines() if line.startswith("  ")]
+    if implemented:
+        assert len(listed) == jobs and len(set(listed)) == jobs
+        assert "scale=paper" in proc.stdout
+        if name == "football":  # the students come after their teachers
+            stage2 = proc.stdout.split("stage 2")[1]
+            assert "variant=distilled" in stage2 and all("distilled" in j for j in stage2.splitlines()[1:] if j)
+    else:
+        assert "not implemented yet" in proc.stdout and not listed
+    assert not list(tmp_path.iterdir())  # a dry run writes nothing
+
+
+def test_slurm_preset_composes(tmp_path):
+    proc = run("blinddex.train", "hydra/launcher=slurm", "task=football", "variant=blind_nose", "--cfg", "hydra",
+               cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "SlurmLauncher" in proc.stdout and "signal_delay_s: 120" in proc.stdout
+    assert "array_parallelism: 20" in proc.stdout and "gpus_per_node: 1" in proc.stdout
+
+
+def test_submitit_local_launcher_runs_a_smoke_job(tmp_path):
+    proc = run("blinddex.train", "-m", "hydra/launcher=submitit_local", "task=football", "variant=blind_nose",
+               "scale=smoke", "logger=none", "eval.episodes=2", f"runs_root={tmp_path}", cwd=tmp_path, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    ev = json.loads((tmp_path / "football" / "blind_nose" / "seed0" / "eval.json").read_text())
+    assert ev["episodes"] == 2
