@@ -11,14 +11,26 @@ from pathlib import Path
 
 from blinddex.runs import read_metrics
 
-PANELS = (
-    ("mean_reward", "mean reward per step"),
-    ("episode/length", "episode length (steps)"),
-    ("episode/survived", "survival (fraction of finished episodes)"),
-    ("episode/lin_vel_err", "lin. velocity error (m/s)"),
-    ("lr_mean", "learning rate (mean over minibatches)"),
-    ("kl", "KL(old || new), mean over minibatches"),
-)
+PANELS = {
+    "locomotion": (
+        ("mean_reward", "mean reward per step"),
+        ("episode/length", "episode length (steps)"),
+        ("episode/survived", "survival (fraction of finished episodes)"),
+        ("episode/lin_vel_err", "lin. velocity error (m/s)"),
+        ("lr_mean", "learning rate (mean over minibatches)"),
+        ("kl", "KL(old || new), mean over minibatches"),
+    ),
+    "football": (
+        ("mean_reward", "mean reward per step"),
+        ("episode/length", "episode length (steps)"),
+        ("episode/success", "success (fraction of finished episodes)"),
+        ("episode/contact_time", "right-foot-ball contact (s per episode)"),
+        ("episode/foot_ball_dist", "right sole to ball, horizontal (m)"),
+        ("episode/ended_by/", "why episodes ended (fraction)"),
+        ("estimator/rmse_ball_pos_cm", "estimator: ball position RMS error (cm)"),
+        ("lr_mean", "learning rate (mean over minibatches)"),
+    ),
+}
 
 
 def plot_run(run_dir: Path, out: Path | None = None) -> Path:
@@ -28,17 +40,30 @@ def plot_run(run_dir: Path, out: Path | None = None) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    import yaml
+
     rows = read_metrics(run_dir / "metrics.jsonl")
     its = [r["iteration"] for r in rows]
-    fig, axes = plt.subplots(2, 3, figsize=(13, 6.5), constrained_layout=True)
-    for ax, (key, title) in zip(axes.flat, PANELS):
-        pts = [(i, r[key]) for i, r in zip(its, rows) if r.get(key) is not None]
-        if pts:
-            ax.plot(*zip(*pts), lw=1.5)
+    cfg_path = run_dir / "config.yaml"
+    task = yaml.safe_load(cfg_path.read_text())["task"]["name"] if cfg_path.is_file() else "locomotion"
+    panels = PANELS.get(task, PANELS["locomotion"])
+    if any(r.get("dagger/action_err") is not None for r in rows):  # a DAgger student: its imitation error
+        panels = tuple(p if p[0] != "lr_mean" else ("dagger/action_err", "student-teacher action MSE")
+                       for p in panels)
+    cols = (len(panels) + 1) // 2
+    fig, axes = plt.subplots(2, cols, figsize=(4.3 * cols, 6.5), constrained_layout=True)
+    for ax, (key, title) in zip(axes.flat, panels):
+        keys = sorted({k for r in rows for k in r if k.startswith(key)}) if key.endswith("/") else [key]
+        for k in keys:
+            pts = [(i, r[k]) for i, r in zip(its, rows) if r.get(k) is not None]
+            if pts:
+                ax.plot(*zip(*pts), lw=1.5, label=k[len(key):] if key.endswith("/") else None)
+        if key.endswith("/") and keys:
+            ax.legend(fontsize=7)
         ax.set_title(title, fontsize=10)
         ax.set_xlabel("PPO iteration")
         ax.grid(alpha=0.3)
-        if key in ("lr_mean", "kl"):
+        if key in ("lr_mean", "kl", "dagger/action_err"):
             ax.set_yscale("log")
     fig.suptitle(f"{run_dir}  ({rows[-1]['frames']:,} frames)", fontsize=10)
     out = out or run_dir / "learning_curve.png"
