@@ -83,6 +83,9 @@ def contact_timing(root: Path, task: str, out: Path, window: tuple[float, float]
         if x:
             line, = ax.plot(x, mean, label=f"{variant} ({len(pairs)} seed{'s' if len(pairs) > 1 else ''})")
             ax.fill_between(x, lo, hi, color=line.get_color(), alpha=0.2)
+    if not ax.lines:  # no bin has enough episodes that touched the object
+        plt.close(fig)
+        return None
     ax.axvline(0.0, color="k", lw=0.8, ls="--")
     ax.set_xlabel("time since first contact (s)")
     ax.set_ylabel(err_key.removeprefix("err_").replace("_", " ") if err_key else "error")

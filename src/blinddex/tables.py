@@ -7,7 +7,7 @@
 Every `eval.json` under ROOT is one run (its task, variant and seed are read from it). Runs are grouped by
 (task, variant) and shown in the paper's row order. "± std" is the sample standard deviation over seeds
 (ddof = 1; shown as ± n/a for a single seed). The best seed is the one with the highest `best_by` metric
-(success), and every "best" column is that seed's value, as in the paper. The paper's published values
+(success; ties go to the lowest seed), and every "best" column is that seed's value, as in the paper. The paper's published values
 (`paper_tables.yaml`) are printed beside ours. Missing seeds (of `--seeds`), unfinished runs (a run directory
 without eval.json) and unreadable eval.json files are listed under the table.
 """
