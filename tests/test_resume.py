@@ -60,13 +60,14 @@ def test_kill_9_then_resume_continues_from_the_checkpoint(tmp_path):
     assert rows[-1]["frames"] == ITS * 8 * 8  # frames count on from the checkpoint
 
 
-def test_sigterm_checkpoints_at_the_iteration_and_exits(tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGUSR2])  # preemption; submitit's time-limit signal
+def test_a_preemption_signal_checkpoints_at_the_iteration_and_exits(tmp_path, sig):
     run_dir = tmp_path / "football" / "blind_nose" / "seed0"
     proc = _start(tmp_path)
     _wait_rows(run_dir / "metrics.jsonl", 3, proc)
-    proc.send_signal(signal.SIGTERM)
+    proc.send_signal(sig)
     _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 128 + signal.SIGTERM, err[-2000:]
+    assert proc.returncode == 128 + sig, err[-2000:]
     logged = _iterations(run_dir)
     assert torch.load(run_dir / "checkpoint.pt", weights_only=False)["iteration"] == logged[-1] < ITS
     done = run("blinddex.train", *ARGS, f"runs_root={tmp_path}", cwd=tmp_path)

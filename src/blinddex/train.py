@@ -85,8 +85,14 @@ def prepare_run_dir(run_dir: Path, force: bool, cfg: dict[str, Any] | None = Non
     return "new"
 
 
+# Slurm sends SIGTERM on preemption and the `--signal` of the job before its time limit: submitit asks for
+# SIGUSR2 by default, other set-ups use SIGUSR1. Each one checkpoints at the end of the current iteration; the
+# handler that was installed before (submitit's requeue) then runs.
+PREEMPT_SIGNALS = (signal.SIGTERM, signal.SIGUSR1, signal.SIGUSR2)
+
+
 class _Preempted(Exception):
-    """A SIGTERM / SIGUSR1 arrived: the run checkpointed at the end of its iteration and stops."""
+    """A preemption signal arrived: the run checkpointed at the end of its iteration and stops."""
 
     def __init__(self, signum: int, previous: Any):
         super().__init__(signum)
@@ -232,12 +238,12 @@ def train(cfg: DictConfig) -> Path | None:
     ) if remaining > 0 else None
     stop: dict[str, Any] = {}
 
-    def on_signal(signum, frame):  # SIGTERM / SIGUSR1 (Slurm preemption): stop after this iteration
+    def on_signal(signum, frame):  # SIGTERM / SIGUSR1 / SIGUSR2 (preemption, time-out): stop after this iteration
         stop["signum"] = signum
 
     previous = {}
     if threading.current_thread() is threading.main_thread():
-        for sig in (signal.SIGTERM, signal.SIGUSR1):
+        for sig in PREEMPT_SIGNALS:
             previous[sig] = signal.signal(sig, on_signal)
     t_last = time.monotonic()
     try:
