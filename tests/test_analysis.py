@@ -17,6 +17,8 @@ REPO = Path(__file__).resolve().parents[1]
 
 def _run(root: Path, task: str, variant: str, seed: int, metrics: dict | None, curve=None, steps=None):
     run = root / task / variant / f"seed{seed}"
+    if run.exists():  # a second run of the same seed: build it beside, the caller moves it
+        run = run.with_name(f"seed{seed}.new")
     run.mkdir(parents=True)
     (run / "config.yaml").write_text(yaml.safe_dump({"task": {"name": task}, "variant": {"name": variant},
                                                      "seed": seed}))
@@ -54,6 +56,8 @@ def root(tmp_path):
     bad = _run(r, "football", "distilled", 0, None)
     (bad / "eval.json").write_text("{not json")
     _run(r, "locomotion", "imu_pe", 0, {"survival_pct": 50.0, "lin_vel_err": 0.5, "estimator_err": 0.25})
+    old = _run(r, "locomotion", "imu_pe", 0, {"survival_pct": 0.0, "lin_vel_err": 9.0, "estimator_err": 9.0})
+    old.rename(old.with_name("seed0.old-20261214-010203"))  # moved aside by force=true: not counted
     _run(r, "locomotion", "imu_pe", 1, {"survival_pct": 60.0, "lin_vel_err": 0.7, "estimator_err": 0.35})
     return r
 

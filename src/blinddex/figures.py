@@ -30,9 +30,13 @@ DEFAULT_KEYS = ["mean_reward", "episode/length", "estimator/err"]
 
 
 def _runs(root: Path) -> list[tuple[str, str, int, Path]]:
-    """(task, variant, seed, run dir) of every run directory under root (it has a config.yaml)."""
+    """(task, variant, seed, run dir) of every current run directory under root (it has a config.yaml)."""
+    from blinddex.tables import is_backup
+
     out = []
     for cfg_path in sorted(Path(root).rglob("config.yaml")):
+        if is_backup(cfg_path.relative_to(root)):  # moved aside by force=true
+            continue
         try:
             cfg = yaml.safe_load(cfg_path.read_text())
             out.append((str(cfg["task"]["name"]), str(cfg["variant"]["name"]), int(cfg["seed"]), cfg_path.parent))

@@ -42,11 +42,17 @@ class Scan:
     unreadable: list[tuple[Path, str]] = field(default_factory=list)
 
 
+def is_backup(path: Path) -> bool:
+    """A run moved aside by force=true (<dir>.old-<time>), or anything inside one: not a current run."""
+    return any(".old-" in part for part in Path(path).parts)
+
+
 def scan(root: Path) -> Scan:
-    """Find every run under `root`: eval.json files (read), and run directories without one (unfinished)."""
+    """Find every run under `root`: eval.json files (read), and run directories without one (unfinished).
+    Runs moved aside by force=true (`<dir>.old-<time>`) are left out."""
     root = Path(root)
     rows, unreadable = [], []
-    for path in sorted(root.rglob("eval.json")):
+    for path in sorted(p for p in root.rglob("eval.json") if not is_backup(p.relative_to(root))):
         try:
             ev = json.loads(path.read_text())
             row = {"task": str(ev["task"]), "variant": str(ev["variant"]), "seed": int(ev["seed"]),
@@ -58,7 +64,8 @@ def scan(root: Path) -> Scan:
         rows.append(row)
     finished = {Path(r["run"]) for r in rows} | {p.parent for p, _ in unreadable}
     unfinished = sorted(p.parent for p in root.rglob("config.yaml")
-                        if p.parent not in finished and (p.parent / "metrics.jsonl").exists())
+                        if p.parent not in finished and (p.parent / "metrics.jsonl").exists()
+                        and not is_backup(p.relative_to(root)))
     return Scan(pd.DataFrame(rows), unfinished, unreadable)
 
 
