@@ -13,6 +13,9 @@ dagger:
   num_minibatches: 4
   max_grad_norm: 1.0
   # beta: probability that the teacher's action is executed (per env and step), decaying linearly to 0 over
-  # the first beta_decay_iterations; beta_start 0 (or 0 iterations) is pure on-policy DAgger
+  # the first beta_decay_iterations; beta_start 0 (or 0 iterations) is pure on-policy DAgger. While beta > 0
+  # the executed (teacher's) action returns as the student's `last_action` input and carries object
+  # information the student will not have alone (its estimator reads ~5 cm in training, ~18 cm in evaluation
+  # in a quick football run).
   beta_start: 1.0
   beta_decay_iterations: 50
