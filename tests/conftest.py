@@ -23,50 +23,42 @@ def compose_train(*overrides: str) -> dict:
     return OmegaConf.to_container(cfg, resolve=True)
 
 
-@pytest.fixture
-def make_walking_env():
-    """Factory: a small locomotion env; `noise=False` and `dr=False` switch off noise and randomization."""
+def _env_factory(task: str, default_variant: str, default_noise: bool, default_dr: bool):
+    """A fixture body: builds small envs of `task` (noise / randomization switchable), closes them after."""
     from blinddex.envs import make_env
 
     envs = []
 
-    def _make(variant: str = "imu_pe", num_envs: int = 4, seed: int = 0, noise: bool = True, dr: bool = True,
-              push: bool = True, **task):
-        cfg = compose_train(f"variant={variant}")
+    def _make(variant: str = default_variant, num_envs: int = 4, seed: int = 0, noise: bool = default_noise,
+              dr: bool = default_dr, **task_overrides):
+        cfg = compose_train(f"task={task}", f"variant={variant}")
         if not noise:
             cfg["task"]["noise"] = {}
         if not dr:
             cfg["task"]["domain_randomization"] = {}
-        cfg["task"]["push"]["enabled"] = push
-        cfg["task"].update(task)
+        if "push" in task_overrides:  # walking: push=False switches the pushes off
+            cfg["task"]["push"]["enabled"] = task_overrides.pop("push")
+        cfg["task"].update(task_overrides)
         env = make_env(cfg, num_envs=num_envs, seed=seed, nthread=1)
         envs.append(env)
         return env
 
-    yield _make
+    return _make, envs
+
+
+@pytest.fixture
+def make_walking_env():
+    """Factory: a small locomotion env; `noise=False`, `dr=False`, `push=False` switch those off."""
+    make, envs = _env_factory("locomotion", "imu_pe", True, True)
+    yield make
     for env in envs:
         env.close()
 
 
 @pytest.fixture
 def make_football_env():
-    """Factory: a small football env; `noise=False` and `dr=False` switch off noise and robot randomization."""
-    from blinddex.envs import make_env
-
-    envs = []
-
-    def _make(variant: str = "blind_nose", num_envs: int = 4, seed: int = 0, noise: bool = False, dr: bool = False,
-              **task):
-        cfg = compose_train("task=football", f"variant={variant}")
-        if not noise:
-            cfg["task"]["noise"] = {}
-        if not dr:
-            cfg["task"]["domain_randomization"] = {}
-        cfg["task"].update(task)
-        env = make_env(cfg, num_envs=num_envs, seed=seed, nthread=1)
-        envs.append(env)
-        return env
-
-    yield _make
+    """Factory: a small football env, without noise and robot randomization unless asked."""
+    make, envs = _env_factory("football", "blind_nose", False, False)
+    yield make
     for env in envs:
         env.close()

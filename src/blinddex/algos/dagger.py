@@ -16,6 +16,7 @@ The teacher's parameters and normalizer are frozen (requires_grad False, never u
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any, Mapping
 
 import torch
@@ -127,11 +128,9 @@ class DAgger:
         self.optimizer.load_state_dict(state["optimizer"])
 
 
-def teacher_location(cfg: Mapping[str, Any]) -> "Path":
+def teacher_location(cfg: Mapping[str, Any]) -> Path:
     """Where the teacher's checkpoint is: `teacher` (a run directory or a checkpoint file) or, by default, the
     same task and seed's `teacher_variant` run under the same runs root."""
-    from pathlib import Path
-
     given = cfg.get("teacher")
     if given:
         path = Path(given)
@@ -140,7 +139,7 @@ def teacher_location(cfg: Mapping[str, Any]) -> "Path":
     return Path(cfg["runs_root"]) / cfg["task"]["name"] / v["teacher_variant"] / f"seed{cfg['seed']}" / "checkpoint.pt"
 
 
-def load_teacher(cfg: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any], "Path"]:
+def load_teacher(cfg: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any], Path]:
     """The teacher's run config and checkpoint for the DAgger run `cfg`; one clear error if there is none or
     it was trained on another task, robot or variant."""
     import yaml

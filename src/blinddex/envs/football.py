@@ -20,23 +20,14 @@ from blinddex.envs import mdp
 from blinddex.envs.base import SimState
 from blinddex.envs.task import Task, register
 from blinddex.envs.terms import (
-    obs_ang_vel,
+    BALANCE_AND_SMOOTHNESS,
+    PROPRIOCEPTION,
+    joint_extras,
     obs_base_height,
     obs_base_lin_vel,
-    obs_last_action,
-    obs_projected_gravity,
-    obs_q_rel,
-    obs_qd,
-    rew_action_rate,
+    reset_joints_and_base_velocity,
     rew_alive,
-    rew_ang_vel_xy,
-    rew_flat_orientation,
-    rew_joint_acc,
-    rew_joint_pos_limits,
-    rew_joint_torques,
-    rew_lin_vel_z,
     rew_termination,
-    rew_upper_body_deviation,
 )
 from blinddex.robot import add_contact_sensor
 
@@ -134,11 +125,7 @@ class FootballTask(Task):
     name = "football"
     variants = ("privileged", "distilled", "blind_nose", "blind_se")
     obs_terms = {
-        "projected_gravity": obs_projected_gravity,
-        "ang_vel": obs_ang_vel,
-        "q_rel": obs_q_rel,
-        "qd": obs_qd,
-        "last_action": obs_last_action,
+        **PROPRIOCEPTION,
         "object_state": obs_object_state,
         "base_lin_vel": obs_base_lin_vel,
         "base_height": obs_base_height,
@@ -153,14 +140,7 @@ class FootballTask(Task):
         "foot_above_ball": rew_foot_above_ball,
         "foot_ball_contact": rew_foot_ball_contact,
         "support_foot_motion": rew_support_foot_motion,
-        "lin_vel_z": rew_lin_vel_z,
-        "ang_vel_xy": rew_ang_vel_xy,
-        "flat_orientation": rew_flat_orientation,
-        "joint_torques": rew_joint_torques,
-        "joint_acc": rew_joint_acc,
-        "action_rate": rew_action_rate,
-        "joint_pos_limits": rew_joint_pos_limits,
-        "upper_body_deviation": rew_upper_body_deviation,
+        **BALANCE_AND_SMOOTHNESS,
         "termination": rew_termination,
         "alive": rew_alive,
     }
@@ -214,10 +194,6 @@ class FootballTask(Task):
         feet = tuple(env.robot_cfg["feet"])
         if cfg["kick_foot"] not in feet or cfg["support_foot"] not in feet:
             raise ValueError(f"football kick_foot / support_foot must be among robot.feet {feet}")
-        lo, hi = env.joint_lower, env.joint_upper
-        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo) * float(cfg["soft_joint_limit"])
-        upper = torch.tensor([j.startswith(("waist", "left_shoulder", "right_shoulder", "left_elbow", "right_elbow",
-                                            "left_wrist", "right_wrist")) for j in env.robot.joint_names])
         self.extras = {
             "ball_qpos_adr": self.ball_qpos_adr,
             "ball_qvel_adr": self.ball_qvel_adr,
@@ -226,9 +202,7 @@ class FootballTask(Task):
             "support_foot_body": body(cfg["support_foot"]),
             "feet": feet,
             "sole_offset": torch.tensor(cfg["sole_offset"], dtype=torch.float32),
-            "soft_lower": mid - half,
-            "soft_upper": mid + half,
-            "upper_body_mask": upper.float(),
+            **joint_extras(env, cfg["soft_joint_limit"]),
             "terminated": torch.zeros(n, dtype=torch.bool),
             "foot_ball_contact": torch.zeros(n, dtype=torch.bool),
             "object_contact": torch.zeros(n, dtype=torch.bool),  # any robot part touches the ball
@@ -267,13 +241,8 @@ class FootballTask(Task):
     def reset(self, ids: torch.Tensor) -> None:
         """Robot standing (heading +x, small joint noise), ball at rest inside the spawn rectangle."""
         env, init = self.env, self.cfg["init"]
-        k, g, r = len(ids), env.generator, env.robot
-        qpos, qvel = env._qpos, env._qvel
-        jitter = (2.0 * torch.rand(k, r.nu, generator=g) - 1.0) * float(init["joint_pos_noise"])
-        q = (env.q_default + jitter).clamp(env.joint_lower, env.joint_upper)
-        qpos[ids[:, None], env._qpos_idx[None, :]] = q.double()
-        v = r.base_qvel_adr
-        qvel[ids, v : v + 6] = ((2.0 * torch.rand(k, 6, generator=g) - 1.0) * float(init["base_vel_noise"])).double()
+        k, qpos, qvel = len(ids), env._qpos, env._qvel
+        reset_joints_and_base_velocity(env, ids, init["joint_pos_noise"], init["base_vel_noise"])
         spawn = self.cfg["ball"]["spawn"]
         xy = torch.stack([self._uniform(k, spawn["x"]), self._uniform(k, spawn["y"])], dim=-1)
         a, av = self.ball_qpos_adr, self.ball_qvel_adr

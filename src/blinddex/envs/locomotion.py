@@ -7,7 +7,6 @@ lives in conf/task/locomotion.yaml.
 from __future__ import annotations
 
 import math
-import re
 
 import torch
 
@@ -15,6 +14,10 @@ from blinddex.envs import mdp
 from blinddex.envs.base import SimState
 from blinddex.envs.task import Task, register
 from blinddex.envs.terms import (  # noqa: F401  (shared terms; the walking-specific ones follow)
+    BALANCE_AND_SMOOTHNESS,
+    PROPRIOCEPTION,
+    joint_extras,
+    reset_joints_and_base_velocity,
     obs_projected_gravity,
     obs_ang_vel,
     obs_q_rel,
@@ -90,12 +93,8 @@ class LocomotionTask(Task):
     name = "locomotion"
     variants = ("imu_pe", "noimu_pe", "noimu_nope")
     obs_terms = {
-        "projected_gravity": obs_projected_gravity,
-        "ang_vel": obs_ang_vel,
+        **PROPRIOCEPTION,
         "command": obs_command,
-        "q_rel": obs_q_rel,
-        "qd": obs_qd,
-        "last_action": obs_last_action,
         "base_lin_vel": obs_base_lin_vel,
         "base_height": obs_base_height,
         "feet_contact": obs_feet_contact,
@@ -105,14 +104,7 @@ class LocomotionTask(Task):
     reward_terms = {
         "track_lin_vel_xy": rew_track_lin_vel_xy,
         "track_ang_vel_z": rew_track_ang_vel_z,
-        "lin_vel_z": rew_lin_vel_z,
-        "ang_vel_xy": rew_ang_vel_xy,
-        "flat_orientation": rew_flat_orientation,
-        "joint_torques": rew_joint_torques,
-        "joint_acc": rew_joint_acc,
-        "action_rate": rew_action_rate,
-        "joint_pos_limits": rew_joint_pos_limits,
-        "upper_body_deviation": rew_upper_body_deviation,
+        **BALANCE_AND_SMOOTHNESS,
         "feet_air_time": rew_feet_air_time,
         "termination": rew_termination,
         "alive": rew_alive,
@@ -129,15 +121,9 @@ class LocomotionTask(Task):
     def __init__(self, env, cfg):
         super().__init__(env, cfg)
         n = self.num_envs
-        r = env.robot
-        lo, hi = env.joint_lower, env.joint_upper
-        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo) * float(cfg["soft_joint_limit"])
-        upper = torch.tensor([bool(re.match(r"(waist|.*shoulder|.*elbow|.*wrist)", j)) for j in r.joint_names])
         self.extras = {
             "command": torch.zeros(n, 3),
-            "soft_lower": mid - half,
-            "soft_upper": mid + half,
-            "upper_body_mask": upper.float(),
+            **joint_extras(env, cfg["soft_joint_limit"]),
             "feet_contact": torch.zeros(n, 2, dtype=torch.bool),
             "air_time": torch.zeros(n, 2),
             "air_time_at_touchdown": torch.zeros(n, 2),
@@ -171,16 +157,10 @@ class LocomotionTask(Task):
     def reset(self, ids: torch.Tensor) -> None:
         env, init = self.env, self.cfg["init"]
         k, g = len(ids), env.generator
-        r = env.robot
-        qpos, qvel = env._qpos, env._qvel
-        b, v = r.base_qpos_adr, r.base_qvel_adr
+        b = env.robot.base_qpos_adr
         yaw = (2.0 * torch.rand(k, generator=g) - 1.0) * math.pi
-        qpos[ids, b + 3 : b + 7] = mdp.yaw_quat(yaw).double()
-        jitter = (2.0 * torch.rand(k, r.nu, generator=g) - 1.0) * float(init["joint_pos_noise"])
-        q = (env.q_default + jitter).clamp(env.joint_lower, env.joint_upper)
-        qpos[ids[:, None], env._qpos_idx[None, :]] = q.double()
-        base_vel = (2.0 * torch.rand(k, 6, generator=g) - 1.0) * float(init["base_vel_noise"])
-        qvel[ids, v : v + 6] = base_vel.double()
+        env._qpos[ids, b + 3 : b + 7] = mdp.yaw_quat(yaw).double()
+        reset_joints_and_base_velocity(env, ids, init["joint_pos_noise"], init["base_vel_noise"])
         self._sample_commands(ids)
         self.push_timer[ids] = self._sample_push_interval(k)
         for key in ("air_time", "air_time_at_touchdown", "touchdown"):

@@ -5,6 +5,8 @@ Each term is a pure function of the batch state, `(SimState, **params) -> (N, d)
 
 from __future__ import annotations
 
+import re
+
 import torch
 
 from blinddex.envs import mdp
@@ -81,3 +83,43 @@ def rew_termination(s: SimState) -> torch.Tensor:
 def rew_alive(s: SimState) -> torch.Tensor:
     """1 per step alive."""
     return torch.ones_like(s.base_pos[:, 0])
+
+
+# the observation terms every task provides (a variant picks among them) and the shared penalties
+PROPRIOCEPTION = {
+    "projected_gravity": obs_projected_gravity,
+    "ang_vel": obs_ang_vel,
+    "q_rel": obs_q_rel,
+    "qd": obs_qd,
+    "last_action": obs_last_action,
+}
+BALANCE_AND_SMOOTHNESS = {
+    "lin_vel_z": rew_lin_vel_z,
+    "ang_vel_xy": rew_ang_vel_xy,
+    "flat_orientation": rew_flat_orientation,
+    "joint_torques": rew_joint_torques,
+    "joint_acc": rew_joint_acc,
+    "action_rate": rew_action_rate,
+    "joint_pos_limits": rew_joint_pos_limits,
+    "upper_body_deviation": rew_upper_body_deviation,
+}
+UPPER_BODY = re.compile(r"(waist|.*shoulder|.*elbow|.*wrist)")
+
+
+def joint_extras(env, soft_joint_limit: float) -> dict[str, torch.Tensor]:
+    """What the shared penalties read: the soft joint limits (the central fraction of each range) and the
+    waist / arm mask."""
+    lo, hi = env.joint_lower, env.joint_upper
+    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo) * float(soft_joint_limit)
+    upper = torch.tensor([bool(UPPER_BODY.match(j)) for j in env.robot.joint_names])
+    return {"soft_lower": mid - half, "soft_upper": mid + half, "upper_body_mask": upper.float()}
+
+
+def reset_joints_and_base_velocity(env, ids: torch.Tensor, joint_noise: float, base_vel_noise: float) -> None:
+    """Rows `ids`: joints at q_default plus uniform noise (within the limits), base velocity uniform noise."""
+    k, g, r = len(ids), env.generator, env.robot
+    jitter = (2.0 * torch.rand(k, r.nu, generator=g) - 1.0) * float(joint_noise)
+    q = (env.q_default + jitter).clamp(env.joint_lower, env.joint_upper)
+    env._qpos[ids[:, None], env._qpos_idx[None, :]] = q.double()
+    v = r.base_qvel_adr
+    env._qvel[ids, v : v + 6] = ((2.0 * torch.rand(k, 6, generator=g) - 1.0) * float(base_vel_noise)).double()
