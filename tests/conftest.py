@@ -36,8 +36,8 @@ def _env_factory(task: str, default_variant: str, default_noise: bool, default_d
             cfg["task"]["noise"] = {}
         if not dr:
             cfg["task"]["domain_randomization"] = {}
-        if "push" in task_overrides:  # walking: push=False switches the pushes off
-            cfg["task"]["push"]["enabled"] = task_overrides.pop("push")
+        if not task_overrides.pop("push", True):  # walking: push=False switches the push event off
+            cfg["task"]["events"]["push"] = None
         cfg["task"].update(task_overrides)
         env = make_env(cfg, num_envs=num_envs, seed=seed, nthread=1)
         envs.append(env)

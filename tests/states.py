@@ -6,8 +6,8 @@ import math
 
 import torch
 
-from blinddex.envs import mdp
-from blinddex.envs.base import SimState
+from blinddex.envs import math_utils as mu
+from blinddex.envs.state import SimState
 
 
 def quat_axis_angle(axis, angle):
@@ -28,8 +28,8 @@ def make_state(n=1, nbody=32, nq=36, nv=35, **kw) -> SimState:
     body_quat[..., 0] = 1.0
     s = SimState(
         base_pos=torch.tensor([[0.0, 0.0, 0.76]]).repeat(n, 1), base_quat=quat, base_lin_vel_w=lin_w,
-        base_lin_vel_b=mdp.quat_rotate_inverse(quat, lin_w), base_ang_vel_b=ang_b,
-        projected_gravity=mdp.projected_gravity(quat), q=z29.clone(), qd=z29.clone(), q_rel=z29.clone(),
+        base_lin_vel_b=mu.quat_rotate_inverse(quat, lin_w), base_ang_vel_b=ang_b,
+        projected_gravity=mu.projected_gravity(quat), q=z29.clone(), qd=z29.clone(), q_rel=z29.clone(),
         qd_prev=z29.clone(), torque=z29.clone(), action=z29.clone(), prev_action=z29.clone(), contact_force={},
         contact_count={}, body_pos=torch.zeros(n, nbody, 3), body_quat=body_quat, qpos=torch.zeros(n, nq),
         qvel=torch.zeros(n, nv), step=torch.zeros(n, dtype=torch.long), dt=0.02, extras=extras,

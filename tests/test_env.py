@@ -48,15 +48,15 @@ def test_partial_reset_changes_only_reset_rows(make_walking_env):
     gen = torch.Generator().manual_seed(1)
     for _ in range(5):
         td = env.step(td.set("action", 0.3 * torch.randn(4, 29, generator=gen)))["next"]
-    qpos_before = env._qpos.clone()
+    qpos_before = env.state().qpos.clone()
     policy_before = td["policy"].clone()
     mask = torch.tensor([False, True, False, True])[:, None]
     out = env._reset(TensorDict({"_reset": mask}, batch_size=[4]))  # what the Collector's auto-reset calls
     keep = ~mask[:, 0]
-    assert torch.equal(env._qpos[keep], qpos_before[keep])
+    assert torch.equal(env.state().qpos[keep], qpos_before[keep])
     assert torch.equal(out["policy"][keep], policy_before[keep])
-    assert not torch.equal(env._qpos[~keep], qpos_before[~keep])
-    assert torch.all(env._step_count[~keep] == 0) and torch.all(env._step_count[keep] == 5)
+    assert not torch.equal(env.state().qpos[~keep], qpos_before[~keep])
+    assert torch.all(env.step_count[~keep] == 0) and torch.all(env.step_count[keep] == 5)
 
 
 @pytest.mark.parametrize("variant", ["imu_pe", "noimu_pe"])
@@ -139,13 +139,13 @@ def test_domain_randomization_ranges(make_walking_env):
 def test_push_changes_base_velocity(make_walking_env):
     env = make_walking_env(num_envs=64, noise=False, push=True)
     env.reset()
-    env.task.push_timer[:] = 0.0  # every env is due
-    v = env.robot.base_qvel_adr
-    before = env._qvel[:, v : v + 2].clone()
-    env.task.pre_physics(torch.zeros(64, 29))
-    kick = env._qvel[:, v : v + 2] - before
+    push = next(e for e in env._events if e.name == "push")
+    push.remaining[:] = 1  # every env is due at the next tick
+    before = env.root.qvel()[:, :2]
+    push.tick(env)
+    kick = env.root.qvel()[:, :2] - before
     assert kick.abs().max() <= 0.5 + 1e-9 and kick.abs().mean() > 0.1
-    assert torch.all(env.task.push_timer >= 1.0)
+    assert torch.all((push.remaining >= 50) & (push.remaining <= 150))  # re-armed: 1-3 s at 50 Hz
 
 
 def test_simulation_error_resets_and_counts(make_walking_env, monkeypatch):
@@ -162,7 +162,7 @@ def test_simulation_error_resets_and_counts(make_walking_env, monkeypatch):
     assert td["next", "truncated"][:, 0].tolist() == [False, True, False]
     assert not td["next", "terminated"].any()
     assert env.sim_errors == 1
-    assert env._step_count.tolist() == [1, 0, 1]  # row 1 was reset
+    assert env.step_count.tolist() == [1, 0, 1]  # row 1 was reset
     assert env.pop_episode_stats()["sim_failures"] == 1
 
 
@@ -193,10 +193,9 @@ def test_rendering_model_keeps_meshes_and_layout():
 
 def _task_variant_grid():
     from blinddex.config import group_options
-    from blinddex.envs.task import TASKS, get_task
+    from blinddex.envs.registry import all_tasks
 
-    get_task("locomotion")  # import the registry
-    return [(t, v) for t in sorted(TASKS) for v in TASKS[t].variants if v in group_options("variant")]
+    return [(t, v) for t, cls in sorted(all_tasks().items()) for v in cls.variants if v in group_options("variant")]
 
 
 @pytest.mark.parametrize("task,variant", _task_variant_grid())
@@ -214,14 +213,12 @@ def test_blind_policy_input_ignores_privileged_state(task, variant):
     assert edits or variant == "privileged", f"{task}/{variant} declares no privileged state"
     env.reset()
     for name, edit in edits.items():
-        env._state = None
-        before_pol = torch.cat(list(env._frame(env.policy_terms).values()), -1)
-        before_crit = torch.cat(list(env._frame(env.critic_terms).values()), -1)
+        env.refresh()
+        before_pol, before_crit = env.newest_frame("policy"), env.newest_frame("critic")
         edit(env)
-        env.sim.forward()  # derived quantities (body poses, contact sensors) follow the edited state
-        env._state = None
-        assert torch.equal(before_pol, torch.cat(list(env._frame(env.policy_terms).values()), -1)), name
-        assert not torch.equal(before_crit, torch.cat(list(env._frame(env.critic_terms).values()), -1)), name
+        env.refresh()  # derived quantities (body poses, contact sensors) follow the edited state
+        assert torch.equal(before_pol, env.newest_frame("policy")), name
+        assert not torch.equal(before_crit, env.newest_frame("critic")), name
     env.close()
 
 
@@ -229,13 +226,13 @@ def test_imu_variant_sees_orientation(make_walking_env):
     """The edit the -IMU variants must not see does reach the +IMU actor (the leakage test can fail)."""
     env = make_walking_env("imu_pe", num_envs=2, noise=False)
     env.reset()
-    env._state = None
-    before = torch.cat(list(env._frame(env.policy_terms).values()), -1)
-    from blinddex.envs.locomotion import edit_base_orientation_and_ang_vel
+    env.refresh()
+    before = env.newest_frame("policy")
+    from blinddex.envs.tasks.locomotion import edit_base_orientation_and_ang_vel
 
     edit_base_orientation_and_ang_vel(env)
-    env._state = None
-    assert not torch.equal(before, torch.cat(list(env._frame(env.policy_terms).values()), -1))
+    env.refresh()
+    assert not torch.equal(before, env.newest_frame("policy"))
 
 
 def _se_env(make_walking_env, n=3):

@@ -8,23 +8,18 @@ import pytest
 import torch
 from states import make_state, quat_axis_angle
 
-from blinddex.envs import football as fb
+from blinddex.envs.tasks import football as fb
 
 G = 9.81
 
 
-def _ball(env):
-    a, v = env.task.ball_qpos_adr, env.task.ball_qvel_adr
-    return slice(a, a + 7), slice(v, v + 6)
-
-
 def _isolate_ball(env, x=-3.5, z=None, vel=(0, 0, 0, 0, 0, 0)):
     """Put every env's ball far behind the robot (nothing to hit), with a given velocity."""
-    qp, qv = _ball(env)
     r = float(env.task_cfg["ball"]["radius"])
-    env._qpos[:, qp] = torch.tensor([x, 0.0, r if z is None else z, 1.0, 0.0, 0.0, 0.0], dtype=torch.float64)
-    env._qvel[:, qv] = torch.tensor(vel, dtype=torch.float64)
-    env.sim.forward()
+    vel = torch.tensor(vel, dtype=torch.float64)
+    env.task.ball.set_pose(pos=torch.tensor([x, 0.0, r if z is None else z]), quat=torch.tensor([1.0, 0.0, 0.0, 0.0]))
+    env.task.ball.set_velocity(lin=vel[:3], ang=vel[3:])
+    env.refresh()
 
 
 def test_ball_model_is_a_size5_shell(make_football_env):
@@ -48,13 +43,12 @@ def test_ball_rolls_without_sliding_and_slows_by_rolling_friction(make_football_
     r, v0 = 0.11, 1.0
     _isolate_ball(env, vel=(v0, 0, 0, 0, v0 / r, 0))  # rolling along +x: v_x = w_y r
     env.sim.step(None, nstep=200)  # 1 s
-    env._state = None
-    qp, qv = _ball(env)
-    v = env._qvel[:, qv.start].float()
+    env.refresh(forward=False)
+    v = env.task.ball.qvel()[:, 0].float()
     w_world = fb.ball_ang_vel_w(env.state())
     # still rolling, not sliding: MuJoCo's soft friction lets the contact creep by a few % under rolling resistance
     assert torch.allclose(v, w_world[:, 1] * r, rtol=0.05, atol=0.01)
-    assert torch.all(env._qvel[:, qv.start + 1].abs() < 1e-3)  # straight line
+    assert torch.all(env.task.ball.qvel()[:, 1].abs() < 1e-3)  # straight line
     mu_roll = env.task._friction[:, env.task.ball_geom, 2].float()
     decel = mu_roll * G / (r * (1.0 + 2.0 / 3.0))  # rolling resistance on a hollow ball
     assert torch.all(v < v0) and torch.all(v > 0.5)
@@ -67,9 +61,8 @@ def test_a_sliding_ball_starts_to_roll(make_football_env):
     r, v0 = 0.11, 1.5
     _isolate_ball(env, vel=(v0, 0, 0, 0, 0, 0))  # launched without spin: friction spins it up
     env.sim.step(None, nstep=100)  # 0.5 s
-    env._state = None
-    qp, qv = _ball(env)
-    v = env._qvel[:, qv.start].float()
+    env.refresh(forward=False)
+    v = env.task.ball.qvel()[:, 0].float()
     w = fb.ball_ang_vel_w(env.state())[:, 1]
     assert torch.allclose(v, w * r, rtol=0.05, atol=0.01)
     # a shell keeps v0 / (1 + 2/3) = 0.6 v0 once rolling (minus a little rolling resistance)
@@ -82,11 +75,10 @@ def test_ball_bounces(make_football_env):
     env.reset()
     h0, r = 0.8, 0.11
     _isolate_ball(env, z=h0)
-    qp, _ = _ball(env)
     z = []
     for _ in range(160):  # 0.8 s: the drop and the first rebound's peak
         env.sim.step(None, nstep=1)
-        z.append(env._qpos[:, qp.start + 2].clone())
+        z.append(env.task.ball.qpos()[:, 2].clone())
     z = torch.stack(z)
     low = z.argmin(0)
     peak = torch.stack([z[i:, k].max() for k, i in enumerate(low.tolist())])
@@ -101,15 +93,14 @@ def test_ball_bounces(make_football_env):
 
 def test_resets_place_the_ball_at_rest_inside_the_rectangle_and_cover_it(make_football_env):
     env = make_football_env(num_envs=64)
-    qp, qv = _ball(env)
     xs, ys = [], []
     for _ in range(12):
         env.reset()
         s = env.state()
-        xs.append(env._qpos[:, qp.start].clone())
-        ys.append(env._qpos[:, qp.start + 1].clone())
-        assert torch.allclose(env._qpos[:, qp.start + 2], torch.tensor(0.11, dtype=torch.float64))
-        assert torch.all(env._qvel[:, qv] == 0)
+        xs.append(env.task.ball.qpos()[:, 0].clone())
+        ys.append(env.task.ball.qpos()[:, 1].clone())
+        assert torch.allclose(env.task.ball.qpos()[:, 2], torch.tensor(0.11, dtype=torch.float64))
+        assert torch.all(env.task.ball.qvel() == 0)
         assert torch.all(s.contact_count["ball_robot"] == 0)  # never placed touching the robot
     x, y = torch.cat(xs), torch.cat(ys)
     assert x.min() >= 0.27 and x.max() <= 0.57 and y.min() >= -0.32 and y.max() <= 0.08
@@ -125,18 +116,16 @@ def test_resets_place_the_ball_at_rest_inside_the_rectangle_and_cover_it(make_fo
 def test_contact_sensors_see_the_right_foot_and_illegal_parts(make_football_env):
     env = make_football_env(num_envs=2)
     env.reset()
-    qp, _ = _ball(env)
     s = env.state()
     for row, foot in ((0, "kick_foot_body"), (1, "support_foot_body")):
         p = s.body_pos[row, env.task.extras[foot]]  # the ball on the floor, pressed against that foot's toe
-        env._qpos[row, qp] = torch.tensor([p[0] + 0.20, p[1], 0.11, 1, 0, 0, 0], dtype=torch.float64)
-    env.sim.forward()
-    env._state = None
+        env.task.ball.set_pose(torch.tensor([row]), pos=torch.tensor([[p[0] + 0.20, p[1], 0.11]]))
+    env.refresh()
     s = env.state()
     count = s.contact_count
     assert count["ball_kick_foot"][0] > 0 and count["ball_robot"][0] == count["ball_kick_foot"][0]
     assert count["ball_kick_foot"][1] == 0 and count["ball_robot"][1] > 0
-    parts = env.task.termination_parts(s)
+    parts = env.termination_parts(s)
     assert parts["illegal_ball_contact"].tolist() == [False, True]
 
 
@@ -160,13 +149,13 @@ def test_each_termination_is_triggered_by_its_condition_only(make_football_env):
     env = make_football_env(num_envs=1)
     env.reset()
     task = env.task
-    base = task.termination_parts(_constructed(env))
+    base = env.termination_parts(_constructed(env))
     assert not any(bool(v) for v in base.values()), base
 
     def only(name, s):
-        parts = task.termination_parts(s)
+        parts = env.termination_parts(s)
         assert [k for k, v in parts.items() if bool(v)] == [name]
-        assert bool(task.terminations(s))
+        assert bool(env._terminated(s))
 
     only("fall", _constructed(env, base_quat=quat_axis_angle([1, 0, 0], math.radians(50))))
     only("fall", _constructed(env, base_pos=torch.tensor([[0.0, 0.0, 0.45]])))
@@ -175,7 +164,7 @@ def test_each_termination_is_triggered_by_its_condition_only(make_football_env):
     only("illegal_ball_contact", s)
     s = _constructed(env)
     s.contact_count["ball_robot"] = s.contact_count["ball_kick_foot"] = torch.tensor([3.0])  # the right foot: legal
-    assert not task.terminations(s)
+    assert not env._terminated(s)
     s = _constructed(env)
     s.contact_count["robot_floor"] = torch.tensor([9.0])  # a contact with the floor that no foot accounts for
     only("illegal_ground_contact", s)
@@ -184,7 +173,7 @@ def test_each_termination_is_triggered_by_its_condition_only(make_football_env):
     only("ball_displacement", s)
     s = _constructed(env)
     s.qpos[0, task.ball_qpos_adr] += 0.45  # within 0.5 m
-    assert not task.terminations(s)
+    assert not env._terminated(s)
     s = _constructed(env)
     s.contact_force["ball_kick_foot"] = torch.tensor([251.0])
     only("ball_force", s)
@@ -238,7 +227,7 @@ def test_estimator_target_is_the_ball_in_the_torso_frame(make_football_env):
     s = env.state()
     t = env.task.extras["torso_body"]
     world = fb.ball_pos_w(s)
-    back = s.body_pos[:, t] + fb.mdp.quat_rotate(s.body_quat[:, t], td["estimator_target"])
+    back = s.body_pos[:, t] + fb.mu.quat_rotate(s.body_quat[:, t], td["estimator_target"])
     assert torch.allclose(back, world, atol=1e-5)
     assert env.estimator_error_groups == {"ball_pos_cm": (slice(0, 3), 100.0)}
 

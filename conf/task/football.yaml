@@ -3,7 +3,6 @@
 # this project's, chosen as documented. Rewards are summed as weight * term * dt (dt = 0.02 s): weights are
 # "per second".
 name: football
-variants: [privileged, distilled, blind_nose, blind_se]   # documentation; the task module is the source of truth
 episode_s: 6.0             # paper: 6 s episodes (300 control steps)
 iterations: 5000           # paper: football policies train for 5000 PPO iterations
 soft_joint_limit: 0.9      # joint_pos_limits penalizes leaving the central 90 % of each joint's range
@@ -39,13 +38,13 @@ init:                      # the robot starts standing in the default pose
   joint_pos_noise: 0.05    # rad, uniform around q_default
   base_vel_noise: 0.05     # m/s and rad/s, uniform, all 6 base velocity components
 
-termination:
-  max_tilt_deg: 45.0            # fall: pelvis tilt from upright
-  min_base_height: 0.5          # fall: pelvis height (m); standing is 0.76
-  # illegal contact: any robot part but the right foot touching the ball; any part but the feet touching the floor
-  max_ball_displacement: 0.5    # m: ball centre (horizontal) from where it was placed (kicked away)
-  max_foot_ball_force: 250.0    # N: right-foot-ball net contact force (standing on the ball: body weight 327 N)
-  max_support_foot_displacement: 0.15  # m: left foot (horizontal) from where it started (no walking away)
+terminations:              # each ends an episode as a failure, reported per episode as ended_by/<name>
+  fall: {max_tilt_deg: 45.0, min_base_height: 0.5}  # pelvis tilt from upright (deg), pelvis height (m; standing 0.76)
+  illegal_ball_contact: {}   # any robot part but the right foot touching the ball
+  illegal_ground_contact: {} # any robot part but the feet touching the floor
+  ball_displacement: {max_distance: 0.5}   # m: ball centre (horizontal) from where it was placed (kicked away)
+  ball_force: {max_force: 250.0}           # N: right-foot-ball net contact force (standing on it: body weight 327 N)
+  support_foot_motion: {max_distance: 0.15}  # m: left foot (horizontal) from where it started (no walking away)
 
 noise:                     # uniform observation noise on the actor's input (half-width, term units)
   projected_gravity: 0.05

@@ -2,7 +2,6 @@
 # The paper does not publish its reward weights; these follow the G1 velocity tasks of Isaac Lab / mjlab
 # (REFERENCE.md §6). Rewards are summed as weight * term * dt (dt = 0.02 s), so weights are "per second".
 name: locomotion
-variants: [imu_pe, noimu_pe, noimu_nope]   # documentation; the task module is the source of truth
 episode_s: 20.0            # time-out (truncation, bootstrapped)
 iterations: 5000           # paper: locomotion policies train for 5000 PPO iterations
 soft_joint_limit: 0.9      # joint_pos_limits penalizes leaving the central 90 % of each joint's range
@@ -12,21 +11,21 @@ commands:                  # uniform velocity commands in the heading frame
   lin_vel_y: [-0.5, 0.5]   # m/s
   ang_vel_z: [-1.0, 1.0]   # rad/s
   standing_prob: 0.1       # fraction of commands that are exactly zero (stand still)
-  resample_s: 10.0
 
-push:                      # impulse pushes: a random change of the pelvis's horizontal velocity
-  enabled: true
-  interval_s: [1.0, 3.0]   # time between pushes, uniform (mjlab: every 1-3 s)
-  max_vel_xy: 0.5          # m/s, uniform in [-0.5, 0.5] per axis (mjlab)
+events:                    # interval events, per environment, before the physics; null switches one off
+  resample_command: {interval_s: [10.0, 10.0]}   # new commands (as at reset) every 10 s
+  push:                    # impulse pushes: a random change of the pelvis's horizontal velocity
+    interval_s: [1.0, 3.0] # time between pushes, uniform (mjlab: every 1-3 s)
+    max_vel_xy: 0.5        # m/s, uniform in [-0.5, 0.5] per axis (mjlab)
 
 init:
   joint_pos_noise: 0.1     # rad, uniform around q_default
   base_vel_noise: 0.1      # m/s and rad/s, uniform, all 6 base velocity components
 
-termination:               # falls
-  max_tilt_deg: 70.0       # pelvis tilt from upright
-  min_base_height: 0.35    # m
-  # contact of robot.fall_bodies (pelvis, torso) with the floor also ends an episode
+terminations:              # falls; each is reported per episode as ended_by/<name>
+  fall: {max_tilt_deg: 70.0, min_base_height: 0.35}   # pelvis tilt from upright (deg), pelvis height (m)
+  body_floor_contact: {bodies: [pelvis, torso_link], min_force: 1.0}  # N; bodies need floor contact sensors
+                                                                       # (robot.fall_bodies)
 
 noise:                     # uniform observation noise on the actor's input (half-width, term units)
   projected_gravity: 0.05

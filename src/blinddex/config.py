@@ -10,17 +10,6 @@ from blinddex.errors import ConfigError
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 
 
-def check_task_variant(task: str, variant: str) -> None:
-    """Fail with the valid choices if `task` is unknown or does not support `variant`."""
-    from blinddex.envs.task import get_task
-
-    task_cls = get_task(task)
-    if variant not in task_cls.variants:
-        raise ConfigError(
-            f"task {task!r} does not support variant {variant!r}; valid variants: {', '.join(task_cls.variants)}"
-        )
-
-
 def group_options(group: str) -> list[str]:
     """The option names of a config group (the yaml files in conf/<group>/)."""
     return sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml"))

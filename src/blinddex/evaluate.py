@@ -20,6 +20,7 @@ import torch
 import yaml
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from blinddex.envs.registry import get_task
 from blinddex.errors import BlindDexError, CheckpointError
 from blinddex.runs import atomic_write_bytes, atomic_write_json, load_checkpoint
 
@@ -27,30 +28,18 @@ log = logging.getLogger(__name__)
 
 
 def task_metrics(task: str, episodes: Mapping[str, torch.Tensor]) -> dict[str, float]:
-    """The paper's metrics from per-episode values.
+    """The evaluation metrics from per-episode values: the generic ones, then the task's own
+    (`Task.eval_metrics`, e.g. the paper's survival or success).
 
-    Walking: `survival_pct`, `lin_vel_err` (m/s). Football: `success_pct` (right-foot-ball contact > 1 s),
-    `loc_err_cm` (the estimator's ball-position error over the episode), `contact_time_s`, `contact_pct`
-    (episodes with any right-foot-ball contact) and `first_contact_s` (over those episodes). Every task:
-    `estimator_err` (MSE over standardized target dimensions) and `estimator_err_<group>` (mean Euclidean
-    error of each target group, in its units).
+    Generic: `mean_return`, `mean_episode_length`, `termination_pct`, `estimator_err` (MSE over standardized
+    target dimensions) and `estimator_err_<group>` (mean Euclidean error of each target group, in its units).
     """
     out = {
         "mean_return": float(episodes["return"].mean()),
         "mean_episode_length": float(episodes["length"].mean()),
         "termination_pct": 100.0 * float(1.0 - episodes["survived"].mean()),
     }
-    if task == "locomotion":
-        out["survival_pct"] = 100.0 * float(episodes["survived"].mean())
-        out["lin_vel_err"] = float(episodes["lin_vel_err"].mean())
-    if task == "football":
-        out["success_pct"] = 100.0 * float(episodes["success"].mean())
-        if "est_err/ball_pos_cm" in episodes:
-            out["loc_err_cm"] = float(episodes["est_err/ball_pos_cm"].mean())
-        out["contact_time_s"] = float(episodes["contact_time"].mean())
-        first = episodes["first_contact_s"]
-        out["contact_pct"] = 100.0 * float((~first.isnan()).float().mean())
-        out["first_contact_s"] = float(first.nanmean()) if (~first.isnan()).any() else float("nan")
+    out.update(get_task(task).eval_metrics(episodes))
     if "estimator_err" in episodes:
         out["estimator_err"] = float(episodes["estimator_err"].mean())
     for key, value in episodes.items():

@@ -37,8 +37,8 @@ def _config(run: Path | None, task: str, variant: str | None) -> tuple[dict[str,
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
-    from blinddex.config import CONF_DIR, check_task_variant
-    from blinddex.envs.task import get_task
+    from blinddex.config import CONF_DIR
+    from blinddex.envs.registry import check_task_variant, get_task
 
     variant = variant or get_task(task).variants[0]
     check_task_variant(task, variant)

@@ -54,7 +54,7 @@ def jobs(spec: dict[str, Any]) -> list[tuple[int, str, str, int]]:
 
 
 def implemented(task: str) -> bool:
-    from blinddex.envs.task import get_task
+    from blinddex.envs.registry import get_task
 
     try:
         get_task(task)

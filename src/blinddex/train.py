@@ -23,7 +23,8 @@ from typing import Any
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from blinddex.config import CONF_DIR, check_task_variant, expand_ranges, precheck_group_overrides
+from blinddex.config import CONF_DIR, expand_ranges, precheck_group_overrides
+from blinddex.envs.registry import check_task_variant
 from blinddex.errors import BlindDexError, CheckpointError
 from blinddex.runs import MetricsLog, Progress, load_checkpoint, save_checkpoint, truncate_metrics, write_run_files
 

@@ -6,17 +6,17 @@ from typing import Any, Mapping
 
 from omegaconf import DictConfig, OmegaConf
 
+from blinddex.envs.core import BlindDexEnv
+
 
 def _plain(cfg: Any) -> Any:
     return OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else cfg
 
 
 def make_env(cfg: Mapping[str, Any], num_envs: int, seed: int, nthread: int = 0, visual: bool = False,
-             teacher_variant: Mapping[str, Any] | None = None):
+             teacher_variant: Mapping[str, Any] | None = None) -> BlindDexEnv:
     """The environment of a composed train config (its `task`, `robot` and `variant` groups); with
     `teacher_variant`, it also emits that variant's actor input as `teacher_policy` (DAgger)."""
-    from blinddex.envs.base import BlindDexEnv
-
     return BlindDexEnv(
         _plain(cfg["task"]), _plain(cfg["robot"]), _plain(cfg["variant"]), num_envs=num_envs, nthread=nthread,
         seed=seed, visual=visual, teacher_variant_cfg=_plain(teacher_variant),

@@ -1,63 +1,146 @@
-"""Pure, vectorized torch functions shared by tasks: rotations and generic reward / observation terms.
+"""Term functions shared by the tasks: proprioceptive observations, balance / smoothness penalties, the fall
+termination, the push event and the standing reset.
 
-Quaternions are MuJoCo's (w, x, y, z). Every function maps batched tensors (N, ...) to tensors (N, ...).
+Observation, reward and termination terms are pure functions of the batch state, `(SimState, **params) -> (N, d)`
+or `(N,)`; events and resets write through the env's state API, `(env, ids, **params)`.
 """
 
 from __future__ import annotations
 
+import math
+import re
+
 import torch
 
-
-def quat_rotate_inverse(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
-    """Rotate world vectors v (N, 3) into the frame of unit quaternions q (N, 4): R(q)^T v."""
-    w, xyz = q[:, :1], q[:, 1:]
-    t = 2.0 * torch.cross(xyz, v, dim=-1)
-    return v - w * t + torch.cross(xyz, t, dim=-1)
+from blinddex.envs import math_utils as mu
+from blinddex.envs.state import SimState
 
 
-def quat_rotate(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
-    """Rotate body vectors v (N, 3) into the world: R(q) v."""
-    w, xyz = q[:, :1], q[:, 1:]
-    t = 2.0 * torch.cross(xyz, v, dim=-1)
-    return v + w * t + torch.cross(xyz, t, dim=-1)
+# ---------------------------------------------------------------------------- proprioceptive observations
+def obs_projected_gravity(s: SimState) -> torch.Tensor:
+    """Gravity direction in the pelvis (IMU) frame, (N, 3)."""
+    return s.projected_gravity
+
+def obs_ang_vel(s: SimState) -> torch.Tensor:
+    """Pelvis IMU angular velocity (rad/s), (N, 3)."""
+    return s.base_ang_vel_b
+
+def obs_q_rel(s: SimState) -> torch.Tensor:
+    """Joint encoder positions relative to the default pose, (N, 29)."""
+    return s.q_rel
+
+def obs_qd(s: SimState) -> torch.Tensor:
+    """Joint encoder velocities, (N, 29)."""
+    return s.qd
+
+def obs_last_action(s: SimState) -> torch.Tensor:
+    """The action applied in the last control step (a_{t-1} for the next decision), (N, 29)."""
+    return s.action
+
+def obs_base_lin_vel(s: SimState) -> torch.Tensor:
+    """Pelvis linear velocity in the pelvis frame (privileged), (N, 3)."""
+    return s.base_lin_vel_b
+
+def obs_base_height(s: SimState) -> torch.Tensor:
+    """Pelvis height above the floor (privileged), (N, 1)."""
+    return s.base_pos[:, 2:3]
 
 
-def yaw_of_quat(q: torch.Tensor) -> torch.Tensor:
-    """Heading angle (rotation about world z) of quaternions (N, 4) -> (N,)."""
-    w, x, y, z = q.unbind(-1)
-    return torch.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+# ---------------------------------------------------------------------------- balance and smoothness penalties
+def rew_lin_vel_z(s: SimState) -> torch.Tensor:
+    """Squared vertical pelvis velocity."""
+    return s.base_lin_vel_w[:, 2] ** 2
+
+def rew_ang_vel_xy(s: SimState) -> torch.Tensor:
+    """Squared roll and pitch rates."""
+    return mu.l2(s.base_ang_vel_b[:, :2])
+
+def rew_flat_orientation(s: SimState) -> torch.Tensor:
+    """Squared horizontal components of projected gravity (0 when upright)."""
+    return mu.l2(s.projected_gravity[:, :2])
+
+def rew_joint_torques(s: SimState) -> torch.Tensor:
+    """Sum of squared actuator torques (Nm^2)."""
+    return mu.l2(s.torque)
+
+def rew_joint_acc(s: SimState) -> torch.Tensor:
+    """Sum of squared joint accelerations over the control step ((rad/s^2)^2)."""
+    return mu.l2((s.qd - s.qd_prev) / s.dt)
+
+def rew_action_rate(s: SimState) -> torch.Tensor:
+    """Sum of squared action changes |a_t - a_{t-1}|^2."""
+    return mu.l2(s.action - s.prev_action)
+
+def rew_joint_pos_limits(s: SimState) -> torch.Tensor:
+    """Total violation (rad) of the soft joint limits."""
+    return mu.soft_limit_violation(s.q, s.extras["soft_lower"], s.extras["soft_upper"])
+
+def rew_upper_body_deviation(s: SimState) -> torch.Tensor:
+    """Sum of |q - q_default| over the waist and arm joints."""
+    return torch.sum(s.q_rel.abs() * s.extras["upper_body_mask"], dim=-1)
+
+def rew_termination(s: SimState) -> torch.Tensor:
+    """1 on the step an episode ends by failure (a fall), else 0."""
+    return s.extras["terminated"].float()
+
+def rew_alive(s: SimState) -> torch.Tensor:
+    """1 per step alive."""
+    return torch.ones_like(s.base_pos[:, 0])
 
 
-def yaw_quat(yaw: torch.Tensor) -> torch.Tensor:
-    """Quaternions (N, 4) of pure rotations by `yaw` about z."""
-    half = 0.5 * yaw
-    zeros = torch.zeros_like(half)
-    return torch.stack([torch.cos(half), zeros, zeros, torch.sin(half)], dim=-1)
+# the observation terms every task provides (a variant picks among them) and the shared penalties
+PROPRIOCEPTION = {
+    "projected_gravity": obs_projected_gravity,
+    "ang_vel": obs_ang_vel,
+    "q_rel": obs_q_rel,
+    "qd": obs_qd,
+    "last_action": obs_last_action,
+}
+BALANCE_AND_SMOOTHNESS = {
+    "lin_vel_z": rew_lin_vel_z,
+    "ang_vel_xy": rew_ang_vel_xy,
+    "flat_orientation": rew_flat_orientation,
+    "joint_torques": rew_joint_torques,
+    "joint_acc": rew_joint_acc,
+    "action_rate": rew_action_rate,
+    "joint_pos_limits": rew_joint_pos_limits,
+    "upper_body_deviation": rew_upper_body_deviation,
+}
+UPPER_BODY = re.compile(r"(waist|.*shoulder|.*elbow|.*wrist)")
 
 
-def projected_gravity(q: torch.Tensor) -> torch.Tensor:
-    """Unit gravity direction (0, 0, -1) expressed in the body frame (N, 3): what an IMU's accelerometer
-    direction estimate reports at rest."""
-    g = torch.zeros(q.shape[0], 3, dtype=q.dtype, device=q.device)
-    g[:, 2] = -1.0
-    return quat_rotate_inverse(q, g)
+def joint_extras(env, soft_joint_limit: float) -> dict[str, torch.Tensor]:
+    """What the shared penalties read: the soft joint limits (the central fraction of each range) and the
+    waist / arm mask."""
+    lo, hi = env.joint_lower, env.joint_upper
+    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo) * float(soft_joint_limit)
+    upper = torch.tensor([bool(UPPER_BODY.match(j)) for j in env.robot.joint_names])
+    return {"soft_lower": mid - half, "soft_upper": mid + half, "upper_body_mask": upper.float()}
 
 
-def heading_frame_velocity(q: torch.Tensor, v_world: torch.Tensor) -> torch.Tensor:
-    """World velocity (N, 3) expressed in the yaw-only (heading) frame of q: the frame commands live in."""
-    return quat_rotate_inverse(yaw_quat(yaw_of_quat(q)), v_world)
+# ---------------------------------------------------------------------------- terminations
+def term_fall(s: SimState, max_tilt_deg: float, min_base_height: float) -> torch.Tensor:
+    """The pelvis tilted more than `max_tilt_deg` from upright, or lower than `min_base_height` (m)."""
+    tilted = s.projected_gravity[:, 2] > -math.cos(math.radians(float(max_tilt_deg)))
+    return tilted | (s.base_pos[:, 2] < float(min_base_height))
 
 
-def exp_tracking(error_sq: torch.Tensor, std: float) -> torch.Tensor:
-    """exp(-error^2 / std^2): 1 at perfect tracking, -> 0 far from it."""
-    return torch.exp(-error_sq / (std * std))
+def term_body_floor_contact(s: SimState, bodies: list[str], min_force: float) -> torch.Tensor:
+    """Any of `bodies` (robot.fall_bodies, which carry floor contact sensors) presses on the floor (N)."""
+    return torch.stack([s.contact_force[b] > float(min_force) for b in bodies], -1).any(-1)
 
 
-def l2(x: torch.Tensor) -> torch.Tensor:
-    """Sum of squares over the last dimension."""
-    return torch.sum(x * x, dim=-1)
+# ---------------------------------------------------------------------------- events and resets
+def event_push(env, ids: torch.Tensor, max_vel_xy: float) -> None:
+    """Impulse push: add a uniform [-max, max] change to the pelvis's horizontal velocity (m/s) of rows `ids`."""
+    kick = (2.0 * torch.rand(len(ids), 2, generator=env.generator) - 1.0) * float(max_vel_xy)
+    env.root.add_velocity(ids, lin_xy=kick)
 
 
-def soft_limit_violation(q: torch.Tensor, lower: torch.Tensor, upper: torch.Tensor) -> torch.Tensor:
-    """Sum over joints of how far q lies outside [lower, upper] (0 inside)."""
-    return torch.sum((lower - q).clamp_min(0.0) + (q - upper).clamp_min(0.0), dim=-1)
+def reset_joints_and_base_velocity(env, ids: torch.Tensor, joint_noise: float, base_vel_noise: float) -> None:
+    """Rows `ids`: joints at q_default plus uniform noise (within the limits), base velocity uniform noise."""
+    k, g = len(ids), env.generator
+    jitter = (2.0 * torch.rand(k, env.robot.nu, generator=g) - 1.0) * float(joint_noise)
+    env.set_joint_positions(ids, (env.q_default + jitter).clamp(env.joint_lower, env.joint_upper))
+    vel = (2.0 * torch.rand(k, 6, generator=g) - 1.0) * float(base_vel_noise)
+    env.root.set_velocity(ids, lin=vel[:, :3], ang=vel[:, 3:])

@@ -10,32 +10,10 @@ import math
 
 import torch
 
+from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
-from blinddex.envs.base import SimState
-from blinddex.envs.task import Task, register
-from blinddex.envs.terms import (  # noqa: F401  (shared terms; the walking-specific ones follow)
-    BALANCE_AND_SMOOTHNESS,
-    PROPRIOCEPTION,
-    joint_extras,
-    reset_joints_and_base_velocity,
-    obs_projected_gravity,
-    obs_ang_vel,
-    obs_q_rel,
-    obs_qd,
-    obs_last_action,
-    obs_base_lin_vel,
-    obs_base_height,
-    rew_lin_vel_z,
-    rew_ang_vel_xy,
-    rew_flat_orientation,
-    rew_joint_torques,
-    rew_joint_acc,
-    rew_action_rate,
-    rew_joint_pos_limits,
-    rew_upper_body_deviation,
-    rew_termination,
-    rew_alive,
-)
+from blinddex.envs.state import SimState
+from blinddex.envs.task import Task
 
 
 # ---------------------------------------------------------------------------- observation terms
@@ -52,32 +30,36 @@ def obs_feet_contact(s: SimState) -> torch.Tensor:
 # ---------------------------------------------------------------------------- privileged-state edits
 def edit_base_lin_vel(env) -> None:
     """Add a linear velocity to the pelvis (privileged for every walking variant)."""
-    v = env.robot.base_qvel_adr
-    env._qvel[:, v : v + 3] += torch.tensor([0.7, -0.4, 0.3], dtype=torch.float64)
+    env.root.add_velocity(lin=torch.tensor([0.7, -0.4, 0.3]))
 
 
 def edit_base_orientation_and_ang_vel(env) -> None:
     """Tilt and turn the pelvis and change its angular velocity (what the IMU measures)."""
-    b, v = env.robot.base_qpos_adr, env.robot.base_qvel_adr
     quat = torch.tensor([0.9, 0.3, -0.2, 0.24], dtype=torch.float64)
-    env._qpos[:, b + 3 : b + 7] = quat / quat.norm()
-    env._qvel[:, v + 3 : v + 6] += torch.tensor([0.5, -1.0, 0.8], dtype=torch.float64)
+    env.root.set_pose(quat=quat / quat.norm())
+    env.root.add_velocity(ang=torch.tensor([0.5, -1.0, 0.8]))
+
+
+# ---------------------------------------------------------------------------- events
+def event_resample_command(env, ids: torch.Tensor) -> None:
+    """Draw new velocity commands for rows `ids` (from `commands`)."""
+    env.task.sample_commands(ids)
 
 
 # ---------------------------------------------------------------------------- reward terms
 def _vel_heading(s: SimState) -> torch.Tensor:
-    return mdp.heading_frame_velocity(s.base_quat, s.base_lin_vel_w)
+    return mu.heading_frame_velocity(s.base_quat, s.base_lin_vel_w)
 
 
 def rew_track_lin_vel_xy(s: SimState, std: float) -> torch.Tensor:
     """exp(-|v_cmd,xy - v_xy|^2 / std^2), velocity in the heading frame."""
-    return mdp.exp_tracking(mdp.l2(s.extras["command"][:, :2] - _vel_heading(s)[:, :2]), std)
+    return mu.exp_tracking(mu.l2(s.extras["command"][:, :2] - _vel_heading(s)[:, :2]), std)
 
 
 def rew_track_ang_vel_z(s: SimState, std: float) -> torch.Tensor:
     """exp(-(w_cmd - w_z)^2 / std^2), yaw rate about the world z axis."""
-    wz = mdp.quat_rotate(s.base_quat, s.base_ang_vel_b)[:, 2]
-    return mdp.exp_tracking((s.extras["command"][:, 2] - wz) ** 2, std)
+    wz = mu.quat_rotate(s.base_quat, s.base_ang_vel_b)[:, 2]
+    return mu.exp_tracking((s.extras["command"][:, 2] - wz) ** 2, std)
 
 
 def rew_feet_air_time(s: SimState, threshold: float) -> torch.Tensor:
@@ -86,17 +68,16 @@ def rew_feet_air_time(s: SimState, threshold: float) -> torch.Tensor:
     return torch.sum((s.extras["air_time_at_touchdown"] - threshold) * s.extras["touchdown"], dim=-1) * moving
 
 
-@register
 class LocomotionTask(Task):
     """Velocity tracking with pushes on flat ground. Variants decide whether the actor sees the IMU and a_{t-1}."""
 
     name = "locomotion"
     variants = ("imu_pe", "noimu_pe", "noimu_nope")
     obs_terms = {
-        **PROPRIOCEPTION,
+        **mdp.PROPRIOCEPTION,
         "command": obs_command,
-        "base_lin_vel": obs_base_lin_vel,
-        "base_height": obs_base_height,
+        "base_lin_vel": mdp.obs_base_lin_vel,
+        "base_height": mdp.obs_base_height,
         "feet_contact": obs_feet_contact,
     }
     privileged_terms = ("projected_gravity", "ang_vel", "base_lin_vel", "base_height", "feet_contact")
@@ -104,12 +85,24 @@ class LocomotionTask(Task):
     reward_terms = {
         "track_lin_vel_xy": rew_track_lin_vel_xy,
         "track_ang_vel_z": rew_track_ang_vel_z,
-        **BALANCE_AND_SMOOTHNESS,
+        **mdp.BALANCE_AND_SMOOTHNESS,
         "feet_air_time": rew_feet_air_time,
-        "termination": rew_termination,
-        "alive": rew_alive,
+        "termination": mdp.rew_termination,
+        "alive": mdp.rew_alive,
     }
+    termination_terms = {"fall": mdp.term_fall, "body_floor_contact": mdp.term_body_floor_contact}
+    event_terms = {"resample_command": event_resample_command, "push": mdp.event_push}
     metric_names = ("lin_vel_err",)
+    progress_keys = {"survival": "episode/survived", "lin_vel_err": "episode/lin_vel_err"}
+    plot_panels = (
+        ("mean_reward", "mean reward per step"),
+        ("episode/length", "episode length (steps)"),
+        ("episode/survived", "survival (fraction of finished episodes)"),
+        ("episode/lin_vel_err", "lin. velocity error (m/s)"),
+        ("lr_mean", "learning rate (mean over minibatches)"),
+        ("kl", "KL(old || new), mean over minibatches"),
+    )
+    figure_keys = ("episode/length", "episode/survived", "episode/lin_vel_err", "estimator/err")
 
     @classmethod
     def privileged_edits(cls, variant):
@@ -118,24 +111,29 @@ class LocomotionTask(Task):
             edits["base_orientation_and_ang_vel"] = edit_base_orientation_and_ang_vel
         return edits
 
+    @classmethod
+    def eval_metrics(cls, episodes):
+        """`survival_pct` (episodes that reach the time-out) and `lin_vel_err` (m/s, mean over the episode)."""
+        return {"survival_pct": 100.0 * float(episodes["survived"].mean()),
+                "lin_vel_err": float(episodes["lin_vel_err"].mean())}
+
     def __init__(self, env, cfg):
         super().__init__(env, cfg)
         n = self.num_envs
         self.extras = {
             "command": torch.zeros(n, 3),
-            **joint_extras(env, cfg["soft_joint_limit"]),
+            **mdp.joint_extras(env, cfg["soft_joint_limit"]),
             "feet_contact": torch.zeros(n, 2, dtype=torch.bool),
             "air_time": torch.zeros(n, 2),
             "air_time_at_touchdown": torch.zeros(n, 2),
             "touchdown": torch.zeros(n, 2),
             "terminated": torch.zeros(n, dtype=torch.bool),
         }
-        self.push_timer = torch.zeros(n)
         self.feet = tuple(env.robot_cfg["feet"])
-        self.fall_bodies = tuple(env.robot_cfg["fall_bodies"])
 
-    # -------------------------------------------------------------------- events
-    def _sample_commands(self, ids: torch.Tensor) -> None:
+    # -------------------------------------------------------------------- commands and resets
+    def sample_commands(self, ids: torch.Tensor) -> None:
+        """Uniform velocity commands for rows `ids`; a `standing_prob` fraction of them exactly zero."""
         c = self.cfg["commands"]
         k = len(ids)
         g = self.env.generator
@@ -150,37 +148,15 @@ class LocomotionTask(Task):
         standing = torch.rand(k, generator=g) < float(c["standing_prob"])
         self.extras["command"][ids] = cmd * (~standing)[:, None]
 
-    def _sample_push_interval(self, k: int) -> torch.Tensor:
-        lo, hi = self.cfg["push"]["interval_s"]
-        return lo + (hi - lo) * torch.rand(k, generator=self.env.generator)
-
     def reset(self, ids: torch.Tensor) -> None:
         env, init = self.env, self.cfg["init"]
-        k, g = len(ids), env.generator
-        b = env.robot.base_qpos_adr
-        yaw = (2.0 * torch.rand(k, generator=g) - 1.0) * math.pi
-        env._qpos[ids, b + 3 : b + 7] = mdp.yaw_quat(yaw).double()
-        reset_joints_and_base_velocity(env, ids, init["joint_pos_noise"], init["base_vel_noise"])
-        self._sample_commands(ids)
-        self.push_timer[ids] = self._sample_push_interval(k)
+        yaw = (2.0 * torch.rand(len(ids), generator=env.generator) - 1.0) * math.pi
+        env.root.set_pose(ids, quat=mu.yaw_quat(yaw))
+        mdp.reset_joints_and_base_velocity(env, ids, init["joint_pos_noise"], init["base_vel_noise"])
+        self.sample_commands(ids)
         for key in ("air_time", "air_time_at_touchdown", "touchdown"):
             self.extras[key][ids] = 0.0
         self.extras["feet_contact"][ids] = True
-
-    def pre_physics(self, action: torch.Tensor) -> None:
-        env = self.env
-        resample = (env._step_count > 0) & (env._step_count % int(round(self.cfg["commands"]["resample_s"] / env.dt)) == 0)
-        if resample.any():
-            self._sample_commands(resample.nonzero().squeeze(-1))
-        push = self.cfg["push"]
-        if push["enabled"]:
-            self.push_timer -= env.dt
-            due = (self.push_timer <= 0.0).nonzero().squeeze(-1)
-            if len(due):
-                v = env.robot.base_qvel_adr
-                kick = (2.0 * torch.rand(len(due), 2, generator=env.generator) - 1.0) * float(push["max_vel_xy"])
-                env._qvel[due, v : v + 2] += kick.double()
-                self.push_timer[due] = self._sample_push_interval(len(due))
 
     def post_physics(self, s: SimState) -> None:
         """Feet contact state and air time, advanced once per control step."""
@@ -192,14 +168,6 @@ class LocomotionTask(Task):
         ex["air_time"] = ex["air_time"] * (~contact)
         ex["touchdown"] = touchdown.float()
         ex["feet_contact"] = contact
-
-    # -------------------------------------------------------------------- terminations and metrics
-    def terminations(self, s: SimState) -> torch.Tensor:
-        t = self.cfg["termination"]
-        tilted = s.projected_gravity[:, 2] > -math.cos(math.radians(float(t["max_tilt_deg"])))
-        low = s.base_pos[:, 2] < float(t["min_base_height"])
-        body_contact = torch.stack([s.contact_force[b] > 1.0 for b in self.fall_bodies], -1).any(-1)
-        return tilted | low | body_contact
 
     def step_metrics(self, s: SimState) -> dict[str, torch.Tensor]:
         return {"lin_vel_err": (s.extras["command"][:, :2] - _vel_heading(s)[:, :2]).norm(dim=-1)}

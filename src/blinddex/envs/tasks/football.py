@@ -16,19 +16,10 @@ import math
 import mujoco
 import torch
 
+from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
-from blinddex.envs.base import SimState
-from blinddex.envs.task import Task, register
-from blinddex.envs.terms import (
-    BALANCE_AND_SMOOTHNESS,
-    PROPRIOCEPTION,
-    joint_extras,
-    obs_base_height,
-    obs_base_lin_vel,
-    reset_joints_and_base_velocity,
-    rew_alive,
-    rew_termination,
-)
+from blinddex.envs.state import SimState
+from blinddex.envs.task import Task
 from blinddex.robot import add_contact_sensor
 
 BALL_BODY, BALL_GEOM, BALL_JOINT = "ball", "ball", "ball_joint"
@@ -51,7 +42,7 @@ def ball_ang_vel_w(s: SimState) -> torch.Tensor:
     """Ball angular velocity in the world, (N, 3) (a free joint's qvel holds it in the ball's frame)."""
     a, q = s.extras["ball_qvel_adr"], s.extras["ball_qpos_adr"] + 3
     quat = s.qpos[:, q : q + 4]
-    return mdp.quat_rotate(quat / quat.norm(dim=-1, keepdim=True), s.qvel[:, a + 3 : a + 6])
+    return mu.quat_rotate(quat / quat.norm(dim=-1, keepdim=True), s.qvel[:, a + 3 : a + 6])
 
 
 def _torso(s: SimState) -> tuple[torch.Tensor, torch.Tensor]:
@@ -62,20 +53,20 @@ def _torso(s: SimState) -> tuple[torch.Tensor, torch.Tensor]:
 def ball_pos_torso(s: SimState) -> torch.Tensor:
     """Ball centre relative to the torso, in the torso frame (m), (N, 3): the estimator's target."""
     pos, quat = _torso(s)
-    return mdp.quat_rotate_inverse(quat, ball_pos_w(s) - pos)
+    return mu.quat_rotate_inverse(quat, ball_pos_w(s) - pos)
 
 
 def kick_foot_point(s: SimState) -> torch.Tensor:
     """Centre of the kicking foot's sole in the world, (N, 3)."""
     b = s.extras["kick_foot_body"]
-    return s.body_pos[:, b] + mdp.quat_rotate(s.body_quat[:, b], s.extras["sole_offset"].expand(s.qpos.shape[0], 3))
+    return s.body_pos[:, b] + mu.quat_rotate(s.body_quat[:, b], s.extras["sole_offset"].expand(s.qpos.shape[0], 3))
 
 
 # ---------------------------------------------------------------------------- observation terms
 def obs_object_state(s: SimState) -> torch.Tensor:
     """Ball position and linear velocity in the torso frame (privileged), (N, 6)."""
     _, quat = _torso(s)
-    return torch.cat([ball_pos_torso(s), mdp.quat_rotate_inverse(quat, ball_vel_w(s))], dim=-1)
+    return torch.cat([ball_pos_torso(s), mu.quat_rotate_inverse(quat, ball_vel_w(s))], dim=-1)
 
 
 def obs_ball_pos(s: SimState) -> torch.Tensor:
@@ -96,16 +87,15 @@ def obs_feet_contact(s: SimState) -> torch.Tensor:
 # ---------------------------------------------------------------------------- privileged-state edits
 def edit_ball_pose_and_velocity(env) -> None:
     """Move the ball and set it rolling (what a blind actor must not observe directly)."""
-    a, v = env.task.ball_qpos_adr, env.task.ball_qvel_adr
-    env._qpos[:, a : a + 2] += torch.tensor([0.12, -0.07], dtype=torch.float64)
-    env._qvel[:, v : v + 6] = torch.tensor([0.8, -0.3, 0.0, 2.0, 7.0, 0.5], dtype=torch.float64)
+    env.task.ball.translate(delta=torch.tensor([0.12, -0.07]))
+    env.task.ball.set_velocity(lin=torch.tensor([0.8, -0.3, 0.0]), ang=torch.tensor([2.0, 7.0, 0.5]))
 
 
 # ---------------------------------------------------------------------------- reward terms
 def rew_foot_above_ball(s: SimState, std: float) -> torch.Tensor:
     """exp(-d^2 / std^2), d the horizontal distance from the kicking foot's sole centre to the ball centre."""
     d = kick_foot_point(s)[:, :2] - ball_pos_w(s)[:, :2]
-    return mdp.exp_tracking(mdp.l2(d), std)
+    return mu.exp_tracking(mu.l2(d), std)
 
 
 def rew_foot_ball_contact(s: SimState) -> torch.Tensor:
@@ -118,17 +108,43 @@ def rew_support_foot_motion(s: SimState) -> torch.Tensor:
     return s.extras["support_foot_speed_sq"]
 
 
-@register
+# ---------------------------------------------------------------------------- terminations
+def term_illegal_ball_contact(s: SimState) -> torch.Tensor:
+    """A robot part other than the kicking foot touches the ball (subtree matches > the foot's matches)."""
+    return s.contact_count["ball_robot"] > s.contact_count["ball_kick_foot"]
+
+
+def term_illegal_ground_contact(s: SimState) -> torch.Tensor:
+    """A robot part other than the feet touches the floor."""
+    return s.contact_count["robot_floor"] > sum(s.contact_count[f] for f in s.extras["feet"])
+
+
+def term_ball_displacement(s: SimState, max_distance: float) -> torch.Tensor:
+    """The ball's centre moved more than `max_distance` (m, horizontal) from where it was placed (kicked away)."""
+    return (ball_pos_w(s)[:, :2] - s.extras["ball_spawn_xy"]).norm(dim=-1) > float(max_distance)
+
+
+def term_ball_force(s: SimState, max_force: float) -> torch.Tensor:
+    """The kicking foot presses on the ball with more than `max_force` (N)."""
+    return s.contact_force["ball_kick_foot"] > float(max_force)
+
+
+def term_support_foot_motion(s: SimState, max_distance: float) -> torch.Tensor:
+    """The support foot moved more than `max_distance` (m, horizontal) from where it started."""
+    ex = s.extras
+    return (s.body_pos[:, ex["support_foot_body"], :2] - ex["support_foot_start_xy"]).norm(dim=-1) > float(max_distance)
+
+
 class FootballTask(Task):
     """Find the ball by touch and trap it under the right foot, from standing; 6 s episodes."""
 
     name = "football"
     variants = ("privileged", "distilled", "blind_nose", "blind_se")
     obs_terms = {
-        **PROPRIOCEPTION,
+        **mdp.PROPRIOCEPTION,
         "object_state": obs_object_state,
-        "base_lin_vel": obs_base_lin_vel,
-        "base_height": obs_base_height,
+        "base_lin_vel": mdp.obs_base_lin_vel,
+        "base_height": mdp.obs_base_height,
         "feet_contact": obs_feet_contact,
         "foot_ball_contact": obs_foot_ball_contact,
         "ball_pos": obs_ball_pos,
@@ -140,16 +156,36 @@ class FootballTask(Task):
         "foot_above_ball": rew_foot_above_ball,
         "foot_ball_contact": rew_foot_ball_contact,
         "support_foot_motion": rew_support_foot_motion,
-        **BALANCE_AND_SMOOTHNESS,
-        "termination": rew_termination,
-        "alive": rew_alive,
+        **mdp.BALANCE_AND_SMOOTHNESS,
+        "termination": mdp.rew_termination,
+        "alive": mdp.rew_alive,
+    }
+    termination_terms = {
+        "fall": mdp.term_fall,
+        "illegal_ball_contact": term_illegal_ball_contact,
+        "illegal_ground_contact": term_illegal_ground_contact,
+        "ball_displacement": term_ball_displacement,
+        "ball_force": term_ball_force,
+        "support_foot_motion": term_support_foot_motion,
     }
     metric_names = ("foot_ball_dist",)
-    episode_metric_names = ("contact_time", "success", "first_contact_s", "first_touch_s")  # and ended_by/<cause>
+    episode_metric_names = ("contact_time", "success", "first_contact_s", "first_touch_s")
     changes_mass = True
     object_contact_key = "object_contact"
     camera = {"lookat": (0.25, -0.1, 0.4), "distance": 2.3, "elevation": -28.0, "azimuth": 145.0}
     estimate_unit = "cm"
+    progress_keys = {"success": "episode/success", "contact_s": "episode/contact_time"}
+    plot_panels = (
+        ("mean_reward", "mean reward per step"),
+        ("episode/length", "episode length (steps)"),
+        ("episode/success", "success (fraction of finished episodes)"),
+        ("episode/contact_time", "right-foot-ball contact (s per episode)"),
+        ("episode/foot_ball_dist", "right sole to ball, horizontal (m)"),
+        ("episode/ended_by/", "why episodes ended (fraction)"),
+        ("estimator/rmse_ball_pos_cm", "estimator: ball position RMS error (cm)"),
+        ("lr_mean", "learning rate (mean over minibatches)"),
+    )
+    figure_keys = ("episode/success", "episode/contact_time", "episode/length", "estimator/rmse_ball_pos_cm")
 
     @classmethod
     def edit_spec(cls, spec: mujoco.MjSpec, cfg) -> None:
@@ -189,8 +225,8 @@ class FootballTask(Task):
         body = lambda name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)  # noqa: E731
         self.ball_body = body(BALL_BODY)
         self.ball_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, BALL_GEOM)
-        joint = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, BALL_JOINT)
-        self.ball_qpos_adr, self.ball_qvel_adr = int(m.jnt_qposadr[joint]), int(m.jnt_dofadr[joint])
+        self.ball = env.free_joint(BALL_JOINT)
+        self.ball_qpos_adr, self.ball_qvel_adr = self.ball.qpos_adr, self.ball.qvel_adr
         feet = tuple(env.robot_cfg["feet"])
         if cfg["kick_foot"] not in feet or cfg["support_foot"] not in feet:
             raise ValueError(f"football kick_foot / support_foot must be among robot.feet {feet}")
@@ -202,7 +238,7 @@ class FootballTask(Task):
             "support_foot_body": body(cfg["support_foot"]),
             "feet": feet,
             "sole_offset": torch.tensor(cfg["sole_offset"], dtype=torch.float32),
-            **joint_extras(env, cfg["soft_joint_limit"]),
+            **mdp.joint_extras(env, cfg["soft_joint_limit"]),
             "terminated": torch.zeros(n, dtype=torch.bool),
             "foot_ball_contact": torch.zeros(n, dtype=torch.bool),
             "object_contact": torch.zeros(n, dtype=torch.bool),  # any robot part touches the ball
@@ -214,7 +250,6 @@ class FootballTask(Task):
             "support_foot_prev_xy": torch.zeros(n, 2),
             "support_foot_speed_sq": torch.zeros(n),
         }
-        self._last_parts: dict[str, torch.Tensor] = {}
         self._mass = env.expanded("body_mass")
         self._inertia = env.expanded("body_inertia")
         self._friction = env.expanded("geom_friction")
@@ -241,15 +276,13 @@ class FootballTask(Task):
     def reset(self, ids: torch.Tensor) -> None:
         """Robot standing (heading +x, small joint noise), ball at rest inside the spawn rectangle."""
         env, init = self.env, self.cfg["init"]
-        k, qpos, qvel = len(ids), env._qpos, env._qvel
-        reset_joints_and_base_velocity(env, ids, init["joint_pos_noise"], init["base_vel_noise"])
+        k = len(ids)
+        mdp.reset_joints_and_base_velocity(env, ids, init["joint_pos_noise"], init["base_vel_noise"])
         spawn = self.cfg["ball"]["spawn"]
         xy = torch.stack([self._uniform(k, spawn["x"]), self._uniform(k, spawn["y"])], dim=-1)
-        a, av = self.ball_qpos_adr, self.ball_qvel_adr
-        qpos[ids, a : a + 2] = xy
-        qpos[ids, a + 2] = float(self.cfg["ball"]["radius"])
-        qpos[ids, a + 3 : a + 7] = torch.tensor([1.0, 0.0, 0.0, 0.0], dtype=torch.float64)
-        qvel[ids, av : av + 6] = 0.0
+        z = torch.full((k, 1), float(self.cfg["ball"]["radius"]), dtype=torch.float64)
+        self.ball.set_pose(ids, pos=torch.cat([xy, z], -1), quat=torch.tensor([1.0, 0.0, 0.0, 0.0]))
+        self.ball.set_velocity(ids, lin=torch.zeros(3), ang=torch.zeros(3))
         ex = self.extras
         ex["ball_spawn_xy"][ids] = xy.float()
         for key in ("foot_ball_contact", "object_contact"):
@@ -271,46 +304,20 @@ class FootballTask(Task):
         ex["first_contact_s"] = torch.where(foot_ball & ex["first_contact_s"].isnan(), t, ex["first_contact_s"])
         ex["first_touch_s"] = torch.where(touch & ex["first_touch_s"].isnan(), t, ex["first_touch_s"])
         xy = s.body_pos[:, ex["support_foot_body"], :2]
-        ex["support_foot_speed_sq"] = mdp.l2((xy - ex["support_foot_prev_xy"]) / s.dt)
+        ex["support_foot_speed_sq"] = mu.l2((xy - ex["support_foot_prev_xy"]) / s.dt)
         ex["support_foot_prev_xy"] = xy.clone()
 
     def after_reset(self, ids: torch.Tensor) -> None:
         """Record where the support foot starts, once the reset state has been forwarded."""
-        xy = self.env._xpos[ids, self.extras["support_foot_body"], :2].float()
+        xy = self.env.body_positions(ids)[:, self.extras["support_foot_body"], :2]
         self.extras["support_foot_start_xy"][ids] = xy
         self.extras["support_foot_prev_xy"][ids] = xy
 
-    # -------------------------------------------------------------------- terminations and metrics
-    def termination_parts(self, s: SimState) -> dict[str, torch.Tensor]:
-        """Each failure condition, (N,) bool, by name."""
-        t, ex = self.cfg["termination"], self.extras
-        feet_floor = sum(s.contact_count[f] for f in ex["feet"])
-        ball_xy = ball_pos_w(s)[:, :2]
-        support_xy = s.body_pos[:, ex["support_foot_body"], :2]
-        force = s.contact_force["ball_kick_foot"]
-        return {
-            "fall": (s.projected_gravity[:, 2] > -math.cos(math.radians(float(t["max_tilt_deg"]))))
-            | (s.base_pos[:, 2] < float(t["min_base_height"])),
-            "illegal_ball_contact": s.contact_count["ball_robot"] > s.contact_count["ball_kick_foot"],
-            "illegal_ground_contact": s.contact_count["robot_floor"] > feet_floor,
-            "ball_displacement": (ball_xy - ex["ball_spawn_xy"]).norm(dim=-1) > float(t["max_ball_displacement"]),
-            "ball_force": force > float(t["max_foot_ball_force"]),
-            "support_foot_motion": (support_xy - ex["support_foot_start_xy"]).norm(dim=-1)
-            > float(t["max_support_foot_displacement"]),
-        }
-
-    def terminations(self, s: SimState) -> torch.Tensor:
-        parts = self.termination_parts(s)
-        self._last_parts = parts  # why each episode ended, reported with its episode metrics
-        out = torch.zeros(self.num_envs, dtype=torch.bool)
-        for v in parts.values():
-            out |= v
-        return out
-
+    # -------------------------------------------------------------------- metrics
     def estimate_marker(self, s: SimState, estimate: torch.Tensor) -> tuple[torch.Tensor, float]:
         """The estimated ball (torso frame) in the world, drawn with the ball's radius."""
         pos, quat = _torso(s)
-        return pos + mdp.quat_rotate(quat, estimate[:, :3]), float(self.cfg["ball"]["radius"])
+        return pos + mu.quat_rotate(quat, estimate[:, :3]), float(self.cfg["ball"]["radius"])
 
     def step_metrics(self, s: SimState) -> dict[str, torch.Tensor]:
         d = (kick_foot_point(s)[:, :2] - ball_pos_w(s)[:, :2]).norm(dim=-1)
@@ -324,5 +331,18 @@ class FootballTask(Task):
             "success": (contact > float(self.cfg["success_contact_s"])).float(),
             "first_contact_s": ex["first_contact_s"][rows].clone(),
             "first_touch_s": ex["first_touch_s"][rows].clone(),
-            **{f"ended_by/{k}": v[rows].float() for k, v in self._last_parts.items()},
         }
+
+    @classmethod
+    def eval_metrics(cls, episodes):
+        """`success_pct` (right-foot-ball contact > 1 s), `loc_err_cm` (the estimator's ball-position error over
+        the episode), `contact_time_s`, `contact_pct` (episodes with any right-foot-ball contact) and
+        `first_contact_s` (over those episodes)."""
+        out = {"success_pct": 100.0 * float(episodes["success"].mean())}
+        if "est_err/ball_pos_cm" in episodes:
+            out["loc_err_cm"] = float(episodes["est_err/ball_pos_cm"].mean())
+        out["contact_time_s"] = float(episodes["contact_time"].mean())
+        first = episodes["first_contact_s"]
+        out["contact_pct"] = 100.0 * float((~first.isnan()).float().mean())
+        out["first_contact_s"] = float(first.nanmean()) if (~first.isnan()).any() else float("nan")
+        return out

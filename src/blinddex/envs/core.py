@@ -1,16 +1,17 @@
 """The batched G1 environment: N MuJoCo simulations on `mujoco.batch.Batch`, as one TorchRL `EnvBase`.
 
 No Python loop over environments: actions, observations, rewards and resets are tensor operations over
-the whole batch (or over the rows being reset). The task module supplies terms; this class owns the
-simulation, the observation groups and their history, noise, domain randomization and episode bookkeeping.
+the whole batch (or over the rows being reset). The task module supplies term tables; this class owns the
+simulation, the observation groups (`groups.ObsGroup`), domain randomization, the interval events, the
+terminations and the episode bookkeeping. Tasks write simulation state only through the small state API below
+(`root`, `free_joint`, `set_joint_positions`, `body_positions`, `step_count`).
 """
 
 from __future__ import annotations
 
 import logging
 import warnings
-from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 import mujoco
 import mujoco.batch
@@ -20,43 +21,15 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-from blinddex.envs import mdp
-from blinddex.config import check_task_variant
-from blinddex.envs.task import get_task
+from blinddex.envs import math_utils as mu
+from blinddex.envs.groups import ObsBuffer, ObsGroup
+from blinddex.envs.registry import check_task_variant, get_task
+from blinddex.envs.state import SimState
 from blinddex.errors import ConfigError
 from blinddex.robot import build_g1_spec, compile_robot
 
 log = logging.getLogger(__name__)
 _STAGE_VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
-
-
-@dataclass
-class SimState:
-    """float32 tensors of the current batch state, refreshed after every control step (and reset)."""
-
-    base_pos: torch.Tensor  # (N, 3) world
-    base_quat: torch.Tensor  # (N, 4) world, (w, x, y, z)
-    base_lin_vel_w: torch.Tensor  # (N, 3) world
-    base_lin_vel_b: torch.Tensor  # (N, 3) pelvis frame
-    base_ang_vel_b: torch.Tensor  # (N, 3) pelvis frame = the pelvis IMU's gyro
-    projected_gravity: torch.Tensor  # (N, 3) pelvis frame
-    q: torch.Tensor  # (N, 29) joint positions
-    qd: torch.Tensor  # (N, 29) joint velocities
-    q_rel: torch.Tensor  # (N, 29) q - q_default
-    qd_prev: torch.Tensor  # (N, 29) joint velocities one control step earlier
-    torque: torch.Tensor  # (N, 29) actuator forces of the last physics substep
-    action: torch.Tensor  # (N, 29) a_t, the action just applied
-    prev_action: torch.Tensor  # (N, 29) a_{t-1}
-    contact_force: dict[str, torch.Tensor]  # contact sensor name -> (N,) |net contact force| (last substep)
-    contact_count: dict[str, torch.Tensor]  # contact sensor name -> (N,) number of matched contacts (last substep)
-    body_pos: torch.Tensor  # (N, nbody, 3) world positions of the body frames (current)
-    body_quat: torch.Tensor  # (N, nbody, 4) world orientations of the body frames (current)
-    qpos: torch.Tensor  # (N, nq) the whole position state (objects' free joints included)
-    qvel: torch.Tensor  # (N, nv)
-    step: torch.Tensor  # (N,) control steps since the episode started
-    dt: float  # control period (s)
-    extras: dict[str, torch.Tensor] = field(default_factory=dict)  # task-owned state (commands, ...)
-
 
 def _torch_view(array: np.ndarray) -> torch.Tensor:
     """Zero-copy torch view of a Batch array (read-only output arrays are only ever read)."""
@@ -65,11 +38,110 @@ def _torch_view(array: np.ndarray) -> torch.Tensor:
         return torch.from_numpy(array)
 
 
+class FreeJoint:
+    """Read and write access to one free joint's rows of the batch state (the robot's base, an object).
+
+    `ids` selects rows (None: all); positions are world (m), `quat` (w, x, y, z); `lin` is the world linear
+    velocity and `ang` the angular velocity in the body frame (MuJoCo's free-joint convention).
+    """
+
+    def __init__(self, qpos: torch.Tensor, qvel: torch.Tensor, qpos_adr: int, qvel_adr: int):
+        self._qpos, self._qvel = qpos, qvel
+        self.qpos_adr, self.qvel_adr = qpos_adr, qvel_adr
+
+    @staticmethod
+    def _rows(ids):
+        return slice(None) if ids is None else ids
+
+    def qpos(self) -> torch.Tensor:
+        """(N, 7) position and orientation (float64 copy)."""
+        return self._qpos[:, self.qpos_adr : self.qpos_adr + 7].clone()
+
+    def qvel(self) -> torch.Tensor:
+        """(N, 6) linear (world) and angular (body) velocity (float64 copy)."""
+        return self._qvel[:, self.qvel_adr : self.qvel_adr + 6].clone()
+
+    def set_pose(self, ids=None, pos=None, quat=None) -> None:
+        a, r = self.qpos_adr, self._rows(ids)
+        if pos is not None:
+            self._qpos[r, a : a + 3] = torch.as_tensor(pos).double()
+        if quat is not None:
+            self._qpos[r, a + 3 : a + 7] = torch.as_tensor(quat).double()
+
+    def translate(self, ids=None, delta=None) -> None:
+        """Move by `delta` (world, (k, 2) horizontal or (k, 3))."""
+        delta = torch.as_tensor(delta).double()
+        a, r = self.qpos_adr, self._rows(ids)
+        self._qpos[r, a : a + delta.shape[-1]] += delta
+
+    def set_velocity(self, ids=None, lin=None, ang=None) -> None:
+        v, r = self.qvel_adr, self._rows(ids)
+        if lin is not None:
+            self._qvel[r, v : v + 3] = torch.as_tensor(lin).double()
+        if ang is not None:
+            self._qvel[r, v + 3 : v + 6] = torch.as_tensor(ang).double()
+
+    def add_velocity(self, ids=None, lin=None, ang=None, lin_xy=None) -> None:
+        """Add to the velocity: `lin` (3), `lin_xy` (its horizontal part only), `ang` (3)."""
+        v, r = self.qvel_adr, self._rows(ids)
+        if lin is not None:
+            self._qvel[r, v : v + 3] += torch.as_tensor(lin).double()
+        if lin_xy is not None:
+            self._qvel[r, v : v + 2] += torch.as_tensor(lin_xy).double()
+        if ang is not None:
+            self._qvel[r, v + 3 : v + 6] += torch.as_tensor(ang).double()
+
+
+class _IntervalEvent:
+    """An event term run on the rows whose countdown (in control steps) reaches 0; re-armed from U[lo, hi] s.
+
+    The countdown is ceil(T / dt) steps for an interval T drawn at reset and after each firing (an interval
+    with lo == hi draws nothing)."""
+
+    def __init__(self, name: str, fn: Callable[..., None], interval_s, params: Mapping[str, Any], n: int, dt: float):
+        lo, hi = (float(x) for x in interval_s)
+        if not 0.0 < lo <= hi:
+            raise ConfigError(f"events.{name}.interval_s must be [lo, hi] with 0 < lo <= hi, got {list(interval_s)}")
+        self.name, self.fn, self.lo, self.hi, self.params, self.dt = name, fn, lo, hi, dict(params), dt
+        self.remaining = torch.zeros(n, dtype=torch.long)
+
+    def arm(self, ids: torch.Tensor, generator: torch.Generator) -> None:
+        if self.lo == self.hi:
+            seconds = torch.full((len(ids),), self.lo, dtype=torch.float64)
+        else:
+            seconds = (self.lo + (self.hi - self.lo) * torch.rand(len(ids), generator=generator)).double()
+        self.remaining[ids] = torch.ceil(seconds / self.dt - 1e-6).long().clamp_min(1)
+
+    def tick(self, env: "BlindDexEnv") -> None:
+        self.remaining -= 1
+        due = (self.remaining <= 0).nonzero().squeeze(-1)
+        if len(due):
+            self.fn(env, due, **self.params)
+            self.arm(due, env.generator)
+
+
+def _term_table(kind: str, terms: Mapping[str, Callable], cfg: Mapping[str, Any] | None, task: str,
+                ) -> list[tuple[str, Callable, dict[str, Any]]]:
+    """(name, term, entry) for every term with a non-null yaml entry; an entry without a term, or a term without
+    an entry, is an error naming it."""
+    cfg = dict(cfg or {})
+    unknown = [k for k in cfg if k not in terms]
+    if unknown:
+        raise ConfigError(f"task.{kind} has no term called {', '.join(map(repr, unknown))} (task {task!r} defines: "
+                          f"{', '.join(terms) or 'none'})")
+    missing = [k for k in terms if k not in cfg]
+    if missing:
+        raise ConfigError(f"task {task!r}: every {kind[:-1]} term needs an entry in task.{kind} "
+                          f"(null switches it off); missing: {', '.join(missing)}")
+    return [(k, fn, dict(cfg[k])) for k, fn in terms.items() if cfg[k] is not None]
+
+
 class BlindDexEnv(EnvBase):
     """N batched simulations of one task with one observation variant.
 
-    Output keys: `policy` (the actor's input, history-stacked and flattened, with noise), `critic` (actor
-    terms plus privileged state, no noise), `estimator_target`, `reward`, `done`, `terminated`, `truncated`.
+    Output keys: `policy` (the actor's input), `critic` (the actor's terms and history without noise, plus
+    privileged state), `estimator_target`, `teacher_policy` (DAgger only), `reward`, `done`, `terminated`,
+    `truncated` (see `blinddex.envs.groups`).
     """
 
     batch_locked = True
@@ -91,6 +163,9 @@ class BlindDexEnv(EnvBase):
         self.task_cfg, self.robot_cfg, self.variant_cfg = task_cfg, robot_cfg, variant_cfg
         task_cls = get_task(task_cfg["name"])
         check_task_variant(task_cls.name, variant_cfg["name"])
+        if variant_cfg.get("variable_stiffness"):
+            raise ConfigError(f"variant {variant_cfg['name']!r} asks for variable stiffness, which no task "
+                              f"implements yet (the suitcase task, issue 18)")
         spec = build_g1_spec(robot_cfg, visual=visual)
         task_cls.edit_spec(spec, task_cfg)
         self.model, self.robot = compile_robot(spec, robot_cfg)
@@ -110,6 +185,7 @@ class BlindDexEnv(EnvBase):
         self._xpos = _torch_view(self.sim.bind("xpos"))
         self._xquat = _torch_view(self.sim.bind("xquat"))
         r = self.robot
+        self.root = FreeJoint(self._qpos, self._qvel, r.base_qpos_adr, r.base_qvel_adr)
         self.q_default = torch.as_tensor(r.q_default, dtype=torch.float32)
         self._qpos_idx = torch.as_tensor(r.qpos_adr, dtype=torch.long)
         self._qvel_idx = torch.as_tensor(r.qvel_adr, dtype=torch.long)
@@ -127,59 +203,61 @@ class BlindDexEnv(EnvBase):
         self.sim_errors = 0  # simulations reset after MuJoCo raised (cumulative)
 
         self.task = task_cls(self, task_cfg)
-        self.policy_terms = tuple(variant_cfg["policy_terms"])
-        unknown = [t for t in self.policy_terms if t not in task_cls.obs_terms]
-        if unknown:
-            raise ConfigError(
-                f"variant {variant_cfg['name']!r} asks for terms task {task_cls.name!r} does not provide: {unknown}; "
-                f"available: {', '.join(task_cls.obs_terms)}"
-            )
-        self.critic_terms = self.policy_terms + tuple(t for t in task_cls.privileged_terms if t not in self.policy_terms)
-        self.history = int(variant_cfg["history"])
-        # DAgger: the teacher's input (`teacher_policy`), built from the teacher variant's terms and history
-        self.teacher_terms: tuple[str, ...] = ()
-        if teacher_variant_cfg is not None:
-            if teacher_variant_cfg.get("se_feedback"):
-                raise ConfigError("a DAgger teacher must not use state-estimate feedback (+SE)")
-            self.teacher_terms = tuple(teacher_variant_cfg["policy_terms"])
-            self.teacher_history = int(teacher_variant_cfg["history"])
-            unknown = [t for t in self.teacher_terms if t not in task_cls.obs_terms]
-            if unknown:
-                raise ConfigError(f"the teacher's variant asks for terms task {task_cls.name!r} lacks: {unknown}")
-        # +SE: the estimator's previous estimate z_hat(t-1) is appended to the actor's (and so the estimator's)
-        # input. The policy passes its estimate with the action as `estimate`; a new episode starts from
-        # `se_initial` (the trainer keeps it at the mean of the estimator's target statistics).
-        self.se_feedback = bool(variant_cfg.get("se_feedback", False))
+        name = task_cls.name
+        self._rewards = [(k, fn, float(e.pop("weight")), e)
+                         for k, fn, e in _term_table("rewards", task_cls.reward_terms, task_cfg.get("rewards"), name)]
+        self._rewards = [r for r in self._rewards if r[2] != 0.0]
+        self._terminations = _term_table("terminations", task_cls.termination_terms, task_cfg.get("terminations"), name)
+        self._events = [_IntervalEvent(k, fn, e.pop("interval_s"), e, n, self.dt)
+                        for k, fn, e in _term_table("events", task_cls.event_terms, task_cfg.get("events"), name)]
+        self._last_parts: dict[str, torch.Tensor] = {}
         self.noise = {k: float(v) for k, v in (task_cfg.get("noise") or {}).items()}
         self._episode = _EpisodeStats(n, task_cls.metric_names, tuple(task_cls.reward_terms))
 
-        # first reset of every simulation, then the observation layout and specs
+        # +SE: the estimator's previous estimate z_hat(t-1) is appended to the actor's (and so the estimator's)
+        # input and to the critic's. The policy passes its estimate with the action as `estimate`; a new episode
+        # starts from `se_initial` (the trainer keeps it at the mean of the estimator's target statistics).
+        self.se_feedback = bool(variant_cfg.get("se_feedback", False))
+        self.groups = self._describe_groups(task_cls, variant_cfg, teacher_variant_cfg)
+
+        # first reset of every simulation, then the observation buffers and specs
         self._reset_rows(torch.arange(n))
-        frame = self._frame(self.policy_terms)
-        self.policy_layout = _layout(frame, self.history)
-        self.frame_dim = sum(v.shape[-1] for v in frame.values())
-        self._noise_scale = torch.cat(
-            [torch.full((v.shape[-1],), self.noise.get(k, 0.0)) for k, v in frame.items()]
-        )
-        self._hist = torch.zeros(n, self.history, self.frame_dim)
-        self._hist[:] = self._noisy(torch.cat(list(frame.values()), -1))[:, None]
-        if self.teacher_terms:
-            tframe = self._frame(self.teacher_terms)
-            self.teacher_layout = _layout(tframe, self.teacher_history)
-            self._teacher_noise_scale = torch.cat(
-                [torch.full((v.shape[-1],), self.noise.get(k, 0.0)) for k, v in tframe.items()])
-            tdim = self._teacher_noise_scale.shape[0]
-            self._thist = torch.zeros(n, self.teacher_history, tdim)
-            self._thist[:] = self._noisy(torch.cat(list(tframe.values()), -1), self._teacher_noise_scale)[:, None]
         self.se_dim = sum(v.shape[-1] for v in self._frame(self.task.estimator_target_terms).values())
         self.se_initial = torch.zeros(self.se_dim)
-        self._se_prev = torch.zeros(n, self.se_dim if self.se_feedback else 0)
-        if self.se_feedback:
-            start = self.history * self.frame_dim
-            self.policy_layout["se_estimate"] = slice(start, start + self.se_dim)
+        self._se_prev = torch.zeros(n, self.se_dim)
+        self.buffers = {k: ObsBuffer(g, self._frame, self.noise, self.se_dim, n) for k, g in self.groups.items()}
+        for buf in self.buffers.values():  # policy first, then teacher_policy: the order of the noise draws
+            buf.fill(self.generator)
         self._make_specs()
 
     # ------------------------------------------------------------------ construction helpers
+    def _describe_groups(self, task_cls, variant_cfg, teacher_cfg) -> dict[str, ObsGroup]:
+        """The observation groups of this task and variant (see `blinddex.envs.groups`)."""
+
+        def terms_of(cfg, who: str) -> tuple[str, ...]:
+            terms = tuple(cfg["policy_terms"])
+            unknown = [t for t in terms if t not in task_cls.obs_terms]
+            if unknown:
+                raise ConfigError(f"{who} asks for terms task {task_cls.name!r} does not provide: {unknown}; "
+                                  f"available: {', '.join(task_cls.obs_terms)}")
+            return terms
+
+        policy_terms = terms_of(variant_cfg, f"variant {variant_cfg['name']!r}")
+        k = int(variant_cfg["history"])
+        groups = {
+            "policy": ObsGroup(policy_terms, k, noise=True, append_estimate=self.se_feedback),
+            "critic": ObsGroup(policy_terms, k, current_terms=tuple(t for t in task_cls.privileged_terms
+                                                                    if t not in policy_terms),
+                               append_estimate=self.se_feedback),
+            "estimator_target": ObsGroup(tuple(task_cls.estimator_target_terms)),
+        }
+        if teacher_cfg is not None:  # DAgger: the teacher's actor input, as its own variant builds it
+            if teacher_cfg.get("se_feedback"):
+                raise ConfigError("a DAgger teacher must not use state-estimate feedback (+SE)")
+            groups["teacher_policy"] = ObsGroup(terms_of(teacher_cfg, "the teacher's variant"),
+                                                int(teacher_cfg["history"]), noise=True)
+        return groups
+
     def _hinge_ids(self) -> np.ndarray:
         return np.array([mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in self.robot.joint_names])
 
@@ -223,29 +301,22 @@ class BlindDexEnv(EnvBase):
             s = self._uniform((k, self.model.nu), lo, hi)
             self._gain[ids, :, 0] = self._nominal_gain * s
             self._bias[ids, :, 1:3] = self._nominal_bias[:, 1:3] * s[..., None]
-        if hasattr(self, "task"):
-            self.task.randomize(ids)  # task-owned physics (object mass, friction, restitution)
-        if self._body_mass is not None or getattr(getattr(self, "task", None), "changes_mass", False):
+        self.task.randomize(ids)  # task-owned physics (object mass, friction, restitution)
+        if self._body_mass is not None or self.task.changes_mass:
             self.sim.set_const(ids.numpy())
 
     def _make_specs(self) -> None:
         n = self.num_envs
-        crit = self._frame(self.critic_terms)
-        est = self._frame(self.task.estimator_target_terms)
-        self.critic_layout = _layout(crit, 1)
-        self.estimator_target_layout = _layout(est, 1)
+        self.policy_layout = self.buffers["policy"].layout
+        self.critic_layout = self.buffers["critic"].layout
+        self.estimator_target_layout = self.buffers["estimator_target"].layout
+        self.teacher_layout = self.buffers["teacher_policy"].layout if "teacher_policy" in self.buffers else {}
         units = self.task.estimator_units
         # estimator error groups: metric name -> (slice of the target, scale to the reported unit)
         self.estimator_error_groups = {units.get(k, (k, 1.0))[0]: (sl, float(units.get(k, (k, 1.0))[1]))
                                        for k, sl in self.estimator_target_layout.items()}
         self.observation_spec = Composite(
-            policy=Unbounded(shape=(n, self.history * self.frame_dim + self._se_prev.shape[-1])),
-            critic=Unbounded(shape=(n, sum(v.shape[-1] for v in crit.values()))),
-            estimator_target=Unbounded(shape=(n, sum(v.shape[-1] for v in est.values()))),
-            shape=(n,),
-        )
-        if self.teacher_terms:
-            self.observation_spec["teacher_policy"] = Unbounded(shape=(n, self._thist.shape[1] * self._thist.shape[2]))
+            {k: Unbounded(shape=(n, b.dim)) for k, b in self.buffers.items()}, shape=(n,))
         self.action_spec = Unbounded(shape=(n, self.robot.nu))
         self.reward_spec = Unbounded(shape=(n, 1))
         self.done_spec = Composite(
@@ -254,6 +325,44 @@ class BlindDexEnv(EnvBase):
             truncated=Categorical(2, shape=(n, 1), dtype=torch.bool),
             shape=(n,),
         )
+
+    # ------------------------------------------------------------------ the state API tasks use
+    def free_joint(self, name: str) -> FreeJoint:
+        """Access to the rows of the free joint called `name` (an object's)."""
+        j = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if j < 0 or self.model.jnt_type[j] != mujoco.mjtJoint.mjJNT_FREE:
+            raise ValueError(f"the model has no free joint called {name!r}")
+        return FreeJoint(self._qpos, self._qvel, int(self.model.jnt_qposadr[j]), int(self.model.jnt_dofadr[j]))
+
+    def set_joint_positions(self, ids: torch.Tensor, q: torch.Tensor) -> None:
+        """Joint positions (k, 29), in actuator order, of rows `ids`."""
+        self._qpos[ids[:, None], self._qpos_idx[None, :]] = q.double()
+
+    def body_positions(self, ids: torch.Tensor) -> torch.Tensor:
+        """World positions (k, nbody, 3) of the body frames of rows `ids`, as last computed (float32)."""
+        return self._xpos[ids].float()
+
+    @property
+    def step_count(self) -> torch.Tensor:
+        """(N,) control steps since each episode started (read-only)."""
+        return self._step_count.clone()
+
+    def refresh(self, forward: bool = True) -> None:
+        """After writing state from outside a step (tests, edits): recompute derived quantities (body poses,
+        sensors) with mj_forward and drop the cached `state()`."""
+        if forward:
+            self.sim.forward()
+        self._state = None
+
+    def newest_frame(self, group: str) -> torch.Tensor:
+        """The noise-free newest frame of observation group `group` at the current state: its stacked terms,
+        then its current terms, (N, d)."""
+        g = self.groups[group]
+        return torch.cat(list(self._frame(g.terms + g.current_terms).values()), -1)
+
+    def observation_groups(self) -> dict[str, ObsGroup]:
+        """The description of each observation group (for checkpoints and export)."""
+        return dict(self.groups)
 
     # ------------------------------------------------------------------ state and observations
     def state(self) -> SimState:
@@ -278,9 +387,9 @@ class BlindDexEnv(EnvBase):
             base_pos=qpos[:, b : b + 3],
             base_quat=quat,
             base_lin_vel_w=lin_w,
-            base_lin_vel_b=mdp.quat_rotate_inverse(quat, lin_w),
+            base_lin_vel_b=mu.quat_rotate_inverse(quat, lin_w),
             base_ang_vel_b=qvel[:, v + 3 : v + 6],  # free-joint angular velocity is in the body frame
-            projected_gravity=mdp.projected_gravity(quat),
+            projected_gravity=mu.projected_gravity(quat),
             q=q,
             qd=qvel[:, self._qvel_idx],
             q_rel=q - self.q_default,
@@ -296,7 +405,7 @@ class BlindDexEnv(EnvBase):
             qvel=qvel,
             step=self._step_count,
             dt=self.dt,
-            extras=self.task.extras if hasattr(self, "task") else {},
+            extras=self.task.extras,
         )
 
     def _frame(self, terms: tuple[str, ...]) -> dict[str, torch.Tensor]:
@@ -308,29 +417,12 @@ class BlindDexEnv(EnvBase):
                 cache[t] = self.task.obs_terms[t](s)
         return {t: cache[t] for t in terms}
 
-    def _noisy(self, frame: torch.Tensor, scale: torch.Tensor | None = None) -> torch.Tensor:
-        """Add the task's uniform observation noise (per term, half-width in the term's units) to a frame."""
-        if not any(self.noise.values()):
-            return frame
-        u = 2.0 * torch.rand(frame.shape, generator=self.generator) - 1.0
-        return frame + u * (self._noise_scale if scale is None else scale)
-
     def _observations(self) -> dict[str, torch.Tensor]:
-        crit = torch.cat(list(self._frame(self.critic_terms).values()), -1)
-        est = torch.cat(list(self._frame(self.task.estimator_target_terms).values()), -1)
-        policy = torch.cat([self._hist.reshape(self.num_envs, -1), self._se_prev], dim=-1)
-        out = {"policy": policy, "critic": crit, "estimator_target": est}
-        if self.teacher_terms:
-            out["teacher_policy"] = self._thist.reshape(self.num_envs, -1)
-        return out
+        return {k: b.value(self._se_prev) for k, b in self.buffers.items()}
 
     def _push_history(self, rows: torch.Tensor | None = None) -> None:
-        frame = self._noisy(torch.cat(list(self._frame(self.policy_terms).values()), -1))
-        self._hist = _pushed(self._hist, frame, rows)
-        if self.teacher_terms:
-            tframe = self._noisy(torch.cat(list(self._frame(self.teacher_terms).values()), -1),
-                                 self._teacher_noise_scale)
-            self._thist = _pushed(self._thist, tframe, rows)
+        for buf in self.buffers.values():
+            buf.push(self.generator, rows)
 
     # ------------------------------------------------------------------ TorchRL interface
     def _reset_rows(self, ids: torch.Tensor) -> None:
@@ -341,12 +433,12 @@ class BlindDexEnv(EnvBase):
         self._prev_action[ids] = 0.0
         self._step_count[ids] = 0
         self._state = None
-        if hasattr(self, "task"):
-            self.task.reset(ids)
+        self.task.reset(ids)
+        for event in self._events:
+            event.arm(ids, self.generator)
         self._ctrl[ids] = self.q_default.double()
         self.sim.forward(ids_np)
-        if hasattr(self, "task"):
-            self.task.after_reset(ids)
+        self.task.after_reset(ids)
         self._qd_prev[ids] = self._qvel[ids][:, self._qvel_idx].float()
         self._state = None
 
@@ -375,6 +467,8 @@ class BlindDexEnv(EnvBase):
         self._prev_action = self._action
         self._action = action.clone()
         self._qd_prev = self.state().qd.clone()
+        for event in self._events:
+            event.tick(self)
         self.task.pre_physics(action)
         self._ctrl.copy_((self.q_default + self.action_scale * action).double())
         failed = torch.zeros(self.num_envs, dtype=torch.bool)
@@ -389,41 +483,46 @@ class BlindDexEnv(EnvBase):
         self._state = None
         s = self.state()
         self.task.post_physics(s)
-        terminated = self.task.terminations(s) & ~failed
+        terminated = self._terminated(s) & ~failed
         s.extras["terminated"] = terminated  # reward terms may read this step's terminations
         reward, parts = self._reward(s)
         truncated = (self._step_count >= self.max_episode_steps) | failed
         self._push_history()
         out = self._observations()
         done = terminated | truncated
-        self._episode.update(reward, parts, self.task.step_metrics(s), terminated, done, failed,
-                             self.task.episode_metrics(done.nonzero().squeeze(-1)) if done.any() else {})
+        at_end = {}
+        if done.any():
+            rows = done.nonzero().squeeze(-1)
+            at_end = {**self.task.episode_metrics(rows),
+                      **{f"ended_by/{k}": v[rows].float() for k, v in self._last_parts.items()}}
+        self._episode.update(reward, parts, self.task.step_metrics(s), terminated, done, failed, at_end)
         return TensorDict(
             {**out, "reward": reward[:, None], "done": done[:, None], "terminated": terminated[:, None],
              "truncated": truncated[:, None]},
             batch_size=self.batch_size,
         )
 
+    def termination_parts(self, s: SimState) -> dict[str, torch.Tensor]:
+        """Each termination term's (N,) bool at state `s`, by name."""
+        return {name: fn(s, **params) for name, fn, params in self._terminations}
+
+    def _terminated(self, s: SimState) -> torch.Tensor:
+        parts = self.termination_parts(s)
+        self._last_parts = parts  # why each episode ended, reported with its episode metrics
+        out = torch.zeros(self.num_envs, dtype=torch.bool)
+        for v in parts.values():
+            out |= v
+        return out
+
     def _reward(self, s: SimState) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """Sum of weighted reward terms, times the control period (so weights are per second)."""
         parts = {}
         total = torch.zeros(self.num_envs)
-        for name, fn, weight, params in self._reward_spec():
+        for name, fn, weight, params in self._rewards:
             value = weight * fn(s, **params) * self.dt
             parts[name] = value
             total = total + value
         return total, parts
-
-    def _reward_spec(self) -> list[tuple[str, Any, float, dict[str, Any]]]:
-        """(name, term, weight, params) of every reward term with a non-zero weight, parsed once."""
-        if getattr(self, "_rewards", None) is None:
-            self._rewards = []
-            for name, fn in self.task.reward_terms.items():
-                params = dict(self.task_cfg["rewards"][name])
-                weight = float(params.pop("weight"))
-                if weight != 0.0:
-                    self._rewards.append((name, fn, weight, params))
-        return self._rewards
 
     def _set_seed(self, seed: int | None) -> None:
         if seed is not None:
@@ -433,24 +532,6 @@ class BlindDexEnv(EnvBase):
     def pop_episode_stats(self) -> dict[str, Any]:
         """Statistics of the episodes finished since the last call (see `_EpisodeStats.pop`)."""
         return self._episode.pop()
-
-
-def _pushed(hist: torch.Tensor, frame: torch.Tensor, rows: torch.Tensor | None) -> torch.Tensor:
-    """History (N, K, d) with `frame` appended (oldest dropped); for reset `rows`, filled with their frame."""
-    if rows is None:
-        return torch.cat([hist[:, 1:], frame[:, None]], dim=1)
-    hist[rows] = frame[rows, None].expand(-1, hist.shape[1], -1)  # a new episode: every entry is its first frame
-    return hist
-
-
-def _layout(frame: dict[str, torch.Tensor], history: int) -> dict[str, slice]:
-    """Slices of each term in the newest frame of a flattened (history * frame_dim) vector."""
-    dim = sum(v.shape[-1] for v in frame.values())
-    out, start = {}, (history - 1) * dim
-    for name, value in frame.items():
-        out[name] = slice(start, start + value.shape[-1])
-        start += value.shape[-1]
-    return out
 
 
 class _EpisodeStats:
