@@ -1,5 +1,6 @@
 # python -m blinddex.evaluate run=<run dir> [episodes=N] [seed=S]
 defaults:
+  - evaluate_schema
   - _self_
   - override hydra/job_logging: stdout
 run: ???                 # a run directory written by blinddex.train

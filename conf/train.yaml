@@ -1,5 +1,6 @@
 # python -m blinddex.train task=locomotion variant=imu_pe seed=0 [scale=quick|smoke] [key=value ...]
 defaults:
+  - train_schema
   - task: locomotion
   - variant: imu_pe
   - robot: g1

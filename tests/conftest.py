@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+import torch
+from tensordict import TensorDict
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
@@ -62,3 +66,49 @@ def make_football_env():
     yield make
     for env in envs:
         env.close()
+
+
+# ---------------------------------------------------------------------------- shared helpers
+REPO = Path(__file__).resolve().parents[1]
+
+
+def run(*args: str, cwd: Path, timeout: float = 300) -> subprocess.CompletedProcess:
+    env = {**os.environ, "WANDB_SILENT": "true", "HYDRA_FULL_ERROR": "0"}
+    return subprocess.run([sys.executable, "-m", *args], cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env)
+
+
+def assert_clean_error(proc: subprocess.CompletedProcess, *fragments: str) -> None:
+    """Non-zero exit, no traceback, one line on stderr containing every fragment."""
+    assert proc.returncode != 0, proc.stdout
+    assert "Traceback" not in proc.stderr, proc.stderr
+    lines = [line for line in proc.stderr.strip().splitlines() if line.strip()]
+    assert len(lines) == 1, proc.stderr
+    for fragment in fragments:
+        assert fragment in lines[0], proc.stderr
+
+
+TINY = dict(
+    normalizer_eps=1e-2, actor_hidden=[64, 64], critic_hidden=[64, 64], init_noise_std=1.0, gamma=0.99, lam=0.95,
+    clip=0.2, entropy_coef=0.001, value_coef=1.0, lr=3e-4, desired_kl=0.01, schedule="adaptive", num_epochs=5,
+    num_minibatches=4, max_grad_norm=1.0,
+)
+
+
+def fake_batch(nets, n=32, seed=0):
+    """A fake collected batch [n, 1] with actor outputs, a log-prob and rewards."""
+    g = torch.Generator().manual_seed(seed)
+    td = TensorDict(
+        {"policy": torch.randn(n, 1, 3, generator=g), "critic": torch.randn(n, 1, 4, generator=g)}, batch_size=[n, 1]
+    )
+    with torch.no_grad():
+        from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+        with set_exploration_type(ExplorationType.RANDOM):
+            nets.actor(td)
+    nxt = TensorDict({
+        "policy": torch.randn(n, 1, 3, generator=g), "critic": torch.randn(n, 1, 4, generator=g),
+        "reward": torch.randn(n, 1, 1, generator=g), "done": torch.zeros(n, 1, 1, dtype=torch.bool),
+        "terminated": torch.zeros(n, 1, 1, dtype=torch.bool),
+    }, batch_size=[n, 1])
+    td["next"] = nxt
+    return td

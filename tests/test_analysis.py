@@ -97,13 +97,13 @@ def test_tables_print_rounded_values_paper_values_and_what_is_missing(root):
 
 
 def test_tables_cli_and_bad_input(root, tmp_path):
-    from test_cli import assert_clean_error, run
+    from conftest import assert_clean_error, run
 
     proc = run("blinddex.tables", str(root), "--task", "football", cwd=tmp_path)
     assert proc.returncode == 0 and "Blind-SE" in proc.stdout, proc.stderr
     assert_clean_error(run("blinddex.tables", str(tmp_path / "nope"), cwd=tmp_path), "not a directory")
     assert_clean_error(run("blinddex.tables", str(root), "--task", "juggling", cwd=tmp_path), "juggling", "football")
-    assert_clean_error(run("blinddex.tables", str(root), "--seeds", "4-1", cwd=tmp_path), "bad seed range")
+    assert_clean_error(run("blinddex.tables", str(root), "--seeds", "4-1", cwd=tmp_path), "malformed range")
 
 
 def test_figures_write_png(root, tmp_path):

@@ -9,25 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import WALKING_VARIANTS
-
-REPO = Path(__file__).resolve().parents[1]
-
-
-def run(*args: str, cwd: Path, timeout: float = 300) -> subprocess.CompletedProcess:
-    env = {**os.environ, "WANDB_SILENT": "true", "HYDRA_FULL_ERROR": "0"}
-    return subprocess.run([sys.executable, "-m", *args], cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env)
-
-
-def assert_clean_error(proc: subprocess.CompletedProcess, *fragments: str) -> None:
-    """Non-zero exit, no traceback, one line on stderr containing every fragment."""
-    assert proc.returncode != 0, proc.stdout
-    assert "Traceback" not in proc.stderr, proc.stderr
-    lines = [line for line in proc.stderr.strip().splitlines() if line.strip()]
-    assert len(lines) == 1, proc.stderr
-    for fragment in fragments:
-        assert fragment in lines[0], proc.stderr
-
+from conftest import REPO, WALKING_VARIANTS, assert_clean_error, run
 
 @pytest.fixture(scope="module")
 def smoke_runs(tmp_path_factory):

@@ -7,15 +7,15 @@ import json
 import pytest
 import torch
 import yaml
-from test_cli import assert_clean_error, run
-from test_ppo import TINY
+from conftest import assert_clean_error, run
+from conftest import TINY
 from tiny_env import PointMassEnv
 from torchrl.data import Unbounded
 
 from blinddex.algos.dagger import DAgger, load_teacher
 from blinddex.algos.ppo import make_networks
 from blinddex.errors import CheckpointError, ConfigError
-from blinddex.runs import save_checkpoint
+from blinddex.checkpoint import Checkpoint
 
 DAGGER = dict(lr=3e-3, num_epochs=5, num_minibatches=4, max_grad_norm=1.0, beta_start=1.0, beta_decay_iterations=4)
 
@@ -43,7 +43,7 @@ def test_student_imitation_error_falls_and_the_teacher_never_changes():
     teacher = make_networks(3, 3, 1, TINY)  # a random (fixed) deterministic policy
     before = {k: v.clone() for k, v in teacher.actor.state_dict().items()}
     dagger = DAgger(student, teacher, DAGGER, iterations=12, generator=torch.Generator().manual_seed(1))
-    dagger.set_iteration(1)
+    dagger.begin_iteration(1)
     collector = Collector(env, dagger.policy, frames_per_batch=32 * 40, total_frames=32 * 40 * 12,
                           auto_register_policy_transforms=False)
     errs, betas = [], []
@@ -52,7 +52,7 @@ def test_student_imitation_error_falls_and_the_teacher_never_changes():
         stats = dagger.update(batch, generator=gen)
         errs.append(stats["dagger/action_err"])
         betas.append(stats["dagger/beta"])
-        dagger.set_iteration(it + 1)
+        dagger.begin_iteration(it + 1)
     collector.shutdown()
     assert betas[:5] == pytest.approx([1.0, 0.75, 0.5, 0.25, 0.0]) and betas[-1] == 0.0
     assert errs[-1] < 0.1 * errs[0], errs  # the acting student's error to its labels falls
@@ -79,8 +79,8 @@ def _fake_run(root, task, variant, robot="g1", dims=None):
     run_dir = root / task / variant / "seed0"
     run_dir.mkdir(parents=True)
     (run_dir / "config.yaml").write_text(yaml.safe_dump({"variant": {"name": variant}}))
-    save_checkpoint(run_dir / "checkpoint.pt", {"task": task, "variant": variant, "robot": robot,
-                                                "dims": dims or {}, "ppo": {}})
+    Checkpoint(iteration=1, frames=0, task=task, variant=variant, robot=robot, learner="ppo", dims=dims or {},
+               policy_layout={}, learner_state={}, estimator_state={}, rng={}).save(run_dir / "checkpoint.pt")
     return run_dir
 
 
@@ -120,8 +120,8 @@ def test_distilled_finds_its_teacher_trains_and_evaluates(teacher_root):
     rows = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
     assert all("dagger/loss" in r and "dagger/action_err" in r and "estimator/err" in r for r in rows)
     assert rows[0]["dagger/beta"] == 1.0 and rows[1]["dagger/beta"] == pytest.approx(0.98)
-    ckpt = torch.load(run_dir / "checkpoint.pt", weights_only=False)
-    assert ckpt["learner"] == "dagger" and ckpt["teacher"].endswith("privileged/seed0/checkpoint.pt")
+    ckpt = Checkpoint.load(run_dir / "checkpoint.pt")
+    assert ckpt.learner == "dagger" and ckpt.teacher.endswith("privileged/seed0/checkpoint.pt")
     ev = json.loads((run_dir / "eval.json").read_text())
     assert ev["variant"] == "distilled" and ev["episodes"] == 4 and "success_pct" in ev["metrics"]
     proc = run("blinddex.evaluate", f"run={run_dir}", "episodes=3", f"out={root / 'again.json'}", cwd=root)
@@ -138,9 +138,9 @@ def test_teacher_input_follows_the_teachers_config_and_a_mismatched_layout_is_re
                "eval.enabled=false", f"runs_root={tmp_path}", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-3000:]
     # a checkpoint whose saved layout disagrees with what its config builds (e.g. a term changed size since)
-    ckpt = torch.load(teacher / "checkpoint.pt", weights_only=False)
-    ckpt["dims"]["policy"] += 1
-    save_checkpoint(teacher / "checkpoint.pt", {k: v for k, v in ckpt.items() if k != "format"})
+    ckpt = Checkpoint.load(teacher / "checkpoint.pt")
+    ckpt.dims["policy"] += 1
+    ckpt.save(teacher / "checkpoint.pt")
     out = tmp_path / "other"
     proc = run("blinddex.train", "task=football", "variant=distilled", "scale=smoke", "logger=none",
                f"teacher={teacher}", f"runs_root={out}", cwd=tmp_path)

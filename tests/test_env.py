@@ -263,7 +263,7 @@ def test_se_feedback_appends_previous_estimate_and_resets_to_initial(make_walkin
 
 def test_se_policy_input_holds_the_estimators_previous_output_under_the_collector(make_walking_env):
     from tensordict.nn import TensorDictSequential
-    from test_ppo import TINY
+    from conftest import TINY
     from torchrl.collectors import Collector
 
     from blinddex.algos.estimator import EstimatorLearner

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 from tensordict import TensorDict
-from test_ppo import TINY, _batch
+from conftest import TINY, fake_batch as _batch
 
 from blinddex.algos.estimator import Estimator, EstimatorLearner
 from blinddex.algos.ppo import PPO, make_networks

@@ -12,13 +12,7 @@ from torchrl.objectives import KLAdaptiveLR
 
 from blinddex.algos.normalizer import EmpiricalNormalization
 from blinddex.algos.ppo import PPO, gaussian_kl, make_networks
-
-TINY = dict(
-    normalizer_eps=1e-2, actor_hidden=[64, 64], critic_hidden=[64, 64], init_noise_std=1.0, gamma=0.99, lam=0.95,
-    clip=0.2, entropy_coef=0.001, value_coef=1.0, lr=3e-4, desired_kl=0.01, schedule="adaptive", num_epochs=5,
-    num_minibatches=4, max_grad_norm=1.0,
-)
-
+from conftest import TINY, fake_batch as _batch
 
 def test_gaussian_kl_matches_closed_form():
     # 1-D by hand: KL(N(0,1) || N(1,2)) = log 2 + (1 + 1) / 8 - 1/2
@@ -50,26 +44,6 @@ def test_kl_adaptive_lr_rule():
     for _ in range(40):
         sched.step(1e-6)
     assert lr() == pytest.approx(1e-2)
-
-
-def _batch(nets, n=32, seed=0):
-    """A fake collected batch [n, 1] with actor outputs, a log-prob and rewards."""
-    g = torch.Generator().manual_seed(seed)
-    td = TensorDict(
-        {"policy": torch.randn(n, 1, 3, generator=g), "critic": torch.randn(n, 1, 4, generator=g)}, batch_size=[n, 1]
-    )
-    with torch.no_grad():
-        from torchrl.envs.utils import ExplorationType, set_exploration_type
-
-        with set_exploration_type(ExplorationType.RANDOM):
-            nets.actor(td)
-    nxt = TensorDict({
-        "policy": torch.randn(n, 1, 3, generator=g), "critic": torch.randn(n, 1, 4, generator=g),
-        "reward": torch.randn(n, 1, 1, generator=g), "done": torch.zeros(n, 1, 1, dtype=torch.bool),
-        "terminated": torch.zeros(n, 1, 1, dtype=torch.bool),
-    }, batch_size=[n, 1])
-    td["next"] = nxt
-    return td
 
 
 def test_loss_reports_analytic_kl_and_clipped_mse_value_loss():

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from test_cli import REPO, assert_clean_error, run
+from conftest import REPO, assert_clean_error, run
 
 from blinddex.config import expand_ranges
 from blinddex.errors import ConfigError

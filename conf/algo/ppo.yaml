@@ -1,4 +1,7 @@
 # PPO with the paper's hyper-parameters (Methods) and RSL-RL semantics (REFERENCE.md §1, §5).
+defaults:
+  - /schema/algo/ppo@_here_
+  - _self_
 name: ppo
 steps_per_env: 24        # rollout length per environment and iteration
 num_epochs: 5

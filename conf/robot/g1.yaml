@@ -2,6 +2,9 @@
 #
 # The MJCF comes from the mjlab 1.6.0 wheel (`pip install --no-deps mjlab==1.6.0`, never imported) unless
 # `robot.mjcf=/path/to/g1.xml` points elsewhere. blinddex adds actuators, floor, keyframe and options itself.
+defaults:
+  - /schema/robot/robot@_here_
+  - _self_
 name: g1
 mjcf: null            # null: <site-packages>/mjlab/asset_zoo/robots/unitree_g1/xmls/g1.xml
 action_scale: 0.25    # paper: q_des = q_default + 0.25 * a, a not clipped

@@ -3,6 +3,7 @@
 # Kd = 2*zeta*I*omega; REFERENCE.md §2). About 2.5x softer than conf/robot/g1.yaml: a fixed PD target cannot
 # hold the robot up with them (it collapses in < 2 s), only a policy can. Use: robot=g1_soft.
 defaults:
+  - /schema/robot/robot@_here_
   - g1
   - _self_
 name: g1_soft

@@ -2,6 +2,9 @@
 # and trap it under the right foot. The paper does not publish its weights or thresholds; the values below are
 # this project's, chosen as documented. Rewards are summed as weight * term * dt (dt = 0.02 s): weights are
 # "per second".
+defaults:
+  - /schema/task/football@_here_
+  - _self_
 name: football
 episode_s: 6.0             # paper: 6 s episodes (300 control steps)
 iterations: 5000           # paper: football policies train for 5000 PPO iterations

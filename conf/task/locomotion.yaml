@@ -1,6 +1,9 @@
 # IMU-free walking with push recovery (paper: "IMU-Free Walking and Push Recovery").
 # The paper does not publish its reward weights; these follow the G1 velocity tasks of Isaac Lab / mjlab
 # (REFERENCE.md §6). Rewards are summed as weight * term * dt (dt = 0.02 s), so weights are "per second".
+defaults:
+  - /schema/task/locomotion@_here_
+  - _self_
 name: locomotion
 episode_s: 20.0            # time-out (truncation, bootstrapped)
 iterations: 5000           # paper: locomotion policies train for 5000 PPO iterations

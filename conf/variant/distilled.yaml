@@ -1,5 +1,8 @@
 # Distilled (object tasks): a blind student with Blind-SE's input, trained by DAgger from the privileged teacher
 # (paper: "a common practice to confront partial observability"). See src/blinddex/algos/dagger.py.
+defaults:
+  - /schema/variant/variant@_here_
+  - _self_
 name: distilled
 label: "Distilled"
 policy_terms: [projected_gravity, ang_vel, q_rel, qd, last_action]

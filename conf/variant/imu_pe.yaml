@@ -1,4 +1,7 @@
 # +IMU+PE: IMU (projected gravity, angular velocity) and the previous action a_{t-1}.
+defaults:
+  - /schema/variant/variant@_here_
+  - _self_
 name: imu_pe
 label: "+IMU+PE"
 policy_terms: [projected_gravity, ang_vel, command, q_rel, qd, last_action]

@@ -1,4 +1,7 @@
 # -IMU-PE: joint encoders only (no IMU, no previous action).
+defaults:
+  - /schema/variant/variant@_here_
+  - _self_
 name: noimu_nope
 label: "-IMU-PE"
 policy_terms: [command, q_rel, qd]

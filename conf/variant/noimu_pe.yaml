@@ -1,4 +1,7 @@
 # -IMU+PE: joint encoders and the previous action only (no IMU).
+defaults:
+  - /schema/variant/variant@_here_
+  - _self_
 name: noimu_pe
 label: "-IMU+PE"
 policy_terms: [command, q_rel, qd, last_action]

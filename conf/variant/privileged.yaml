@@ -1,5 +1,8 @@
 # Privileged (object tasks): the actor also reads the true object state (task-defined, torso frame).
 # A diagnostic baseline trained with the same PPO recipe; also the teacher of `distilled`.
+defaults:
+  - /schema/variant/variant@_here_
+  - _self_
 name: privileged
 label: "Privileged"
 policy_terms: [projected_gravity, ang_vel, q_rel, qd, last_action, object_state]

@@ -49,7 +49,7 @@ def _bench_cfg(window: int) -> dict[str, Any]:
         cfg = OmegaConf.to_container(compose("train", ["task=locomotion", "logger=none"]), resolve=True)
     # episodes of exactly one window: the Collector's auto-reset returns every robot to standing
     cfg["task"]["episode_s"] = window * 0.02
-    cfg["task"]["push"]["enabled"] = False
+    cfg["task"]["events"]["push"] = None
     # one model for all pipelines: TorchRL's MujocoEnv has no per-env randomization (it costs ~15 % of the
     # physics here, lower friction and heavier links make contacts harder to solve)
     cfg["task"]["domain_randomization"] = {}

@@ -1,5 +1,13 @@
 """User-facing errors: entry points print their message as one line on stderr and exit with status 2."""
 
+from __future__ import annotations
+
+import functools
+import sys
+from typing import Callable, TypeVar
+
+F = TypeVar("F", bound=Callable)
+
 
 class BlindDexError(Exception):
     """A problem with the user's input (config, asset, checkpoint), reported without a traceback."""
@@ -11,3 +19,17 @@ class ConfigError(BlindDexError):
 
 class CheckpointError(BlindDexError):
     """A missing, corrupt or incompatible checkpoint."""
+
+
+def exit_on_user_error(fn: F) -> F:
+    """The one guard of every entry point: a BlindDexError becomes `error: <message>` on stderr, exit status 2."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except BlindDexError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            sys.exit(2)
+
+    return wrapper  # type: ignore[return-value]

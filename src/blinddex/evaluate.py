@@ -1,6 +1,6 @@
 """Evaluate a trained policy: deterministic (mean) actions, N independent episodes, `<run>/eval.json`.
 
-    python -m blinddex.evaluate run=runs/locomotion/imu_pe/seed0 episodes=4096
+    python -m blinddex.evaluate run=runs/<task>/<variant>/seed0 episodes=4096
 
 Each environment contributes exactly one episode per round (the first it finishes); rounds of at most
 `max_envs` environments run until `episodes` episodes are counted.
@@ -21,8 +21,11 @@ import yaml
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from blinddex.envs.registry import get_task
-from blinddex.errors import BlindDexError, CheckpointError
-from blinddex.runs import atomic_write_bytes, atomic_write_json, load_checkpoint
+from blinddex.errors import BlindDexError, CheckpointError, ConfigError, exit_on_user_error
+from blinddex.algos.policy import acting_policy
+from blinddex.checkpoint import Checkpoint
+from blinddex.envs import make_env
+from blinddex.runs import atomic_write_bytes, atomic_write_json
 
 log = logging.getLogger(__name__)
 
@@ -143,44 +146,12 @@ robot's first touch of the object in that episode: negative before it, NaN in ep
 err_<group> (the estimator's Euclidean error of that target group, in the group's units, e.g. err_ball_pos_cm)."""
 
 
-def load_policy(cfg: Mapping[str, Any], ckpt: Mapping[str, Any], env) -> tuple[Any, Any]:
-    """The deterministic-ready actor of a checkpoint for `env`, and its estimator (None if it has none).
-
-    For +SE variants the returned policy also writes `estimate` (the env feeds it back) and `env.se_initial`
-    is set from the estimator's target statistics, as in training.
-    """
-    from blinddex.algos.ppo import make_networks
-
-    dims = ckpt["dims"]
-    nets = make_networks(dims["policy"], dims["critic"], dims["action"], cfg["algo"])
-    try:
-        learner = ckpt["ppo"] if "ppo" in ckpt else ckpt["dagger"]  # PPO or a DAgger student
-        nets.actor.load_state_dict(learner["actor"])
-    except (RuntimeError, KeyError) as exc:
-        raise CheckpointError(f"checkpoint does not fit the configured networks: {exc}") from None
-    nets.actor.eval()
-    estimator = None
-    if "estimator" in ckpt:
-        from blinddex.algos.estimator import Estimator
-
-        ecfg = cfg["estimator"]
-        estimator = Estimator(dims["policy"], dims["estimator_target"], list(ecfg["hidden"]),
-                              float(ecfg["input_eps"]), float(ecfg["target_eps"]))
-        try:
-            estimator.load_state_dict(ckpt["estimator"]["estimator"])
-        except (RuntimeError, KeyError) as exc:
-            raise CheckpointError(f"checkpoint's estimator does not fit the configuration: {exc}") from None
-        estimator.eval()
-    policy = nets.actor
-    if env.se_feedback:
-        if estimator is None:
-            raise CheckpointError("a +SE variant's checkpoint must hold its estimator")
-        from tensordict.nn import TensorDictModule, TensorDictSequential
-
-        env.se_initial = estimator.target_norm.mean.clone()
-        policy = TensorDictSequential(nets.actor, TensorDictModule(estimator.estimate, in_keys=["policy"],
-                                                                   out_keys=["estimate"]))
-    return policy, estimator
+def load_policy(cfg: Mapping[str, Any], ckpt: Checkpoint, env) -> tuple[Any, Any]:
+    """The deterministic-ready acting policy of a checkpoint for `env` (+SE: with its estimator, see
+    `algos.policy.acting_policy`), and its estimator."""
+    actor = ckpt.networks(cfg["algo"]).actor
+    estimator = ckpt.estimator(cfg["estimator"])
+    return acting_policy(env, actor, estimator), estimator
 
 
 def evaluate_run(
@@ -194,17 +165,14 @@ def evaluate_run(
 ) -> dict[str, Any]:
     """Evaluate the run's checkpoint and write eval.json (and, for tasks with an object, eval_steps.npz beside
     it: see `STEP_RECORD`); returns eval.json's content."""
-    from blinddex.envs import make_env
-
     run_dir = Path(run_dir)
     cfg_path = run_dir / "config.yaml"
     if not cfg_path.is_file():
         raise BlindDexError(f"{run_dir} is not a blinddex run directory (no config.yaml)")
     cfg = yaml.safe_load(cfg_path.read_text())
-    ckpt = load_checkpoint(checkpoint or run_dir / "checkpoint.pt")
-    if ckpt.get("task") != cfg["task"]["name"] or ckpt.get("variant") != cfg["variant"]["name"]:
-        raise CheckpointError(f"checkpoint {checkpoint or run_dir / 'checkpoint.pt'} was trained on "
-                              f"{ckpt.get('task')}/{ckpt.get('variant')}, not {cfg['task']['name']}/{cfg['variant']['name']}")
+    ckpt_path = checkpoint or run_dir / "checkpoint.pt"
+    ckpt = Checkpoint.load(ckpt_path)
+    ckpt.check_run(cfg["task"]["name"], cfg["variant"]["name"], ckpt_path)
     t0 = time.monotonic()
     per_ep: dict[str, list[torch.Tensor]] = {}
     per_step: dict[str, list[np.ndarray]] = {}
@@ -212,7 +180,7 @@ def evaluate_run(
     for r in range(rounds):
         k = min(max_envs, episodes - r * max_envs)
         env = make_env(cfg, num_envs=k, seed=seed + r, nthread=nthread)
-        dims = ckpt["dims"]
+        dims = ckpt.dims
         if env.observation_spec["policy"].shape[-1] != dims["policy"]:
             raise CheckpointError(f"checkpoint observation layout ({dims['policy']} policy dims) does not match "
                                   f"the environment ({env.observation_spec['policy'].shape[-1]})")
@@ -231,7 +199,7 @@ def evaluate_run(
         "variant": cfg["variant"]["name"],
         "seed": cfg["seed"],
         "episodes": int(episodes_t["return"].numel()),
-        "iteration": ckpt.get("iteration"),
+        "iteration": ckpt.iteration,
         "eval_seed": seed,
         "metrics": {k: (v if math.isfinite(v) else None)  # JSON has no NaN: a metric with no data is null
                     for k, v in task_metrics(cfg["task"]["name"], episodes_t).items()},
@@ -250,25 +218,28 @@ def evaluate_run(
     return result
 
 
+@exit_on_user_error
 def _main(cfg) -> None:
-    try:
-        result = evaluate_run(
-            Path(cfg.run), int(cfg.episodes), int(cfg.seed), int(cfg.max_envs), int(cfg.nthread),
-            Path(cfg.checkpoint) if cfg.checkpoint else None, Path(cfg.out) if cfg.out else None,
-        )
-    except BlindDexError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        sys.exit(2)
+    from omegaconf import OmegaConf
+
+    if OmegaConf.is_missing(cfg, "run") or cfg.run in ("", "?"):
+        raise ConfigError("evaluate needs the run to evaluate: python -m blinddex.evaluate run=<run dir>")
+    result = evaluate_run(
+        Path(cfg.run), int(cfg.episodes), int(cfg.seed), int(cfg.max_envs), int(cfg.nthread),
+        Path(cfg.checkpoint) if cfg.checkpoint else None, Path(cfg.out) if cfg.out else None,
+    )
     out = cfg.out or str(Path(cfg.run) / "eval.json")
     print(f"evaluated {result['episodes']} episodes in {result['seconds']} s -> {out}")
     print("  " + format_metrics(result["metrics"]))
 
 
+@exit_on_user_error
 def main() -> None:
     import hydra
 
-    from blinddex.config import CONF_DIR
+    from blinddex.config import CONF_DIR, prepare_argv
 
+    sys.argv[1:] = prepare_argv(sys.argv[1:], "evaluate")
     hydra.main(config_path=str(CONF_DIR), config_name="evaluate", version_base="1.3")(_main)()
 
 

@@ -1,7 +1,7 @@
 """The paper's figures from runs: estimator error against time since first contact, and learning curves.
 
     python -m blinddex.figures runs                 # -> runs/figures/<task>_contact_timing.png, <task>_learning.png
-    python -m blinddex.figures runs --out figs --task football
+    python -m blinddex.figures runs --out figs --task <task>
 
 Contact timing (from each run's eval_steps.npz): the estimator's error of the task's first target group (e.g.
 the ball position, cm) against the time since the robot first touched the object, in 20 ms bins; one line per
@@ -22,11 +22,12 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-LEARNING_KEYS = {
-    "locomotion": ["episode/length", "episode/survived", "episode/lin_vel_err", "estimator/err"],
-    "football": ["episode/success", "episode/contact_time", "episode/length", "estimator/rmse_ball_pos_cm"],
-}
-DEFAULT_KEYS = ["mean_reward", "episode/length", "estimator/err"]
+def learning_keys(task: str) -> list[str]:
+    """The metrics of a task's learning figure (`Task.figure_keys`; the generic ones for an unknown task)."""
+    from blinddex.envs.registry import all_tasks
+    from blinddex.envs.task import Task
+
+    return list(all_tasks().get(task, Task).figure_keys)
 
 
 def _runs(root: Path) -> list[tuple[str, str, int, Path]]:
@@ -109,7 +110,7 @@ def learning_curves(root: Path, task: str, out: Path) -> Path | None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    keys = LEARNING_KEYS.get(task, DEFAULT_KEYS)
+    keys = learning_keys(task)
     curves: dict[str, list[dict[str, dict[int, float]]]] = {}
     for t, variant, _, run in _runs(root):
         path = run / "metrics.jsonl"

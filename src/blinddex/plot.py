@@ -1,6 +1,6 @@
 """Plot a run's learning curve from metrics.jsonl into <run>/learning_curve.png.
 
-    python -m blinddex.plot runs/locomotion/imu_pe/seed0 [--out curve.png]
+    python -m blinddex.plot runs/<task>/<variant>/seed0 [--out curve.png]
 """
 
 from __future__ import annotations
@@ -11,26 +11,23 @@ from pathlib import Path
 
 from blinddex.runs import read_metrics
 
-PANELS = {
-    "locomotion": (
-        ("mean_reward", "mean reward per step"),
-        ("episode/length", "episode length (steps)"),
-        ("episode/survived", "survival (fraction of finished episodes)"),
-        ("episode/lin_vel_err", "lin. velocity error (m/s)"),
-        ("lr_mean", "learning rate (mean over minibatches)"),
-        ("kl", "KL(old || new), mean over minibatches"),
-    ),
-    "football": (
-        ("mean_reward", "mean reward per step"),
-        ("episode/length", "episode length (steps)"),
-        ("episode/success", "success (fraction of finished episodes)"),
-        ("episode/contact_time", "right-foot-ball contact (s per episode)"),
-        ("episode/foot_ball_dist", "right sole to ball, horizontal (m)"),
-        ("episode/ended_by/", "why episodes ended (fraction)"),
-        ("estimator/rmse_ball_pos_cm", "estimator: ball position RMS error (cm)"),
-        ("lr_mean", "learning rate (mean over minibatches)"),
-    ),
-}
+# panels of a run whose config names no known task (the task's own `plot_panels` otherwise)
+DEFAULT_PANELS = (
+    ("mean_reward", "mean reward per step"),
+    ("episode/length", "episode length (steps)"),
+    ("episode/ended_by/", "why episodes ended (fraction)"),
+    ("estimator/err", "estimator error (standardized MSE)"),
+    ("lr_mean", "learning rate (mean over minibatches)"),
+    ("kl", "KL(old || new), mean over minibatches"),
+)
+
+
+def panels_of(cfg: dict | None) -> tuple[tuple[str, str], ...]:
+    """The learning-curve panels of a run: its task's, or the defaults."""
+    from blinddex.envs.registry import all_tasks
+
+    task = all_tasks().get(str((cfg or {}).get("task", {}).get("name")))
+    return task.plot_panels if task is not None and task.plot_panels else DEFAULT_PANELS
 
 
 def plot_run(run_dir: Path, out: Path | None = None) -> Path:
@@ -45,8 +42,8 @@ def plot_run(run_dir: Path, out: Path | None = None) -> Path:
     rows = read_metrics(run_dir / "metrics.jsonl")
     its = [r["iteration"] for r in rows]
     cfg_path = run_dir / "config.yaml"
-    task = yaml.safe_load(cfg_path.read_text())["task"]["name"] if cfg_path.is_file() else "locomotion"
-    panels = PANELS.get(task, PANELS["locomotion"])
+    cfg = yaml.safe_load(cfg_path.read_text()) if cfg_path.is_file() else None
+    panels = panels_of(cfg)
     if any(r.get("dagger/action_err") is not None for r in rows):  # a DAgger student: its imitation error
         panels = tuple(p if p[0] != "lr_mean" else ("dagger/action_err", "student-teacher action MSE")
                        for p in panels)
@@ -65,7 +62,8 @@ def plot_run(run_dir: Path, out: Path | None = None) -> Path:
         ax.grid(alpha=0.3)
         if key in ("lr_mean", "kl", "dagger/action_err"):
             ax.set_yscale("log")
-    fig.suptitle(f"{run_dir}  ({rows[-1]['frames']:,} frames)", fontsize=10)
+    label = ((cfg or {}).get("variant") or {}).get("label")
+    fig.suptitle(f"{run_dir}{f'  [{label}]' if label else ''}  ({rows[-1]['frames']:,} frames)", fontsize=10)
     out = out or run_dir / "learning_curve.png"
     fig.savefig(out, dpi=110)
     plt.close(fig)

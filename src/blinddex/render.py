@@ -27,13 +27,13 @@ ESTIMATE_RGBA = (0.1, 0.9, 0.2, 0.35)  # transparent green, the paper's colour f
 def _config(run: Path | None, task: str, variant: str | None) -> tuple[dict[str, Any], dict[str, Any] | None]:
     import yaml
 
+    from blinddex.checkpoint import Checkpoint
     from blinddex.errors import BlindDexError
-    from blinddex.runs import load_checkpoint
 
     if run is not None:
         if not (run / "config.yaml").is_file():
             raise BlindDexError(f"{run} is not a blinddex run directory (no config.yaml)")
-        return yaml.safe_load((run / "config.yaml").read_text()), load_checkpoint(run / "checkpoint.pt")
+        return yaml.safe_load((run / "config.yaml").read_text()), Checkpoint.load(run / "checkpoint.pt")
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 

@@ -1,8 +1,9 @@
-"""Run directories: resolved config, git commit, metrics log, atomic checkpoints, console progress."""
+"""Run directories: resolved config, git commit, metrics log, atomic writes, console progress."""
 
 from __future__ import annotations
 
 import json
+import logging
 import os
 import subprocess
 import sys
@@ -10,12 +11,11 @@ import time
 from pathlib import Path
 from typing import Any, Mapping
 
-import torch
 import yaml
 
-from blinddex.errors import CheckpointError
+from blinddex.errors import BlindDexError
 
-CHECKPOINT_FORMAT = "blinddex-checkpoint-1"
+log = logging.getLogger(__name__)
 
 
 def git_commit() -> str:
@@ -46,27 +46,58 @@ def atomic_write_json(path: Path, obj: Any) -> None:
     atomic_write_bytes(path, (json.dumps(obj, indent=2) + "\n").encode())
 
 
-def save_checkpoint(path: Path, state: Mapping[str, Any]) -> None:
-    """torch.save `state` (plus the format tag) atomically."""
-    import io
-
-    buf = io.BytesIO()
-    torch.save({"format": CHECKPOINT_FORMAT, **state}, buf)
-    atomic_write_bytes(path, buf.getvalue())
+# config keys that may differ when an unfinished run is started again (they do not change what is trained)
+RESUME_MAY_DIFFER = ("force", "teacher", "env.nthread", "train.torch_threads", "train.checkpoint_every",
+                     "train.iterations", "eval.", "logger.")
 
 
-def load_checkpoint(path: str | Path) -> dict[str, Any]:
-    """Load a blinddex checkpoint; a missing, corrupt or foreign file raises CheckpointError naming it."""
-    path = Path(path)
-    if not path.is_file():
-        raise CheckpointError(f"checkpoint not found: {path}")
-    try:
-        state = torch.load(path, map_location="cpu", weights_only=False)
-    except Exception as exc:  # torch raises several types for truncated / garbage files
-        raise CheckpointError(f"checkpoint {path} is corrupt or unreadable ({type(exc).__name__}: {exc})") from None
-    if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
-        raise CheckpointError(f"checkpoint {path} is not a blinddex checkpoint (format {CHECKPOINT_FORMAT})")
-    return state
+def _flat(d: Any, prefix: str = "") -> dict[str, Any]:
+    if not isinstance(d, dict):
+        return {prefix.rstrip("."): d}
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        out.update(_flat(v, f"{prefix}{k}."))
+    return out
+
+
+def config_differences(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
+    """Keys whose values differ between two resolved configs, ignoring `RESUME_MAY_DIFFER`."""
+    a, b = _flat(old), _flat(new)
+    keys = sorted(set(a) | set(b))
+    return [k for k in keys if a.get(k) != b.get(k) and not any(k == p or k.startswith(p) for p in RESUME_MAY_DIFFER)]
+
+
+def prepare_run_dir(run_dir: Path, force: bool, cfg: dict[str, Any] | None = None) -> str:
+    """What to do with `run_dir`: "new" (start), "resume" (continue an unfinished run of the same config from
+    its files) or "skip" (it finished: eval.json is present).
+
+    Nothing is deleted: with force=true an existing run is renamed to <dir>.old-<time> first. An unfinished
+    run of a different config is an error (its differences are listed).
+    """
+    if not run_dir.exists() or not any(run_dir.iterdir()):
+        return "new"
+    if force:
+        backup = run_dir.with_name(f"{run_dir.name}.old-{time.strftime('%Y%m%d-%H%M%S')}")
+        run_dir.rename(backup)
+        print(f"force=true: moved the existing run to {backup}")
+        return "new"
+    if (run_dir / "eval.json").exists():
+        print(f"run {run_dir} already finished (eval.json present); skipping it (force=true retrains)")
+        return "skip"
+    if (run_dir / "checkpoint.pt").exists() or (run_dir / "metrics.jsonl").exists():
+        cfg_path = run_dir / "config.yaml"
+        if cfg is None or not cfg_path.is_file():
+            raise BlindDexError(
+                f"run directory {run_dir} holds an unfinished run without its config.yaml; pass force=true to move "
+                f"it aside and start over, or choose another seed / runs_root")
+        diff = config_differences(yaml.safe_load(cfg_path.read_text()), cfg)
+        if diff:
+            raise BlindDexError(
+                f"run directory {run_dir} holds an unfinished run of another config (differs in {', '.join(diff[:6])}"
+                f"{' ...' if len(diff) > 6 else ''}); pass force=true to move it aside, or choose another runs_root")
+        return "resume"
+    return "new"
+
 
 
 def write_run_files(run_dir: Path, cfg: Mapping[str, Any]) -> None:
@@ -142,3 +173,31 @@ class Progress:
         text = " | ".join(parts)
         print(text, file=self.stream, flush=True)
         return text
+
+
+class WandbLogger:
+    """Weights & Biases logging of the metrics rows (offline by default); never stops training."""
+
+    def __init__(self, cfg: dict[str, Any], run_dir: Path):
+        self.run = None
+        lcfg = cfg["logger"]
+        if lcfg["name"] != "wandb":
+            return
+        try:
+            import wandb
+
+            self.run = wandb.init(
+                project=lcfg["project"], entity=lcfg.get("entity"), mode=lcfg["mode"], dir=str(run_dir),
+                name=f"{cfg['task']['name']}-{cfg['variant']['name']}-s{cfg['seed']}", config=cfg,
+                settings=wandb.Settings(console="off", silent=True),
+            )
+        except Exception as exc:  # a logger must never stop training
+            log.warning("wandb could not start (%s); continuing with metrics.jsonl only", exc)
+
+    def log(self, row: dict[str, Any], step: int) -> None:
+        if self.run is not None:
+            self.run.log(row, step=step)
+
+    def finish(self) -> None:
+        if self.run is not None:
+            self.run.finish()

@@ -25,6 +25,9 @@ from typing import Any
 import pandas as pd
 import yaml
 
+from blinddex.config import parse_int_list
+from blinddex.errors import ConfigError, exit_on_user_error
+
 PAPER_TABLES = Path(__file__).with_name("paper_tables.yaml")
 
 
@@ -71,18 +74,7 @@ def scan(root: Path) -> Scan:
 
 def parse_seeds(text: str) -> list[int]:
     """'0-4' -> [0, 1, 2, 3, 4]; '0,2,5' -> [0, 2, 5]; ranges and values may be mixed ('0-2,7')."""
-    out: list[int] = []
-    for part in filter(None, (p.strip() for p in text.split(","))):
-        lo, sep, hi = part.partition("-")
-        if sep:
-            if not lo.isdigit() or not hi.isdigit() or int(hi) < int(lo):
-                raise ValueError(f"bad seed range {part!r}: expected A-B with A <= B")
-            out.extend(range(int(lo), int(hi) + 1))
-        elif part.isdigit():
-            out.append(int(part))
-        else:
-            raise ValueError(f"bad seed {part!r}")
-    return out
+    return parse_int_list(text, "seeds")
 
 
 def aggregate(runs: pd.DataFrame, task: str, spec: dict[str, Any]) -> pd.DataFrame:
@@ -189,7 +181,7 @@ def build(root: Path, task: str | None = None, fmt: str = "md", seeds: list[int]
     """Every requested table with at least one run (or the one `task` asked for), with its notes."""
     tables = paper_tables()
     if task is not None and task not in tables:
-        raise ValueError(f"no paper table for task {task!r}; tables: {', '.join(tables)}")
+        raise ConfigError(f"no paper table for task {task!r}; tables: {', '.join(tables)}")
     found = scan(root)
     seeds = list(range(5)) if seeds is None else seeds
     present = set(found.runs["task"]) if len(found.runs) else set()
@@ -213,6 +205,7 @@ def build(root: Path, task: str | None = None, fmt: str = "md", seeds: list[int]
     return "\n\n".join(parts) + footer
 
 
+@exit_on_user_error
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m blinddex.tables", description=__doc__.splitlines()[0])
     parser.add_argument("root", type=Path, help="runs root (searched recursively for eval.json)")
@@ -220,13 +213,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--format", choices=("md", "csv", "latex"), default="md")
     parser.add_argument("--seeds", default="0-4", help="the seeds each row should have (default 0-4, as the paper)")
     args = parser.parse_args(argv)
-    try:
-        if not args.root.is_dir():
-            raise ValueError(f"runs root {args.root} is not a directory")
-        print(build(args.root, args.task, args.format, parse_seeds(args.seeds)))
-    except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        sys.exit(2)
+    if not args.root.is_dir():
+        raise ConfigError(f"runs root {args.root} is not a directory")
+    print(build(args.root, args.task, args.format, parse_seeds(args.seeds)))
 
 
 if __name__ == "__main__":

@@ -16,16 +16,24 @@ The teacher's parameters and normalizer are frozen (requires_grad False, never u
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 from typing import Any, Mapping
 
 import torch
+import yaml
 from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModule
 from torch import nn
 from torchrl.objectives import BCLoss
 
+from blinddex.algos.learner import Learner
+from blinddex.algos.minibatch import minibatches
 from blinddex.algos.ppo import Networks
+from blinddex.checkpoint import Checkpoint, layout_record
+from blinddex.errors import CheckpointError, ConfigError
+
+log = logging.getLogger(__name__)
 
 
 def mean_action_module(nets: Networks, in_key: str, out_key: str) -> TensorDictModule:
@@ -62,8 +70,35 @@ def frozen(module: nn.Module) -> nn.Module:
     return module.eval()
 
 
-class DAgger:
+class DAgger(Learner):
     """The student's supervised update on one collected batch (see the module docstring)."""
+
+    name = "dagger"
+    progress_keys = {"imitation": "dagger/action_err", "beta": "dagger/beta", "lr": "lr"}
+
+    @classmethod
+    def prepare(cls, cfg):
+        return load_teacher(cfg)  # fails before anything is written when there is no usable teacher
+
+    @classmethod
+    def teacher_variant(cls, prepared):
+        return prepared[0]["variant"]
+
+    @classmethod
+    def build(cls, cfg, env, nets, prepared, iterations: int, seed: int) -> "DAgger":
+        """The learner for a distilled run: the teacher's actor restored from its checkpoint, checked against the
+        environment's `teacher_policy` layout."""
+        teacher_cfg, ckpt, path = prepared
+        tdim = env.observation_spec["teacher_policy"].shape[-1]
+        if (ckpt.dims["policy"] != tdim or ckpt.policy_layout != layout_record(env.teacher_layout)
+                or ckpt.dims["action"] != env.action_spec.shape[-1]):
+            raise CheckpointError(f"teacher {path}: its observation layout ({ckpt.dims['policy']} dims) does not "
+                                  f"match this environment's teacher input ({tdim} dims)")
+        teacher = ckpt.networks(teacher_cfg["algo"], critic=True)
+        log.info("DAgger teacher: %s (iteration %s)", path, ckpt.iteration)
+        learner = cls(nets, teacher, cfg["variant"]["dagger"], iterations, torch.Generator().manual_seed(seed + 2))
+        learner.teacher_path = str(path)
+        return learner
 
     def __init__(self, student: Networks, teacher: Networks, cfg: Mapping[str, Any], iterations: int,
                  generator: torch.Generator | None = None):
@@ -82,6 +117,7 @@ class DAgger:
         self.loss = BCLoss(mean_action_module(student, "policy", "action"), loss_function="l2")
         self.params = [p for p in student_mean.parameters() if p.requires_grad]
         self.optimizer = torch.optim.Adam(self.params, lr=float(cfg["lr"]))
+        self.collect_policy = self.policy
 
     @property
     def lr(self) -> float:
@@ -94,7 +130,8 @@ class DAgger:
             return 0.0
         return max(0.0, start * (1.0 - (iteration - 1) / span))
 
-    def set_iteration(self, iteration: int) -> None:
+    def begin_iteration(self, iteration: int) -> None:
+        """The mixture's beta for the batch of `iteration`."""
         self.policy.module.beta = self.beta(iteration)
 
     def update(self, batch: TensorDictBase, generator: torch.Generator | None = None) -> dict[str, float]:
@@ -102,30 +139,30 @@ class DAgger:
         # before the update: how far the acting student was from its labels (squared error per action dim)
         action_err = float((flat["student_action"] - flat["teacher_action"]).pow(2).mean())
         data = TensorDict({"policy": flat["policy"], "action": flat["teacher_action"]}, batch_size=flat.batch_size)
-        n = data.shape[0]
-        mbs = int(self.cfg["num_minibatches"])
-        mb = n // mbs
-        perm = torch.randperm(n, generator=generator)
         total, steps = 0.0, 0
-        for _ in range(int(self.cfg["num_epochs"])):
-            for i in range(mbs):
-                loss = self.loss(data[perm[i * mb : (i + 1) * mb]])["loss_bc"]
-                self.optimizer.zero_grad(set_to_none=True)
-                loss.backward()
-                nn.utils.clip_grad_norm_(self.params, float(self.cfg["max_grad_norm"]))
-                self.optimizer.step()
-                total += float(loss.detach())
-                steps += 1
+        for mb in minibatches(data, self.cfg["num_epochs"], self.cfg["num_minibatches"], generator):
+            loss = self.loss(mb)["loss_bc"]
+            self.optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            nn.utils.clip_grad_norm_(self.params, float(self.cfg["max_grad_norm"]))
+            self.optimizer.step()
+            total += float(loss.detach())
+            steps += 1
         self.student.actor_norm.update(flat["policy"])
         return {"dagger/loss": total / steps, "dagger/action_err": action_err, "dagger/beta": self.policy.module.beta,
                 "lr": self.lr}
 
+    def actor_state(self) -> dict[str, Any]:
+        return self.student.actor.state_dict()
+
     def state_dict(self) -> dict[str, Any]:
-        return {"actor": self.student.actor.state_dict(), "optimizer": self.optimizer.state_dict()}
+        return {"actor": self.student.actor.state_dict(), "optimizer": self.optimizer.state_dict(),
+                "mixture_rng": self.policy.module.generator.get_state()}
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
         self.student.actor.load_state_dict(state["actor"])
         self.optimizer.load_state_dict(state["optimizer"])
+        self.policy.module.generator.set_state(state["mixture_rng"])
 
 
 def teacher_location(cfg: Mapping[str, Any]) -> Path:
@@ -139,14 +176,9 @@ def teacher_location(cfg: Mapping[str, Any]) -> Path:
     return Path(cfg["runs_root"]) / cfg["task"]["name"] / v["teacher_variant"] / f"seed{cfg['seed']}" / "checkpoint.pt"
 
 
-def load_teacher(cfg: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any], Path]:
+def load_teacher(cfg: Mapping[str, Any]) -> tuple[dict[str, Any], Checkpoint, Path]:
     """The teacher's run config and checkpoint for the DAgger run `cfg`; one clear error if there is none or
     it was trained on another task, robot or variant."""
-    import yaml
-
-    from blinddex.errors import CheckpointError, ConfigError
-    from blinddex.runs import load_checkpoint
-
     path = teacher_location(cfg)
     task, want = cfg["task"]["name"], cfg["variant"]["teacher_variant"]
     if not path.is_file():
@@ -158,12 +190,12 @@ def load_teacher(cfg: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]
     if not cfg_path.is_file():
         raise CheckpointError(f"teacher checkpoint {path} has no config.yaml beside it (not a blinddex run)")
     teacher_cfg = yaml.safe_load(cfg_path.read_text())
-    ckpt = load_checkpoint(path)
-    got = (ckpt.get("task"), ckpt.get("variant"), ckpt.get("robot"))
+    ckpt = Checkpoint.load(path)
+    got = (ckpt.task, ckpt.variant, ckpt.robot)
     if got != (task, want, cfg["robot"]["name"]):
         raise CheckpointError(
             f"teacher {path} was trained on task/variant/robot {'/'.join(map(str, got))}, not "
             f"{task}/{want}/{cfg['robot']['name']}")
-    if "ppo" not in ckpt:
-        raise CheckpointError(f"teacher {path} holds no PPO actor")
+    if ckpt.learner != "ppo":
+        raise CheckpointError(f"teacher {path} holds no PPO actor (learner {ckpt.learner})")
     return teacher_cfg, ckpt, path

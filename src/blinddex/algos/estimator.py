@@ -17,6 +17,7 @@ from tensordict.nn import TensorDictModule
 from torch import nn
 from torchrl.objectives import LossModule
 
+from blinddex.algos.minibatch import minibatches
 from blinddex.algos.normalizer import EmpiricalNormalization
 from blinddex.algos.ppo import mlp
 
@@ -84,18 +85,14 @@ class EstimatorLearner:
         flat = batch.select("policy", "estimator_target").reshape(-1)
         with torch.no_grad():  # the error before this update: an honest held-out measure for this batch
             pre = self.errors(flat)
-        n = flat.shape[0]
-        mb = n // self.minibatches
-        perm = torch.randperm(n, generator=generator)
         total = 0.0
-        for _ in range(self.epochs):
-            for i in range(self.minibatches):
-                loss = self.loss(flat[perm[i * mb : (i + 1) * mb]])["loss_estimator"]
-                self.optimizer.zero_grad(set_to_none=True)
-                loss.backward()
-                nn.utils.clip_grad_norm_(self.estimator.net.parameters(), self.max_grad_norm)
-                self.optimizer.step()
-                total += float(loss.detach())
+        for mb in minibatches(flat, self.epochs, self.minibatches, generator):
+            loss = self.loss(mb)["loss_estimator"]
+            self.optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            nn.utils.clip_grad_norm_(self.estimator.net.parameters(), self.max_grad_norm)
+            self.optimizer.step()
+            total += float(loss.detach())
         self.estimator.input_norm.update(flat.get("policy"))
         self.estimator.target_norm.update(flat.get("estimator_target"))
         return {"estimator/loss": total / (self.epochs * self.minibatches), "estimator/lr": self.lr,

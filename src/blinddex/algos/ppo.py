@@ -27,6 +27,8 @@ from torchrl.modules import MLP, IndependentNormal, ProbabilisticActor, ValueOpe
 from torchrl.objectives import ClipPPOLoss, KLAdaptiveLR
 from torchrl.objectives.value import GAE
 
+from blinddex.algos.learner import Learner
+from blinddex.algos.minibatch import minibatches
 from blinddex.algos.normalizer import EmpiricalNormalization
 
 
@@ -103,8 +105,15 @@ def make_networks(policy_dim: int, critic_dim: int, action_dim: int, cfg: Mappin
     return Networks(actor, critic, actor_norm, critic_norm, std)
 
 
-class PPO:
+class PPO(Learner):
     """One PPO learner: GAE over the collected [N, T] batch, then epochs x minibatches of RslPPOLoss."""
+
+    name = "ppo"
+    progress_keys = {"lr": "lr_mean", "kl": "kl"}
+
+    @classmethod
+    def build(cls, cfg, env, nets, prepared, iterations: int, seed: int) -> "PPO":
+        return cls(nets, cfg["algo"])
 
     LOSS_KEYS = ("policy", "critic", "action", "loc", "scale", "action_log_prob", "advantage", "value_target",
                  "state_value")
@@ -131,6 +140,7 @@ class PPO:
         self.params = list(nets.actor.parameters()) + list(nets.critic.parameters())
         self.optimizer = torch.optim.Adam(self.params, lr=float(cfg["lr"]))
         self.schedule = KLAdaptiveLR(self.optimizer, target_kl=float(cfg["desired_kl"])) if cfg["schedule"] == "adaptive" else None
+        self.collect_policy = nets.actor
 
     @property
     def lr(self) -> float:
@@ -145,32 +155,30 @@ class PPO:
             self.gae(batch)
         # only what the loss reads: minibatch indexing then copies 9 tensors, not the whole rollout
         flat = batch.select(*self.LOSS_KEYS).reshape(-1)
-        n = flat.shape[0]
-        mb_size = n // int(self.cfg["num_minibatches"])
-        perm = torch.randperm(n, generator=generator)  # one permutation, reused by every epoch (RSL-RL)
         sums: dict[str, float] = {}
         count = 0
-        for _ in range(int(self.cfg["num_epochs"])):
-            for i in range(int(self.cfg["num_minibatches"])):
-                mb = flat[perm[i * mb_size : (i + 1) * mb_size]]
-                out = self.loss(mb)
-                if self.schedule is not None:  # adapt the lr from this minibatch's KL, before its step
-                    self.schedule.step(out["kl"])
-                loss = out["loss_objective"] + out["loss_critic"] + out["loss_entropy"]
-                self.optimizer.zero_grad(set_to_none=True)
-                loss.backward()
-                nn.utils.clip_grad_norm_(self.params, float(self.cfg["max_grad_norm"]))
-                self.optimizer.step()
-                for key in ("loss_objective", "loss_critic", "loss_entropy", "kl", "entropy", "clip_fraction"):
-                    sums[key] = sums.get(key, 0.0) + float(out[key].detach())
-                sums["lr_mean"] = sums.get("lr_mean", 0.0) + self.lr  # the rate this minibatch stepped with
-                count += 1
+        for mb in minibatches(flat, self.cfg["num_epochs"], self.cfg["num_minibatches"], generator):
+            out = self.loss(mb)
+            if self.schedule is not None:  # adapt the lr from this minibatch's KL, before its step
+                self.schedule.step(out["kl"])
+            loss = out["loss_objective"] + out["loss_critic"] + out["loss_entropy"]
+            self.optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            nn.utils.clip_grad_norm_(self.params, float(self.cfg["max_grad_norm"]))
+            self.optimizer.step()
+            for key in ("loss_objective", "loss_critic", "loss_entropy", "kl", "entropy", "clip_fraction"):
+                sums[key] = sums.get(key, 0.0) + float(out[key].detach())
+            sums["lr_mean"] = sums.get("lr_mean", 0.0) + self.lr  # the rate this minibatch stepped with
+            count += 1
         self.nets.actor_norm.update(flat.get("policy"))
         self.nets.critic_norm.update(flat.get("critic"))
         stats = {k: v / count for k, v in sums.items()}
         stats["lr"] = self.lr
         stats["action_std"] = float(self.nets.action_std().mean())
         return stats
+
+    def actor_state(self) -> dict[str, Any]:
+        return self.nets.actor.state_dict()
 
     def state_dict(self) -> dict[str, Any]:
         return {

@@ -19,7 +19,8 @@ panels (`plot_panels`), figure keys (`figure_keys`) and progress-line fields (`p
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Callable, ClassVar, Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Callable, ClassVar, Dict, List, Mapping, Optional
 
 import mujoco
 import torch
@@ -32,10 +33,41 @@ if TYPE_CHECKING:  # the env passes itself to its task; only for annotations (no
 Term = Callable[..., torch.Tensor]
 
 
+# ---------------------------------------------------------------------------- the config schema of every task
+@dataclass
+class InitCfg:
+    joint_pos_noise: float = 0.0  # rad, uniform around q_default
+    base_vel_noise: float = 0.0  # m/s and rad/s, uniform, all 6 base velocity components
+
+
+@dataclass
+class DomainRandomizationCfg:
+    mass_scale: Optional[List[float]] = None  # [lo, hi]; null: off
+    friction: Optional[List[float]] = None
+    motor_strength: Optional[List[float]] = None
+
+
+@dataclass
+class TaskCfg:
+    """What every task's yaml holds; a task's `Config` subclass adds its own sections."""
+
+    name: str = "?"
+    episode_s: float = 1.0
+    iterations: int = 1
+    soft_joint_limit: float = 0.9
+    init: InitCfg = field(default_factory=InitCfg)
+    noise: Dict[str, float] = field(default_factory=dict)  # term -> half-width; the term names are checked
+    domain_randomization: DomainRandomizationCfg = field(default_factory=DomainRandomizationCfg)
+    rewards: Dict[str, Any] = field(default_factory=dict)  # term -> {weight, **params}; names checked by the env
+    terminations: Dict[str, Any] = field(default_factory=dict)
+    events: Dict[str, Any] = field(default_factory=dict)
+
+
 class Task:
     """Base class of the tasks; subclasses fill the class attributes and override the hooks they need."""
 
     name: ClassVar[str]
+    Config: ClassVar[type] = TaskCfg  # the schema of conf/task/<name>.yaml
     variants: ClassVar[tuple[str, ...]]  # the variant configs this task supports
     obs_terms: ClassVar[Mapping[str, Term]]
     privileged_terms: ClassVar[tuple[str, ...]]  # the critic's extra (newest-frame) state

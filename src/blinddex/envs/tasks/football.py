@@ -12,6 +12,8 @@ floor. "Illegal" contacts are counted as a subtree sensor's matches minus the al
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
+from typing import List
 
 import mujoco
 import torch
@@ -19,10 +21,38 @@ import torch
 from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
 from blinddex.envs.state import SimState
-from blinddex.envs.task import Task
+from blinddex.envs.task import Task, TaskCfg
 from blinddex.robot import add_contact_sensor
 
 BALL_BODY, BALL_GEOM, BALL_JOINT = "ball", "ball", "ball_joint"
+
+
+@dataclass
+class SpawnCfg:
+    x: List[float] = field(default_factory=lambda: [0.3, 0.3])
+    y: List[float] = field(default_factory=lambda: [0.0, 0.0])
+
+
+@dataclass
+class BallCfg:
+    radius: float = 0.11
+    mass: List[float] = field(default_factory=lambda: [0.43, 0.43])
+    friction: List[float] = field(default_factory=lambda: [0.6, 0.6])
+    torsional_friction: float = 0.005
+    rolling_friction: List[float] = field(default_factory=lambda: [0.003, 0.003])
+    solref_timeconst: float = 0.03
+    dampratio: List[float] = field(default_factory=lambda: [0.3, 0.3])
+    spawn: SpawnCfg = field(default_factory=SpawnCfg)
+
+
+@dataclass
+class FootballCfg(TaskCfg):
+    success_contact_s: float = 1.0
+    kick_foot: str = "right_ankle_roll_link"
+    support_foot: str = "left_ankle_roll_link"
+    torso_body: str = "torso_link"
+    sole_offset: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    ball: BallCfg = field(default_factory=BallCfg)
 
 
 # ---------------------------------------------------------------------------- ball state
@@ -139,6 +169,7 @@ class FootballTask(Task):
     """Find the ball by touch and trap it under the right foot, from standing; 6 s episodes."""
 
     name = "football"
+    Config = FootballCfg
     variants = ("privileged", "distilled", "blind_nose", "blind_se")
     obs_terms = {
         **mdp.PROPRIOCEPTION,

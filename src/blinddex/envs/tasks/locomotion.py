@@ -7,13 +7,28 @@ lives in conf/task/locomotion.yaml.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
+from typing import List
 
 import torch
 
 from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
 from blinddex.envs.state import SimState
-from blinddex.envs.task import Task
+from blinddex.envs.task import Task, TaskCfg
+
+
+@dataclass
+class CommandsCfg:
+    lin_vel_x: List[float] = field(default_factory=lambda: [0.0, 0.0])
+    lin_vel_y: List[float] = field(default_factory=lambda: [0.0, 0.0])
+    ang_vel_z: List[float] = field(default_factory=lambda: [0.0, 0.0])
+    standing_prob: float = 0.0
+
+
+@dataclass
+class LocomotionCfg(TaskCfg):
+    commands: CommandsCfg = field(default_factory=CommandsCfg)
 
 
 # ---------------------------------------------------------------------------- observation terms
@@ -72,6 +87,7 @@ class LocomotionTask(Task):
     """Velocity tracking with pushes on flat ground. Variants decide whether the actor sees the IMU and a_{t-1}."""
 
     name = "locomotion"
+    Config = LocomotionCfg
     variants = ("imu_pe", "noimu_pe", "noimu_nope")
     obs_terms = {
         **mdp.PROPRIOCEPTION,

@@ -1,0 +1,236 @@
+"""The training runner: set up -> resume -> iterate -> checkpoint -> finish (evaluate), for any task and learner.
+
+One iteration, in order: the Collector runs the learner's `collect_policy` (with the estimator for +SE) for
+`steps_per_env` steps in every env -> `learner.update(batch)` -> `estimator.update(batch, lr=learner.lr)` ->
+one metrics row (metrics.jsonl, wandb, the progress line) -> a checkpoint every `checkpoint_every` iterations.
+The task and the learner say which of their metrics the progress line shows; the loop itself names neither.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import math
+import signal
+import threading
+import time
+from pathlib import Path
+from typing import Any, Mapping
+
+import torch
+from torchrl.collectors import Collector
+
+from blinddex.algos import get_learner
+from blinddex.algos.estimator import EstimatorLearner
+from blinddex.algos.policy import acting_policy, sync_se_initial
+from blinddex.algos.ppo import make_networks
+from blinddex.checkpoint import Checkpoint, layout_record
+from blinddex.envs import make_env
+from blinddex.envs.registry import check_task_variant, get_task
+from blinddex.errors import CheckpointError
+from blinddex.evaluate import evaluate_run, format_metrics
+from blinddex.runs import MetricsLog, Progress, WandbLogger, prepare_run_dir, truncate_metrics, write_run_files
+
+log = logging.getLogger("blinddex.train")
+
+# Slurm sends SIGTERM on preemption and the `--signal` of the job before its time limit: submitit asks for
+# SIGUSR2 by default, other set-ups use SIGUSR1. Each one checkpoints at the end of the current iteration; the
+# handler that was installed before (submitit's requeue) then runs.
+PREEMPT_SIGNALS = (signal.SIGTERM, signal.SIGUSR1, signal.SIGUSR2)
+
+# progress-line fields every run shows (label -> metrics key); the task's and the learner's follow
+PROGRESS_KEYS = {"reward": "mean_reward", "ep_len": "episode/length"}
+
+
+class Preempted(Exception):
+    """A preemption signal arrived: the run checkpointed at the end of its iteration and stops."""
+
+    def __init__(self, signum: int, previous: Any):
+        super().__init__(signum)
+        self.signum, self.previous = signum, previous
+
+
+def episode_summary(ep: Mapping[str, Any]) -> dict[str, float | None]:
+    """Means of the finished episodes' values (`episode/<key>`), their count, and `sim_failures`."""
+    out: dict[str, float | None] = {"episodes": int(ep["return"].numel()) if "return" in ep else 0}
+    for key, value in ep.items():
+        if isinstance(value, torch.Tensor) and value.numel():
+            mean = float(value.float().nanmean())  # NaN marks "did not happen" (e.g. no contact): skipped
+            out[f"episode/{key}"] = mean if math.isfinite(mean) else None
+    out["sim_failures"] = ep.get("sim_failures", 0)
+    return out
+
+
+class Runner:
+    """One training run of a resolved config (a plain dict, as `config.yaml` holds it)."""
+
+    def __init__(self, cfg: Mapping[str, Any]):
+        self.cfg = cfg
+        self.run_dir = Path(cfg["run_dir"])
+        self.seed = int(cfg["seed"])
+        self.iterations = int(cfg["train"]["iterations"])
+        self.start_it, self.frames = 0, 0
+        self.env = self.learner = self.estimator = None
+        self._stop: dict[str, int] = {}
+
+    # ------------------------------------------------------------------ stages
+    def run(self) -> Path | None:
+        """Train (or resume) to `train.iterations`, then evaluate; None if the run had finished (skipped)."""
+        mode = self.setup()
+        if mode == "skip":
+            return None
+        try:
+            if mode == "resume":
+                self.resume()
+            else:
+                write_run_files(self.run_dir, self.cfg)
+            with self._logging():
+                self.iterate()
+        finally:
+            if self.env is not None:
+                self.env.close()
+        self.finish()
+        return self.run_dir
+
+    def setup(self) -> str:
+        """Check everything that can fail before a file is written, then build env, learner and estimator.
+
+        Returns the run directory's mode: "new", "resume" or "skip" (see `runs.prepare_run_dir`)."""
+        cfg = self.cfg
+        check_task_variant(cfg["task"]["name"], cfg["variant"]["name"])
+        learner_cls = get_learner(cfg["variant"]["learner"])
+        if (self.run_dir / "eval.json").exists() and not cfg["force"]:
+            return prepare_run_dir(self.run_dir, False)  # says it is skipped
+        prepared = learner_cls.prepare(cfg)
+        mode = prepare_run_dir(self.run_dir, bool(cfg["force"]), dict(cfg))
+        if mode == "skip":
+            return mode
+        if cfg["train"]["torch_threads"]:
+            torch.set_num_threads(int(cfg["train"]["torch_threads"]))
+        torch.manual_seed(self.seed)
+        self.env = env = make_env(cfg, num_envs=int(cfg["env"]["num_envs"]), seed=self.seed,
+                                  nthread=int(cfg["env"]["nthread"]), teacher_variant=learner_cls.teacher_variant(prepared))
+        spec = env.observation_spec
+        self.dims = {"policy": spec["policy"].shape[-1], "critic": spec["critic"].shape[-1],
+                     "action": env.action_spec.shape[-1], "estimator_target": spec["estimator_target"].shape[-1]}
+        nets = make_networks(self.dims["policy"], self.dims["critic"], self.dims["action"], cfg["algo"])
+        self.update_gen = torch.Generator().manual_seed(self.seed + 1)
+        self.learner = learner_cls.build(cfg, env, nets, prepared, self.iterations, self.seed)
+        self.estimator = EstimatorLearner(self.dims["policy"], self.dims["estimator_target"], cfg["estimator"],
+                                          cfg["algo"], groups=env.estimator_error_groups)
+        return mode
+
+    def resume(self) -> None:
+        """Restore networks, optimizers, normalizers and random states; cut metrics.jsonl back to the checkpoint."""
+        path = self.run_dir / "checkpoint.pt"
+        if path.exists():
+            ckpt = Checkpoint.load(path)
+            try:
+                self.learner.load_state_dict(ckpt.learner_state)
+                self.estimator.load_state_dict(ckpt.estimator_state)
+            except (KeyError, RuntimeError, ValueError) as exc:
+                raise CheckpointError(f"checkpoint {path} does not fit this run: {exc}") from None
+            torch.set_rng_state(ckpt.rng["torch"])
+            self.env.generator.set_state(ckpt.rng["env"])
+            self.update_gen.set_state(ckpt.rng["update"])
+            self.start_it, self.frames = ckpt.iteration, ckpt.frames
+        kept = truncate_metrics(self.run_dir / "metrics.jsonl", self.start_it)
+        print(f"resuming {self.run_dir} from iteration {self.start_it} (metrics.jsonl keeps {kept} rows)")
+
+    def iterate(self) -> None:
+        """Collect and update until `train.iterations`; a preemption signal checkpoints and raises Preempted."""
+        cfg, env = self.cfg, self.env
+        n, steps = int(cfg["env"]["num_envs"]), int(cfg["algo"]["steps_per_env"])
+        remaining = self.iterations - self.start_it
+        if remaining <= 0:
+            return
+        metrics = MetricsLog(self.run_dir / "metrics.jsonl")
+        wandb_log = WandbLogger(dict(cfg), self.run_dir)
+        progress = Progress(self.iterations, first=self.start_it + 1)
+        fields = {**PROGRESS_KEYS, **get_task(cfg["task"]["name"]).progress_keys, **self.learner.progress_keys,
+                  "est_err": "estimator/err"}
+        self.learner.begin_iteration(self.start_it + 1)
+        policy = acting_policy(env, self.learner.collect_policy, self.estimator.estimator)
+        collector = Collector(env, policy, frames_per_batch=n * steps, total_frames=n * steps * remaining,
+                              auto_register_policy_transforms=False)
+        previous = self._install_signal_handlers()
+        t_last = time.monotonic()
+        try:
+            for it, batch in enumerate(collector, start=self.start_it + 1):
+                t_collected = time.monotonic()
+                stats = self.learner.update(batch, generator=self.update_gen)
+                stats.update(self.estimator.update(batch, lr=self.learner.lr, generator=self.update_gen))
+                sync_se_initial(env, self.estimator.estimator)  # +SE episode start: the targets' mean
+                t_updated = time.monotonic()
+                self.frames += batch.numel()
+                row = {"iteration": it, "frames": self.frames, "fps": batch.numel() / (t_updated - t_last),
+                       "collect_s": t_collected - t_last, "update_s": t_updated - t_collected,
+                       "mean_reward": float(batch["next", "reward"].mean()),
+                       **episode_summary(env.pop_episode_stats()), **stats}
+                t_last = t_updated
+                metrics.write(row)
+                wandb_log.log(row, step=it)
+                progress.line(it, row["fps"], {label: row.get(key) for label, key in fields.items()})
+                self.learner.begin_iteration(it + 1)
+                if it % int(cfg["train"]["checkpoint_every"]) == 0 or it == self.iterations or self._stop:
+                    self.save_checkpoint(it)
+                if self._stop:
+                    signum = self._stop["signum"]
+                    log.warning("signal %d: checkpointed iteration %d; stopping (start again to resume)", signum, it)
+                    raise Preempted(signum, previous.get(signum))
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+            collector.shutdown()
+            metrics.close()
+            wandb_log.finish()
+        log.info("training finished: %d iterations, %d frames; checkpoint %s", self.iterations, self.frames,
+                 self.run_dir / "checkpoint.pt")
+
+    def save_checkpoint(self, iteration: int) -> None:
+        cfg = self.cfg
+        Checkpoint(
+            iteration=iteration, frames=self.frames, task=cfg["task"]["name"], variant=cfg["variant"]["name"],
+            robot=cfg["robot"]["name"], learner=self.learner.name, dims=self.dims,
+            policy_layout=layout_record(self.env.policy_layout), learner_state=self.learner.state_dict(),
+            estimator_state=self.estimator.state_dict(), teacher=self.learner.teacher_path,
+            rng={"torch": torch.get_rng_state(), "env": self.env.generator.get_state(),
+                 "update": self.update_gen.get_state()},
+        ).save(self.run_dir / "checkpoint.pt")
+
+    def finish(self) -> None:
+        """The final evaluation into eval.json (unless eval.enabled is false)."""
+        ev = self.cfg["eval"]
+        if ev["enabled"]:
+            result = evaluate_run(self.run_dir, int(ev["episodes"]), int(ev["seed"]), int(ev["max_envs"]),
+                                  int(self.cfg["env"]["nthread"]))
+            print(f"evaluation ({result['episodes']} episodes): " + format_metrics(result["metrics"]))
+        print(f"results in {self.run_dir}: metrics.jsonl, checkpoint.pt" + (", eval.json" if ev["enabled"] else ""))
+
+    # ------------------------------------------------------------------ helpers
+    def _install_signal_handlers(self) -> dict[int, Any]:
+        """SIGTERM / SIGUSR1 / SIGUSR2 (preemption, time-out): stop after this iteration. Returns the handlers
+        they replace (empty off the main thread, where Python allows no handlers)."""
+        if threading.current_thread() is not threading.main_thread():
+            return {}
+
+        def on_signal(signum, frame):
+            self._stop["signum"] = signum
+
+        return {sig: signal.signal(sig, on_signal) for sig in PREEMPT_SIGNALS}
+
+    @contextlib.contextmanager
+    def _logging(self):
+        """train.log in the run directory, for the duration of training."""
+        handler = logging.FileHandler(self.run_dir / "train.log")
+        handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+        logging.getLogger().addHandler(handler)
+        c = self.cfg
+        log.info("run %s: task=%s variant=%s seed=%d envs=%d iterations=%d, policy %d / critic %d dims", self.run_dir,
+                 c["task"]["name"], c["variant"]["name"], self.seed, int(c["env"]["num_envs"]), self.iterations,
+                 self.dims["policy"], self.dims["critic"])
+        try:
+            yield
+        finally:
+            logging.getLogger().removeHandler(handler)
+            handler.close()
