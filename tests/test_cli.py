@@ -131,7 +131,7 @@ def test_train_help_lists_groups(tmp_path):
     assert proc.returncode == 0
     for group in ("task: football, locomotion", "scale: paper, quick, smoke", "logger: none, wandb_offline, wandb_online"):
         assert group in proc.stdout, proc.stdout
-    variants = proc.stdout.split("variant: ")[1].splitlines()[0]
+    variants = proc.stdout.split("\nvariant: ")[1].splitlines()[0]
     for v in ("imu_pe", "noimu_pe", "noimu_nope", "privileged", "distilled", "blind_nose", "blind_se"):
         assert v in variants
 

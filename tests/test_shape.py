@@ -115,7 +115,7 @@ def test_a_misspelled_key_inside_a_copied_yaml_is_one_line_naming_it(tmp_path, m
     with pytest.raises(config.ConfigError) as err:
         config.prepare_argv(["task=mywalk", "scale=smoke"], "train")
     line = str(err.value)
-    assert "\n" not in line and "mass_scal" in line and "task/mywalk" in line
+    assert "\n" not in line and "task.domain_randomization.mass_scal" in line
 
 
 def test_sweep_values_are_all_composed_before_hydra_runs():

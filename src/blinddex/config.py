@@ -196,7 +196,7 @@ def check_schema(cfg: dict[str, Any]) -> None:
         try:
             OmegaConf.merge(OmegaConf.structured(schema), values)
         except OmegaConfBaseException as exc:
-            raise ConfigError(config_error_line(exc, prefix)) from None
+            raise ConfigError(" ".join(config_error_line(exc, prefix).split())) from None
 
 
 def validated(cfg: dict[str, Any]) -> dict[str, Any]:
@@ -377,3 +377,20 @@ def prepare_argv(argv: list[str], config_name: str) -> list[str]:
         if config_name == "train":
             validated(cfg)
     return argv
+
+
+def key_value_args(argv: list[str] | None, positional: tuple[str, ...] = ()) -> list[str]:
+    """Let the argparse entry points take the Hydra ones' style too: `key=value` becomes `--key value`
+    (underscores as dashes; `key=true` a bare `--key` switch), or just `value` for a positional argument called
+    `key` (`plot run=R`)."""
+    import sys
+
+    out = []
+    for arg in sys.argv[1:] if argv is None else argv:
+        key, sep, value = arg.partition("=")
+        if sep and not arg.startswith("-") and key.isidentifier():
+            flag = f"--{key.replace('_', '-')}"
+            out += [value] if key in positional else [flag] if value.lower() == "true" else [flag, value]
+        else:
+            out.append(arg)
+    return out

@@ -22,6 +22,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from blinddex.config import key_value_args
+
 def learning_keys(task: str) -> list[str]:
     """The metrics of a task's learning figure (`Task.figure_keys`; the generic ones for an unknown task)."""
     from blinddex.envs.registry import all_tasks
@@ -167,7 +169,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("root", type=Path, help="runs root")
     parser.add_argument("--out", type=Path, default=None, help="output directory (default <root>/figures)")
     parser.add_argument("--task", default=None)
-    args = parser.parse_args(argv)
+    args = parser.parse_args(key_value_args(argv, ('root',)))
     if not args.root.is_dir():
         print(f"error: runs root {args.root} is not a directory", file=sys.stderr)
         sys.exit(2)

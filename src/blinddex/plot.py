@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 from blinddex.runs import read_metrics
+from blinddex.config import key_value_args
 
 # panels of a run whose config names no known task (the task's own `plot_panels` otherwise)
 DEFAULT_PANELS = (
@@ -74,7 +75,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m blinddex.plot", description=__doc__.splitlines()[0])
     parser.add_argument("run", type=Path, help="run directory (holds metrics.jsonl)")
     parser.add_argument("--out", type=Path, default=None, help="PNG path (default <run>/learning_curve.png)")
-    args = parser.parse_args(argv)
+    args = parser.parse_args(key_value_args(argv, ('run',)))
     if not (args.run / "metrics.jsonl").is_file():
         print(f"error: {args.run} has no metrics.jsonl", file=sys.stderr)
         sys.exit(2)

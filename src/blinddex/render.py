@@ -21,6 +21,8 @@ from typing import Any
 
 import numpy as np
 
+os.environ.setdefault("MUJOCO_GL", "egl")  # before anything imports mujoco: headless rendering
+
 ESTIMATE_RGBA = (0.1, 0.9, 0.2, 0.35)  # transparent green, the paper's colour for estimates
 
 
@@ -167,7 +169,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", type=Path, default=None, help="PNG path (default <run>/frames.png or frames.png)")
     parser.add_argument("--video", type=Path, default=None, help="MP4 path (default: the PNG's name with .mp4)")
     parser.add_argument("--no-video", action="store_true", help="write the PNG strip only")
-    args = parser.parse_args(argv)
+    from blinddex.config import key_value_args
+
+    args = parser.parse_args(key_value_args(argv, ()))
     out = args.out or ((args.run / "frames.png") if args.run else Path("frames.png"))
     video = None if args.no_video else (args.video or out.with_suffix(".mp4"))
     try:

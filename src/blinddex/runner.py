@@ -20,7 +20,7 @@ from typing import Any, Mapping
 import torch
 from torchrl.collectors import Collector
 
-from blinddex.algos import get_learner
+from blinddex.algos.registry import get_learner
 from blinddex.algos.estimator import EstimatorLearner
 from blinddex.algos.policy import acting_policy, sync_se_initial
 from blinddex.algos.ppo import make_networks

@@ -25,7 +25,7 @@ from typing import Any
 import pandas as pd
 import yaml
 
-from blinddex.config import parse_int_list
+from blinddex.config import key_value_args, parse_int_list
 from blinddex.errors import ConfigError, exit_on_user_error
 
 PAPER_TABLES = Path(__file__).with_name("paper_tables.yaml")
@@ -212,7 +212,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--task", default=None, help="one table only (locomotion, football, skateboard, suitcase)")
     parser.add_argument("--format", choices=("md", "csv", "latex"), default="md")
     parser.add_argument("--seeds", default="0-4", help="the seeds each row should have (default 0-4, as the paper)")
-    args = parser.parse_args(argv)
+    args = parser.parse_args(key_value_args(argv, ('root',)))
     if not args.root.is_dir():
         raise ConfigError(f"runs root {args.root} is not a directory")
     print(build(args.root, args.task, args.format, parse_seeds(args.seeds)))

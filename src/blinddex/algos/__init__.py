@@ -1,17 +1,2 @@
-"""Learners behind one interface (`learner.Learner`): PPO, DAgger; and the state estimator trained beside them."""
-
-from __future__ import annotations
-
-from blinddex.algos.dagger import DAgger
-from blinddex.algos.learner import Learner
-from blinddex.algos.ppo import PPO
-from blinddex.errors import ConfigError
-
-LEARNERS: dict[str, type[Learner]] = {cls.name: cls for cls in (PPO, DAgger)}
-
-
-def get_learner(name: str) -> type[Learner]:
-    """The learner class a variant names (`variant.learner`); an unknown name lists the valid ones."""
-    if name not in LEARNERS:
-        raise ConfigError(f"unknown learner {name!r} (variant.learner); valid learners: {', '.join(LEARNERS)}")
-    return LEARNERS[name]
+"""Learners behind one interface (`learner.Learner`, found by name in `registry`): PPO, DAgger; and the state
+estimator trained beside them."""
