@@ -20,7 +20,7 @@ from typing import Any, Dict, List, Optional
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
-from blinddex.envs.registry import all_tasks
+from blinddex.envs.registry import all_tasks, get_task
 from blinddex.errors import ConfigError
 
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
@@ -185,8 +185,6 @@ def check_schema(cfg: dict[str, Any]) -> None:
     command line included, which Hydra lets through), and every value has the declared type."""
     from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
-
-    from blinddex.envs.registry import get_task
 
     parts = {"task": get_task(cfg["task"]["name"]).Config, "variant": VariantCfg, "robot": RobotCfg,
              "algo": PpoCfg, "logger": LoggerCfg}

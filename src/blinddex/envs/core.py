@@ -360,10 +360,6 @@ class BlindDexEnv(EnvBase):
         g = self.groups[group]
         return torch.cat(list(self._frame(g.terms + g.current_terms).values()), -1)
 
-    def observation_groups(self) -> dict[str, ObsGroup]:
-        """The description of each observation group (for checkpoints and export)."""
-        return dict(self.groups)
-
     # ------------------------------------------------------------------ state and observations
     def state(self) -> SimState:
         """The current batch state as float32 tensors (computed on demand, cached until the next step)."""
