@@ -24,6 +24,9 @@ train:
   iterations: ${task.iterations}
   checkpoint_every: 100                  # iterations between atomic checkpoint writes (and at the end)
   torch_threads: 0                       # 0 = torch's default
+  max_diverged_frac: 0.05                # stop with an error when more than this fraction of the envs'
+                                         # simulations fail (diverge) in one iteration; fewer are reset,
+                                         # counted in sim_failures and never bootstrapped
 estimator:                               # proprioceptive state estimator (paper), trained beside every policy
   hidden: [256, 256, 256, 128]           # ELU MLP on exactly the actor's input
   input_eps: 1.0e-2                      # input standardization (x - mean) / (std + eps), as the actor's

@@ -68,6 +68,15 @@ def make_football_env():
         env.close()
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _mujoco_log_outside_the_repo(tmp_path_factory):
+    """In-process envs that diverge (on purpose) log to a temporary file, not MUJOCO_LOG.TXT in the checkout."""
+    from blinddex.runs import mujoco_log
+
+    with mujoco_log(tmp_path_factory.mktemp("mujoco") / "mujoco.log"):
+        yield
+
+
 # ---------------------------------------------------------------------------- shared helpers
 REPO = Path(__file__).resolve().parents[1]
 

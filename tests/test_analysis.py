@@ -88,7 +88,7 @@ def test_tables_print_rounded_values_paper_values_and_what_is_missing(root):
     assert cells[6:] == ["11.00 ± 1.00", "11.00", "9.51 ± 1.11", "8.97"]
     assert "Privileged (privileged): missing seeds [1, 2]" in text
     assert "unfinished run (no eval.json):" in text and "blind_se" in text
-    assert "unreadable" in text and "distilled/seed0/eval.json" in text
+    assert "skipped" in text and "distilled/seed0/eval.json" in text
     assert "sample standard deviation" in text
     csv = tables.build(root, "locomotion", "csv", seeds=[0, 1])
     assert csv.splitlines()[1].startswith("locomotion,+IMU+PE,2,55.0 ± 7.1,96.1 ± 0.5,0.6000 ± 0.1414")

@@ -78,7 +78,7 @@ def test_mixture_executes_the_teacher_with_probability_beta():
 def _fake_run(root, task, variant, robot="g1", dims=None):
     run_dir = root / task / variant / "seed0"
     run_dir.mkdir(parents=True)
-    (run_dir / "config.yaml").write_text(yaml.safe_dump({"variant": {"name": variant}}))
+    (run_dir / "config.yaml").write_text(yaml.safe_dump({"task": {"name": task}, "variant": {"name": variant}}))
     Checkpoint(iteration=1, frames=0, task=task, variant=variant, robot=robot, learner="ppo", dims=dims or {},
                policy_layout={}, learner_state={}, estimator_state={}, rng={}).save(run_dir / "checkpoint.pt")
     return run_dir

@@ -159,11 +159,34 @@ def test_simulation_error_resets_and_counts(make_walking_env, monkeypatch):
 
     monkeypatch.setattr(env.sim, "step", failing_step)
     td, td_next = env.step_and_maybe_reset(td.set("action", torch.zeros(3, 29)))
-    assert td["next", "truncated"][:, 0].tolist() == [False, True, False]
-    assert not td["next", "terminated"].any()
+    # a failed simulation terminates (no bootstrapping from its state), earns nothing, and is reset
+    assert td["next", "terminated"][:, 0].tolist() == [False, True, False]
+    assert not td["next", "truncated"].any()
+    assert td["next", "reward"][1, 0] == 0.0
     assert env.sim_errors == 1
     assert env.step_count.tolist() == [1, 0, 1]  # row 1 was reset
-    assert env.pop_episode_stats()["sim_failures"] == 1
+    stats = env.pop_episode_stats()
+    assert stats["sim_failures"] == 1 and stats["sim_failed_envs"] == 1
+    assert stats["diverged"].tolist() == [1.0] and stats["survived"].tolist() == [0.0]
+    assert stats["ended_by/diverged"].tolist() == [1.0] and stats["ended_by/fall"].tolist() == [0.0]
+
+
+def test_diverging_physics_is_caught_per_env(make_walking_env):
+    """A huge velocity makes MuJoCo warn (and silently reset that sim to qpos0): the env must notice it, reset
+    the row to a fresh start and report it; the other rows are untouched and nothing non-finite comes out."""
+    env = make_walking_env(num_envs=4, noise=False, push=False)
+    td = env.reset()
+    env.root.set_velocity(torch.tensor([2]), lin=torch.tensor([[1e12, 0.0, 0.0]]))
+    td, _ = env.step_and_maybe_reset(td.set("action", torch.zeros(4, 29)))
+    nxt = td["next"]
+    assert nxt["terminated"][:, 0].tolist() == [False, False, True, False]
+    for key in ("policy", "critic", "reward"):
+        assert torch.isfinite(nxt[key]).all(), key
+    assert int(env._warning[:, :, 1].sum()) == 0  # counted once, then cleared
+    stats = env.pop_episode_stats()
+    assert stats["sim_failures"] == 1 and stats["diverged"].tolist() == [1.0]
+    base = env.root.qpos()
+    assert torch.isfinite(base).all() and (base[:, 2] > 0.5).all()  # every robot standing at a fresh start
 
 
 def test_fall_terminates(make_walking_env):

@@ -24,6 +24,9 @@ option:
   ls_iterations: 20
 
 floor_friction: 1.0   # sliding friction of the ground plane (MuJoCo default); randomized per env in task.dr
+max_qvel: 1000.0      # a simulation with any |qvel| above this (rad/s, m/s) has diverged: far beyond every G1
+                      # joint's velocity limit (~20-37 rad/s) and any speed of the robot or a task object; it is
+                      # reset and counted like MuJoCo's own NaN/Inf/huge-value (1e10) failures
 
 # Per-joint PD gains, armature and effort limits, matched to joint names by regular expression (first match
 # wins; every one of the 29 joints must match). Sources:

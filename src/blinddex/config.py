@@ -11,6 +11,8 @@ unknown group option, or a malformed range) is one line and exit status 2, and n
 
 from __future__ import annotations
 
+import argparse
+import os
 import re
 from dataclasses import dataclass, field
 from functools import cache
@@ -22,6 +24,7 @@ from omegaconf import MISSING
 
 from blinddex.envs.registry import all_tasks, get_task
 from blinddex.errors import ConfigError
+from blinddex.runs import note_existing_dirs
 
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 
@@ -38,6 +41,7 @@ class TrainLoopCfg:
     iterations: int = 1
     checkpoint_every: int = 100
     torch_threads: int = 0
+    max_diverged_frac: float = 0.05
 
 
 @dataclass
@@ -87,6 +91,7 @@ class RobotCfg:
     self_collision: bool = True
     option: Dict[str, Any] = field(default_factory=dict)  # MuJoCo <option> attributes (checked by robot.py)
     floor_friction: float = 1.0
+    max_qvel: float = 1000.0
     joints: List[Any] = field(default_factory=list)
     default_pose: Dict[str, Any] = field(default_factory=dict)
     feet: List[str] = field(default_factory=list)
@@ -172,6 +177,8 @@ register_schemas()
 COUNTS = ("env.num_envs", "train.iterations", "train.checkpoint_every", "eval.episodes", "eval.max_envs",
           "algo.steps_per_env", "algo.num_epochs", "algo.num_minibatches")
 NON_NEGATIVE = ("seed", "env.nthread", "train.torch_threads", "eval.seed")
+FRACTIONS = ("train.max_diverged_frac",)
+EVALUATE_COUNTS, EVALUATE_NON_NEGATIVE = ("episodes", "max_envs"), ("seed", "nthread")
 
 
 def _get(cfg: dict[str, Any], dotted: str) -> Any:
@@ -197,17 +204,50 @@ def check_schema(cfg: dict[str, Any]) -> None:
             raise ConfigError(" ".join(config_error_line(exc, prefix).split())) from None
 
 
-def validated(cfg: dict[str, Any]) -> dict[str, Any]:
-    """The composed train config, if every key is declared (`check_schema`) and its values are in range
-    (counts >= 1, seeds and thread counts >= 0)."""
-    check_schema(cfg)
-    for key in COUNTS:
+def check_ranges(cfg: dict[str, Any], counts=(), non_negative=(), fractions=()) -> None:
+    """Counts >= 1, seeds and thread counts >= 0, fractions in [0, 1]: one error naming the key otherwise."""
+    for key in counts:
         if _get(cfg, key) < 1:
             raise ConfigError(f"{key}={_get(cfg, key)} is not allowed: it counts, so it must be >= 1")
-    for key in NON_NEGATIVE:
+    for key in non_negative:
         if _get(cfg, key) < 0:
             raise ConfigError(f"{key}={_get(cfg, key)} is not allowed: it must be >= 0")
+    for key in fractions:
+        if not 0.0 <= _get(cfg, key) <= 1.0:
+            raise ConfigError(f"{key}={_get(cfg, key)} is not allowed: it is a fraction, in [0, 1]")
+
+
+def validated(cfg: dict[str, Any]) -> dict[str, Any]:
+    """The composed train config, if every key is declared (`check_schema`), its values are in range
+    (`check_ranges`) and the task supports the variant."""
+    from blinddex.envs.registry import check_task_variant
+
+    check_schema(cfg)
+    check_ranges(cfg, COUNTS, NON_NEGATIVE, FRACTIONS)
+    check_task_variant(cfg["task"]["name"], cfg["variant"]["name"])
     return cfg
+
+
+def validated_evaluate(cfg: dict[str, Any]) -> dict[str, Any]:
+    """The composed evaluate config, if its counts are >= 1 and its seed and thread count >= 0."""
+    check_ranges(cfg, EVALUATE_COUNTS, EVALUATE_NON_NEGATIVE)
+    return cfg
+
+
+def check_writable_dir(path: str | Path, key: str) -> None:
+    """`path` is a directory this process can write in, or one it can create (its nearest existing ancestor is
+    a writable directory); one error naming the key otherwise."""
+    p = Path(path).expanduser().absolute()
+    probe = p
+    while not probe.exists():
+        if probe.parent == probe:
+            break
+        probe = probe.parent
+    if not probe.is_dir():
+        what = "is a file" if probe == p else f"cannot be created ({probe} is a file)"
+        raise ConfigError(f"{key}={path} is not allowed: it {what}; it must be a directory")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise ConfigError(f"{key}={path} is not allowed: {probe} is not writable")
 
 
 # ---------------------------------------------------------------------------- the command line
@@ -366,15 +406,90 @@ def prepare_argv(argv: list[str], config_name: str) -> list[str]:
     if not CONF_DIR.is_dir():
         raise ConfigError(f"blinddex configs not found at {CONF_DIR}; install blinddex editable (pip install -e .)")
     argv = expand_ranges(argv)
+    check_options(argv)
     precheck_group_overrides(argv)
-    if any(a in ("-h", "--help", "--hydra-help", "-c", "--cfg", "-i", "--info", "--shell-completion", "-p",
-                 "--package") or a.startswith(("--cfg", "--info")) for a in argv):
+    if any(a in INSPECT_FLAGS or a.startswith(("--cfg", "--info")) for a in argv):
         return argv  # Hydra's own inspection commands
     for overrides in job_overrides(argv):
         cfg = compose_config(config_name, overrides)
         if config_name == "train":
             validated(cfg)
+            multirun = any(a in ("-m", "--multirun") for a in argv)
+            target = (_hydra_override(argv, "hydra.sweep.dir" if multirun else "hydra.run.dir")
+                      or (cfg["runs_root"] if multirun else cfg["run_dir"]))
+            check_writable_dir(target, "runs_root" if multirun else "run_dir")
+            # before Hydra makes the run directories: a start refused later removes those it made
+            note_existing_dirs([Path(target)], depth=3 if multirun else 0)
+        else:
+            validated_evaluate(cfg)
     return argv
+
+
+# Hydra's command-line flags: those that inspect (print and exit), then those that take a value, then switches
+INSPECT_FLAGS = ("-h", "--help", "--hydra-help", "-c", "--cfg", "-i", "--info", "--shell-completion", "-p",
+                 "--package", "--version")
+VALUE_FLAGS = ("-c", "--cfg", "-p", "--package", "-i", "--info", "-cp", "--config-path", "-cn", "--config-name",
+               "-cd", "--config-dir", "--experimental-rerun")
+SWITCHES = ("-m", "--multirun", "--resolve", "-sc", "--shell-completion", "-h", "--help", "--hydra-help",
+            "--version")
+
+
+def check_options(argv: list[str]) -> None:
+    """Every `-flag` is one of Hydra's: an unknown one is one line (Hydra's own message is a usage block)."""
+    skip = False
+    for arg in argv:
+        if skip:
+            skip = False
+            continue
+        if not arg.startswith("-") or arg == "-":
+            continue
+        flag = arg.split("=", 1)[0]
+        if flag in VALUE_FLAGS:
+            skip = "=" not in arg
+        elif flag not in SWITCHES:
+            raise ConfigError(f"unknown option {arg!r}: overrides are key=value, and --help lists the options")
+
+
+def _hydra_override(argv: list[str], key: str) -> str | None:
+    for arg in argv:
+        k, sep, v = arg.partition("=")
+        if sep and k.lstrip("+") == key:
+            return v
+    return None
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse for the blinddex CLIs: a usage error is one line (`error: <prog>: <message>`), exit status 2."""
+
+    def error(self, message: str):  # type: ignore[override]
+        raise ConfigError(f"{self.prog}: {message} (--help shows the usage)")
+
+
+def positive(kind=int):
+    """An argparse type: a number > 0 (a count, a duration, a size); anything else is one error naming it."""
+
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a {kind.__name__}") from None
+        if not value > 0:
+            raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
+        return value
+
+    parse.__name__ = f"positive {kind.__name__}"
+    return parse
+
+
+def non_negative_int(text: str) -> int:
+    """An argparse type: an integer >= 0 (a seed)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
+    return value
 
 
 def key_value_args(argv: list[str] | None, positional: tuple[str, ...] = ()) -> list[str]:

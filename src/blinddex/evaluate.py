@@ -8,6 +8,7 @@ Each environment contributes exactly one episode per round (the first it finishe
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import sys
@@ -17,15 +18,14 @@ from typing import Any, Mapping
 
 import numpy as np
 import torch
-import yaml
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from blinddex.envs.registry import get_task
-from blinddex.errors import BlindDexError, CheckpointError, ConfigError, exit_on_user_error
+from blinddex.errors import CheckpointError, ConfigError, exit_on_user_error
 from blinddex.algos.policy import acting_policy
 from blinddex.checkpoint import Checkpoint
 from blinddex.envs import make_env
-from blinddex.runs import atomic_write_bytes, atomic_write_json
+from blinddex.runs import atomic_write_bytes, atomic_write_json, mujoco_log, read_run_config, run_lock
 
 log = logging.getLogger(__name__)
 
@@ -34,7 +34,8 @@ def task_metrics(task: str, episodes: Mapping[str, torch.Tensor]) -> dict[str, f
     """The evaluation metrics from per-episode values: the generic ones, then the task's own
     (`Task.eval_metrics`, e.g. the paper's survival or success).
 
-    Generic: `mean_return`, `mean_episode_length`, `termination_pct`, `estimator_err` (MSE over standardized
+    Generic: `mean_return`, `mean_episode_length`, `termination_pct`, `diverged_pct` (episodes whose simulation
+    failed, see `BlindDexEnv._step_physics`), `estimator_err` (MSE over standardized
     target dimensions) and `estimator_err_<group>` (mean Euclidean error of each target group, in its units).
     """
     out = {
@@ -42,6 +43,8 @@ def task_metrics(task: str, episodes: Mapping[str, torch.Tensor]) -> dict[str, f
         "mean_episode_length": float(episodes["length"].mean()),
         "termination_pct": 100.0 * float(1.0 - episodes["survived"].mean()),
     }
+    if "diverged" in episodes:  # simulations that failed (counted as terminations, never as successes)
+        out["diverged_pct"] = 100.0 * float(episodes["diverged"].mean())
     out.update(get_task(task).eval_metrics(episodes))
     if "estimator_err" in episodes:
         out["estimator_err"] = float(episodes["estimator_err"].mean())
@@ -166,10 +169,15 @@ def evaluate_run(
     """Evaluate the run's checkpoint and write eval.json (and, for tasks with an object, eval_steps.npz beside
     it: see `STEP_RECORD`); returns eval.json's content."""
     run_dir = Path(run_dir)
-    cfg_path = run_dir / "config.yaml"
-    if not cfg_path.is_file():
-        raise BlindDexError(f"{run_dir} is not a blinddex run directory (no config.yaml)")
-    cfg = yaml.safe_load(cfg_path.read_text())
+    cfg = read_run_config(run_dir)
+    out_path = Path(out) if out else run_dir / "eval.json"
+    # writing into the run directory: hold its lock (training holds it already; another process is refused)
+    with run_lock(run_dir) if out_path.resolve().parent == run_dir.resolve() else contextlib.nullcontext():
+        return _evaluate(run_dir, cfg, episodes, seed, max_envs, nthread, checkpoint, out_path)
+
+
+def _evaluate(run_dir: Path, cfg: dict[str, Any], episodes: int, seed: int, max_envs: int, nthread: int,
+              checkpoint: Path | None, out_path: Path) -> dict[str, Any]:
     ckpt_path = checkpoint or run_dir / "checkpoint.pt"
     ckpt = Checkpoint.load(ckpt_path)
     ckpt.check_run(cfg["task"]["name"], cfg["variant"]["name"], ckpt_path)
@@ -205,7 +213,6 @@ def evaluate_run(
                     for k, v in task_metrics(cfg["task"]["name"], episodes_t).items()},
         "seconds": round(time.monotonic() - t0, 2),
     }
-    out_path = Path(out) if out else run_dir / "eval.json"
     if per_step:
         import io
 
@@ -224,11 +231,12 @@ def _main(cfg) -> None:
 
     if OmegaConf.is_missing(cfg, "run") or cfg.run in ("", "?"):
         raise ConfigError("evaluate needs the run to evaluate: python -m blinddex.evaluate run=<run dir>")
-    result = evaluate_run(
-        Path(cfg.run), int(cfg.episodes), int(cfg.seed), int(cfg.max_envs), int(cfg.nthread),
-        Path(cfg.checkpoint) if cfg.checkpoint else None, Path(cfg.out) if cfg.out else None,
-    )
     out = cfg.out or str(Path(cfg.run) / "eval.json")
+    with mujoco_log(Path(out).parent / "mujoco.log"):
+        result = evaluate_run(
+            Path(cfg.run), int(cfg.episodes), int(cfg.seed), int(cfg.max_envs), int(cfg.nthread),
+            Path(cfg.checkpoint) if cfg.checkpoint else None, Path(cfg.out) if cfg.out else None,
+        )
     print(f"evaluated {result['episodes']} episodes in {result['seconds']} s -> {out}")
     print("  " + format_metrics(result["metrics"]))
 

@@ -14,7 +14,6 @@ standard deviation over seeds shaded.
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
@@ -22,7 +21,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from blinddex.config import key_value_args
+from blinddex.config import ArgumentParser, key_value_args
+from blinddex.errors import exit_on_user_error
 
 def learning_keys(task: str) -> list[str]:
     """The metrics of a task's learning figure (`Task.figure_keys`; the generic ones for an unknown task)."""
@@ -164,8 +164,9 @@ def build(root: Path, out_dir: Path, task: str | None = None) -> list[Path]:
     return written
 
 
+@exit_on_user_error
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m blinddex.figures", description=__doc__.splitlines()[0])
+    parser = ArgumentParser(prog="python -m blinddex.figures", description=__doc__.splitlines()[0])
     parser.add_argument("root", type=Path, help="runs root")
     parser.add_argument("--out", type=Path, default=None, help="output directory (default <root>/figures)")
     parser.add_argument("--task", default=None)

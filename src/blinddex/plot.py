@@ -5,12 +5,12 @@
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 from blinddex.runs import read_metrics
-from blinddex.config import key_value_args
+from blinddex.config import ArgumentParser, key_value_args
+from blinddex.errors import BlindDexError, exit_on_user_error
 
 # panels of a run whose config names no known task (the task's own `plot_panels` otherwise)
 DEFAULT_PANELS = (
@@ -40,7 +40,13 @@ def plot_run(run_dir: Path, out: Path | None = None) -> Path:
 
     import yaml
 
-    rows = read_metrics(run_dir / "metrics.jsonl")
+    path = run_dir / "metrics.jsonl"
+    try:
+        rows = read_metrics(path)
+    except (OSError, ValueError) as exc:
+        raise BlindDexError(f"cannot plot {run_dir}: {path} is missing or unreadable ({exc})") from None
+    if not rows:
+        raise BlindDexError(f"cannot plot {run_dir}: {path} holds no iterations yet")
     its = [r["iteration"] for r in rows]
     cfg_path = run_dir / "config.yaml"
     cfg = yaml.safe_load(cfg_path.read_text()) if cfg_path.is_file() else None
@@ -71,8 +77,9 @@ def plot_run(run_dir: Path, out: Path | None = None) -> Path:
     return out
 
 
+@exit_on_user_error
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m blinddex.plot", description=__doc__.splitlines()[0])
+    parser = ArgumentParser(prog="python -m blinddex.plot", description=__doc__.splitlines()[0])
     parser.add_argument("run", type=Path, help="run directory (holds metrics.jsonl)")
     parser.add_argument("--out", type=Path, default=None, help="PNG path (default <run>/learning_curve.png)")
     args = parser.parse_args(key_value_args(argv, ('run',)))

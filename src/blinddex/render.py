@@ -13,7 +13,6 @@ Needs an OpenGL context: MUJOCO_GL=egl (set by default here) works headless wher
 
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 from pathlib import Path
@@ -23,19 +22,17 @@ import numpy as np
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # before anything imports mujoco: headless rendering
 
+from blinddex.errors import BlindDexError, exit_on_user_error  # noqa: E402  (imports no mujoco)
+
 ESTIMATE_RGBA = (0.1, 0.9, 0.2, 0.35)  # transparent green, the paper's colour for estimates
 
 
 def _config(run: Path | None, task: str, variant: str | None) -> tuple[dict[str, Any], dict[str, Any] | None]:
-    import yaml
-
     from blinddex.checkpoint import Checkpoint
-    from blinddex.errors import BlindDexError
+    from blinddex.runs import read_run_config
 
     if run is not None:
-        if not (run / "config.yaml").is_file():
-            raise BlindDexError(f"{run} is not a blinddex run directory (no config.yaml)")
-        return yaml.safe_load((run / "config.yaml").read_text()), Checkpoint.load(run / "checkpoint.pt")
+        return read_run_config(run), Checkpoint.load(run / "checkpoint.pt")
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
@@ -155,30 +152,33 @@ def _save_strip(images: list[np.ndarray], titles: list[str], out: Path) -> None:
     plt.close(fig)
 
 
+@exit_on_user_error
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m blinddex.render", description=__doc__.splitlines()[0])
+    from blinddex.config import ArgumentParser, key_value_args, non_negative_int, positive
+
+    parser = ArgumentParser(prog="python -m blinddex.render", description=__doc__.splitlines()[0])
     parser.add_argument("--run", type=Path, default=None, help="run directory (default: no policy, see --actions)")
     parser.add_argument("--task", default="locomotion", help="task when no run is given")
     parser.add_argument("--variant", default=None, help="variant when no run is given (default: the task's first)")
     parser.add_argument("--actions", choices=("zero", "random"), default="zero",
                         help="actions when no run is given: zero (hold q_default) or random N(0, 0.5^2)")
-    parser.add_argument("--seconds", type=float, default=2.0, help="episode length to render (capped at its time-out)")
-    parser.add_argument("--frames", type=int, default=6, help="frames in the PNG strip")
-    parser.add_argument("--size", type=int, default=360, help="frame width and height in pixels")
-    parser.add_argument("--seed", type=int, default=0, help="environment seed (initial state, object placement)")
+    parser.add_argument("--seconds", type=positive(float), default=2.0, help="episode length to render (capped at its time-out)")
+    parser.add_argument("--frames", type=positive(int), default=6, help="frames in the PNG strip")
+    parser.add_argument("--size", type=positive(int), default=360, help="frame width and height in pixels")
+    parser.add_argument("--seed", type=non_negative_int, default=0, help="environment seed (initial state, object placement)")
     parser.add_argument("--out", type=Path, default=None, help="PNG path (default <run>/frames.png or frames.png)")
     parser.add_argument("--video", type=Path, default=None, help="MP4 path (default: the PNG's name with .mp4)")
     parser.add_argument("--no-video", action="store_true", help="write the PNG strip only")
-    from blinddex.config import key_value_args
-
     args = parser.parse_args(key_value_args(argv, ()))
     out = args.out or ((args.run / "frames.png") if args.run else Path("frames.png"))
     video = None if args.no_video else (args.video or out.with_suffix(".mp4"))
     try:
         res = render_episode(args.run, args.task, args.seconds, args.frames, out, video, args.size, args.actions,
                              args.variant, args.seed)
-    except Exception as exc:  # no GL context, unreadable run, bad task
-        print(f"error: could not render ({type(exc).__name__}: {exc})", file=sys.stderr)
+    except BlindDexError:  # an unknown task or variant, an unreadable run: its own one line
+        raise
+    except Exception as exc:  # no OpenGL context (or a failing video writer): say which
+        print(f"error: could not render ({type(exc).__name__}: {' '.join(str(exc).split())})", file=sys.stderr)
         sys.exit(2)
     print(f"frames: {res['png']}" + (f"\nvideo: {res['mp4']} ({res['steps']} steps)" if res["mp4"] else ""))
 

@@ -27,9 +27,11 @@ from blinddex.algos.ppo import make_networks
 from blinddex.checkpoint import Checkpoint, layout_record
 from blinddex.envs import make_env
 from blinddex.envs.registry import check_task_variant, get_task
-from blinddex.errors import CheckpointError
+from blinddex.errors import BlindDexError, CheckpointError
 from blinddex.evaluate import evaluate_run, format_metrics
-from blinddex.runs import MetricsLog, Progress, WandbLogger, prepare_run_dir, truncate_metrics, write_run_files
+from blinddex.runs import (MetricsLog, Progress, RunLock, WandbLogger, mujoco_log, prepare_run_dir,
+                           read_run_config, remove_new_empty_dirs, remove_stale_temps, resumed_config,
+                           truncate_metrics, write_config, write_run_files)
 
 log = logging.getLogger("blinddex.train")
 
@@ -39,7 +41,11 @@ log = logging.getLogger("blinddex.train")
 PREEMPT_SIGNALS = (signal.SIGTERM, signal.SIGUSR1, signal.SIGUSR2)
 
 # progress-line fields every run shows (label -> metrics key); the task's and the learner's follow
-PROGRESS_KEYS = {"reward": "mean_reward", "ep_len": "episode/length"}
+PROGRESS_KEYS = {"reward": "mean_reward", "ep_len": "episode/length", "sim_fail": "sim_failures"}
+
+
+class SimulationDiverged(BlindDexError):
+    """More environments than `train.max_diverged_frac` failed in one iteration: the physics is unstable."""
 
 
 class Preempted(Exception):
@@ -58,6 +64,7 @@ def episode_summary(ep: Mapping[str, Any]) -> dict[str, float | None]:
             mean = float(value.float().nanmean())  # NaN marks "did not happen" (e.g. no contact): skipped
             out[f"episode/{key}"] = mean if math.isfinite(mean) else None
     out["sim_failures"] = ep.get("sim_failures", 0)
+    out["sim_failed_envs"] = ep.get("sim_failed_envs", 0)
     return out
 
 
@@ -75,22 +82,37 @@ class Runner:
 
     # ------------------------------------------------------------------ stages
     def run(self) -> Path | None:
-        """Train (or resume) to `train.iterations`, then evaluate; None if the run had finished (skipped)."""
-        mode = self.setup()
-        if mode == "skip":
-            return None
+        """Train (or resume) to `train.iterations`, then evaluate; None if the run had finished (skipped).
+
+        The run directory is locked for the whole run (`runs.RunLock`): a second process on it is refused at
+        once. A start refused before anything was written leaves no directory behind."""
+        self._lock: RunLock | None = None
+        started = False
         try:
-            if mode == "resume":
-                self.resume()
-            else:
-                write_run_files(self.run_dir, self.cfg)
-            with self._logging():
-                self.iterate()
+            mode = self.setup()
+            if mode == "skip":
+                return None
+            started = True
+            with mujoco_log(self.run_dir / "mujoco.log"):
+                try:
+                    if mode == "resume":
+                        self.resume()
+                    else:
+                        write_run_files(self.run_dir, self.cfg)
+                    with self._logging():
+                        self.iterate()
+                finally:
+                    if self.env is not None:
+                        self.env.close()
+                self.finish()
+            return self.run_dir
         finally:
-            if self.env is not None:
-                self.env.close()
-        self.finish()
-        return self.run_dir
+            if self._lock is not None:
+                if not started:
+                    self._lock.discard_if_unused()
+                self._lock.release()
+            if not started:
+                remove_new_empty_dirs(self.run_dir)
 
     def setup(self) -> str:
         """Check everything that can fail before a file is written, then build env, learner and estimator.
@@ -102,9 +124,18 @@ class Runner:
         if (self.run_dir / "eval.json").exists() and not cfg["force"]:
             return prepare_run_dir(self.run_dir, False)  # says it is skipped
         prepared = learner_cls.prepare(cfg)
+        if (self.run_dir / "config.yaml").exists() and not cfg["force"]:
+            read_run_config(self.run_dir)  # a corrupt one is refused before the lock file is even touched
+        self._lock = RunLock.acquire(self.run_dir)  # before anything is written; refused if another process has it
         mode = prepare_run_dir(self.run_dir, bool(cfg["force"]), dict(cfg))
         if mode == "skip":
             return mode
+        if not (self.run_dir / ".lock").exists():  # force=true moved the old run (and its lock file) aside
+            self._lock.release()
+            self._lock = RunLock.acquire(self.run_dir)
+        stale = remove_stale_temps(self.run_dir)  # the lock is ours: no one else is writing here
+        if stale:
+            log.warning("removed temporary files a killed process left in %s: %s", self.run_dir, ", ".join(stale))
         if cfg["train"]["torch_threads"]:
             torch.set_num_threads(int(cfg["train"]["torch_threads"]))
         torch.manual_seed(self.seed)
@@ -135,7 +166,14 @@ class Runner:
             self.update_gen.set_state(ckpt.rng["update"])
             self.start_it, self.frames = ckpt.iteration, ckpt.frames
         kept = truncate_metrics(self.run_dir / "metrics.jsonl", self.start_it)
-        print(f"resuming {self.run_dir} from iteration {self.start_it} (metrics.jsonl keeps {kept} rows)")
+        if self.start_it > self.iterations:  # the run is longer than asked: it stays as it is
+            print(f"the checkpoint of {self.run_dir} is at iteration {self.start_it}, past train.iterations="
+                  f"{self.iterations}: nothing to train; the run keeps its {self.start_it} iterations")
+            self.iterations = self.start_it
+            self.cfg = {**self.cfg, "train": {**self.cfg["train"], "iterations": self.start_it}}
+        else:
+            print(f"resuming {self.run_dir} from iteration {self.start_it} (metrics.jsonl keeps {kept} rows)")
+        write_config(self.run_dir, resumed_config(read_run_config(self.run_dir), self.cfg, self.start_it))
 
     def iterate(self) -> None:
         """Collect and update until `train.iterations`; a preemption signal checkpoints and raises Preempted."""
@@ -171,6 +209,7 @@ class Runner:
                 metrics.write(row)
                 wandb_log.log(row, step=it)
                 progress.line(it, row["fps"], {label: row.get(key) for label, key in fields.items()})
+                self._check_divergence(it, row["sim_failed_envs"], n)
                 self.learner.begin_iteration(it + 1)
                 if it % int(cfg["train"]["checkpoint_every"]) == 0 or it == self.iterations or self._stop:
                     self.save_checkpoint(it)
@@ -186,6 +225,19 @@ class Runner:
             wandb_log.finish()
         log.info("training finished: %d iterations, %d frames; checkpoint %s", self.iterations, self.frames,
                  self.run_dir / "checkpoint.pt")
+
+    def _check_divergence(self, it: int, failed_envs: int, n: int) -> None:
+        """Stop with one clear error when too many environments' simulations failed in this iteration."""
+        if not failed_envs:
+            return
+        limit = float(self.cfg["train"]["max_diverged_frac"])
+        log.warning("iteration %d: the simulation failed (diverged) in %d of %d environments; they were reset "
+                    "(MuJoCo's messages: %s)", it, failed_envs, n, self.run_dir / "mujoco.log")
+        if failed_envs > limit * n:
+            raise SimulationDiverged(
+                f"the simulation diverged in {failed_envs} of {n} environments in iteration {it} (more than "
+                f"train.max_diverged_frac={limit:g}): the physics is unstable (robot.option.timestep, gains, "
+                f"actions); MuJoCo's messages are in {self.run_dir / 'mujoco.log'}")
 
     def save_checkpoint(self, iteration: int) -> None:
         cfg = self.cfg

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import errno
+import fcntl
 import json
 import logging
 import os
+import re
+import socket
 import subprocess
 import sys
 import time
@@ -32,23 +36,217 @@ def git_commit() -> str:
         return "unknown"
 
 
+def fsync_dir(path: Path) -> None:
+    """Make a rename or a new entry in directory `path` durable (where the OS allows opening a directory)."""
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+_TEMP = re.compile(r"^\..+\.tmp\d+$")  # the temporary files of atomic_write_bytes: .<name>.tmp<pid>
+
+
 def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write to a temporary file next to `path`, then rename: readers never see a partial file."""
+    """Write to a temporary file next to `path`, fsync it, rename it over `path` and fsync the directory:
+    readers never see a partial file and a crash keeps either the old file or the new one."""
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    fsync_dir(path.parent)
+
+
+def remove_stale_temps(run_dir: Path) -> list[str]:
+    """Delete the temporary files a killed writer left in `run_dir` (call it holding the run's lock: then no
+    other process is writing there). Returns their names."""
+    removed = []
+    for p in run_dir.iterdir() if run_dir.is_dir() else ():
+        if p.is_file() and _TEMP.match(p.name):
+            p.unlink(missing_ok=True)
+            removed.append(p.name)
+    return removed
+
+
+def read_run_config(run_dir: Path) -> dict[str, Any]:
+    """A run directory's config.yaml as a dict; a missing, unreadable or corrupt file is one error naming it."""
+    path = Path(run_dir) / "config.yaml"
+    if not path.is_file():
+        raise BlindDexError(f"{run_dir} is not a blinddex run directory (no config.yaml)")
+    try:
+        cfg = yaml.safe_load(path.read_text())
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        raise BlindDexError(f"run config {path} is corrupt or unreadable ({' '.join(str(exc).split())[:160]}); "
+                            f"restore it, or pass force=true to start the run over") from None
+    if not isinstance(cfg, dict) or not isinstance(cfg.get("task"), dict) or not isinstance(cfg.get("variant"), dict):
+        raise BlindDexError(f"run config {path} is corrupt: it is not a blinddex train config (no task / variant "
+                            f"section); restore it, or pass force=true to start the run over")
+    return cfg
+
+
+# ---------------------------------------------------------------------------- one writer per run directory
+class RunLockedError(BlindDexError):
+    """Another live process holds the run directory."""
+
+
+class RunLock:
+    """An exclusive lock on a run directory, held by one process for as long as it writes there.
+
+    `<run_dir>/.lock` is locked with flock(2): the OS releases it when the process ends, however it ends
+    (kill -9 included), so a lock is never stale. The file records the holder (pid, host, start time) for the
+    error message of the next process, which fails at once instead of waiting. Re-entrant within a process
+    (training holds it and the final evaluation asks for it again).
+    """
+
+    _held: dict[str, "RunLock"] = {}
+
+    def __init__(self, run_dir: Path):
+        self.run_dir = Path(run_dir)
+        self.key = str(self.run_dir.resolve())
+        self._fd: int | None = None
+        self._depth = 0
+
+    @classmethod
+    def acquire(cls, run_dir: Path) -> "RunLock":
+        lock = cls._held.get(str(Path(run_dir).resolve())) or cls(run_dir)
+        if lock._depth == 0:
+            lock._take()
+        lock._depth += 1
+        return lock
+
+    def _take(self) -> None:
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        path = self.run_dir / ".lock"
+        for _ in range(3):
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError as exc:
+                holder = os.read(fd, 4096).decode(errors="replace").strip()
+                os.close(fd)
+                if exc.errno not in (errno.EAGAIN, errno.EACCES, errno.EWOULDBLOCK):
+                    raise BlindDexError(f"cannot lock run directory {self.run_dir}: {exc}") from None
+                who = _describe_holder(holder)
+                raise RunLockedError(f"run directory {self.run_dir} is in use by {who}; nothing was changed "
+                                     f"(wait for it to end, or choose another seed / runs_root)") from None
+            try:  # the file may have been replaced between open and flock: lock the one the path names
+                same = os.fstat(fd).st_ino == os.stat(path).st_ino
+            except FileNotFoundError:
+                same = False
+            if same:
+                break
+            os.close(fd)
+        else:
+            raise BlindDexError(f"cannot lock run directory {self.run_dir}: its .lock file keeps changing")
+        record = {"pid": os.getpid(), "host": socket.gethostname(), "started": time.strftime("%Y-%m-%d %H:%M:%S")}
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, (json.dumps(record) + "\n").encode(), 0)
+        self._fd = fd
+        RunLock._held[self.key] = self
+
+    def discard_if_unused(self) -> None:
+        """Delete the lock file while holding it, if it is all the run directory holds and this process made
+        the directory (a refused start): then the directory itself can go (`remove_new_empty_dirs`)."""
+        if self._fd is not None and is_new_dir(self.run_dir) and [c.name for c in self.run_dir.iterdir()] == [".lock"]:
+            (self.run_dir / ".lock").unlink(missing_ok=True)
+
+    def release(self) -> None:
+        self._depth -= 1
+        if self._depth > 0 or self._fd is None:
+            return
+        RunLock._held.pop(self.key, None)
+        os.close(self._fd)  # the OS drops the flock with the last descriptor; the file stays (see _take)
+        self._fd = None
+
+    def __enter__(self) -> "RunLock":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.release()
+
+
+def run_lock(run_dir: Path) -> RunLock:
+    """`with run_lock(run_dir):` -- hold the run directory's lock for the block (see `RunLock`)."""
+    return RunLock.acquire(run_dir)
+
+
+def _describe_holder(text: str) -> str:
+    try:
+        rec = json.loads(text)
+        return f"pid {rec['pid']} on {rec['host']} (since {rec['started']})"
+    except (ValueError, KeyError, TypeError):
+        return "another process (pid not yet recorded)"
+
+
+# ---------------------------------------------------------------------------- no leftovers from a refused start
+# Directories that existed before this process's entry point started (train.main records them before Hydra
+# creates the run directory); None: not recorded, so nothing is ever removed.
+_EXISTING_BEFORE: set[str] | None = None
+
+
+def note_existing_dirs(paths: list[Path], depth: int = 3) -> None:
+    """Remember which of `paths`, their ancestors and (up to `depth` levels) their subdirectories exist now."""
+    global _EXISTING_BEFORE
+    seen = set() if _EXISTING_BEFORE is None else _EXISTING_BEFORE
+    for path in paths:
+        path = Path(path).resolve()
+        for p in (path, *path.parents):
+            if p.is_dir():
+                seen.add(str(p))
+        level = [path] if path.is_dir() else []
+        for _ in range(depth):
+            level = [c for d in level for c in _subdirs(d)]
+            seen.update(str(c) for c in level)
+    _EXISTING_BEFORE = seen
+
+
+def _subdirs(d: Path) -> list[Path]:
+    try:
+        return [c for c in d.iterdir() if c.is_dir() and not c.is_symlink()]
+    except OSError:
+        return []
+
+
+def is_new_dir(path: Path) -> bool:
+    """`path` did not exist when this process's entry point started (False when that was not recorded)."""
+    return _EXISTING_BEFORE is not None and str(Path(path).resolve()) not in _EXISTING_BEFORE
+
+
+def remove_new_empty_dirs(run_dir: Path) -> None:
+    """After a refused start: remove `run_dir` and its ancestors while they are empty and did not exist before
+    this process started (see `note_existing_dirs`)."""
+    if _EXISTING_BEFORE is None:
+        return
+    path = Path(run_dir).resolve()
+    for p in (path, *path.parents):
+        if str(p) in _EXISTING_BEFORE or not p.is_dir() or any(p.iterdir()):
+            break
+        try:
+            p.rmdir()
+        except OSError:
+            break
 
 
 def atomic_write_json(path: Path, obj: Any) -> None:
     atomic_write_bytes(path, (json.dumps(obj, indent=2) + "\n").encode())
 
 
-# config keys that may differ when an unfinished run is started again (they do not change what is trained)
+# config keys that may differ when an unfinished run is started again (they do not change what is trained);
+# `history` is config.yaml's record of those changes (`resumed_config`)
 RESUME_MAY_DIFFER = ("force", "teacher", "env.nthread", "train.torch_threads", "train.checkpoint_every",
-                     "train.iterations", "eval.", "logger.")
+                     "train.iterations", "train.max_diverged_frac", "eval.", "logger.", "history")
 
 
 def _flat(d: Any, prefix: str = "") -> dict[str, Any]:
@@ -90,7 +288,7 @@ def prepare_run_dir(run_dir: Path, force: bool, cfg: dict[str, Any] | None = Non
             raise BlindDexError(
                 f"run directory {run_dir} holds an unfinished run without its config.yaml; pass force=true to move "
                 f"it aside and start over, or choose another seed / runs_root")
-        diff = config_differences(yaml.safe_load(cfg_path.read_text()), cfg)
+        diff = config_differences(read_run_config(run_dir), cfg)
         if diff:
             raise BlindDexError(
                 f"run directory {run_dir} holds an unfinished run of another config (differs in {', '.join(diff[:6])}"
@@ -100,11 +298,52 @@ def prepare_run_dir(run_dir: Path, force: bool, cfg: dict[str, Any] | None = Non
 
 
 
+def resumed_config(old: Mapping[str, Any], new: Mapping[str, Any], iteration: int) -> dict[str, Any]:
+    """The config.yaml of a resumed run: the new values, and under `history` every earlier change plus this
+    one -- `{iteration: <the checkpoint it resumed from>, changed: {key: [old, new]}}` -- when keys changed."""
+    a, b = _flat({k: v for k, v in old.items() if k != "history"}), _flat(dict(new))
+    changed = {k: [a.get(k), b.get(k)] for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)}
+    history = list(old.get("history") or [])
+    if changed:
+        history.append({"iteration": int(iteration), "changed": changed})
+    out = dict(new)
+    if history:
+        out["history"] = history
+    return out
+
+
+def mujoco_log(path: Path):
+    """A context manager: MuJoCo's warnings and errors go to `path` (not to MUJOCO_LOG.TXT in the working
+    directory, nor to the console) until it exits, when the previous settings come back."""
+    import contextlib
+
+    import mujoco
+
+    @contextlib.contextmanager
+    def _ctx():
+        cfg = mujoco.MjLogConfig.get()
+        before = (cfg.logfile, cfg.logto_console, cfg.logto_file)
+        cfg.logfile, cfg.logto_console, cfg.logto_file = str(path), False, True
+        cfg.set()
+        try:
+            yield
+        finally:
+            cfg = mujoco.MjLogConfig.get()
+            cfg.logfile, cfg.logto_console, cfg.logto_file = before
+            cfg.set()
+
+    return _ctx()
+
+
 def write_run_files(run_dir: Path, cfg: Mapping[str, Any]) -> None:
     """The resolved config and the git commit of the code that trains this run."""
     run_dir.mkdir(parents=True, exist_ok=True)
-    atomic_write_bytes(run_dir / "config.yaml", yaml.safe_dump(dict(cfg), sort_keys=False).encode())
+    write_config(run_dir, cfg)
     atomic_write_bytes(run_dir / "git.txt", (git_commit() + "\n").encode())
+
+
+def write_config(run_dir: Path, cfg: Mapping[str, Any]) -> None:
+    atomic_write_bytes(run_dir / "config.yaml", yaml.safe_dump(dict(cfg), sort_keys=False).encode())
 
 
 class MetricsLog:

@@ -15,7 +15,6 @@ reported and skipped.
 
 from __future__ import annotations
 
-import argparse
 import shlex
 import subprocess
 import sys
@@ -24,31 +23,60 @@ from typing import Any
 
 import yaml
 
-from blinddex.config import expand_ranges
-from blinddex.errors import BlindDexError, ConfigError
+from blinddex.config import ArgumentParser, parse_int_list
+from blinddex.errors import ConfigError, exit_on_user_error
 
 
 def load_sweep(path: Path) -> dict[str, Any]:
+    """A sweep file, checked: a known task (a paper table), seeds as integers and ranges, stages that each
+    list known variants, overrides as a list of strings. Every problem is one error naming the file."""
+    from blinddex.config import group_options
+    from blinddex.tables import paper_tables
+
     try:
         spec = yaml.safe_load(Path(path).read_text())
-        for key in ("task", "seeds", "stages"):
-            spec[key]
-    except (OSError, yaml.YAMLError, KeyError, TypeError) as exc:
-        raise ConfigError(f"sweep file {path} is unreadable or incomplete (task, seeds, stages): {exc}") from None
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        raise ConfigError(f"sweep file {path} is unreadable: {' '.join(str(exc).split())[:200]}") from None
+
+    def bad(what: str) -> ConfigError:
+        return ConfigError(f"sweep file {path}: {what}")
+
+    if not isinstance(spec, dict) or not all(k in spec for k in ("task", "seeds", "stages")):
+        raise bad("it needs task, seeds and stages (see sweeps/*.yaml)")
+    tasks = sorted(paper_tables())
+    if spec["task"] not in tasks:
+        raise bad(f"unknown task {spec['task']!r}; tasks: {', '.join(tasks)}")
+    try:
+        spec["seeds"] = ",".join(str(s) for s in parse_int_list(str(spec["seeds"]).replace(" ", ""), "seeds"))
+    except ConfigError as exc:
+        raise bad(str(exc)) from None
+    stages = spec["stages"]
+    if not isinstance(stages, list) or not stages:
+        raise bad("stages must be a non-empty list of {variants: [...]}")
+    known = group_options("variant")
+    for i, stage in enumerate(stages, start=1):
+        variants = stage.get("variants") if isinstance(stage, dict) else None
+        if not isinstance(variants, list) or not variants or not all(isinstance(v, str) for v in variants):
+            raise bad(f"stage {i} needs variants: a non-empty list of variant names")
+        unknown = [v for v in variants if v not in known]
+        if unknown:
+            raise bad(f"stage {i}: unknown variant {unknown[0]!r}; variants: {', '.join(known)}")
+    overrides = spec.setdefault("overrides", [])
+    if not isinstance(overrides, list) or not all(isinstance(o, str) for o in overrides):
+        raise bad("overrides must be a list of key=value strings")
     return spec
 
 
 def stage_commands(spec: dict[str, Any], extra: list[str]) -> list[list[str]]:
     """The train command of each stage."""
-    seeds = expand_ranges([f"seed={spec['seeds']}"])[0]
     return [[sys.executable, "-m", "blinddex.train", "-m", f"task={spec['task']}",
-             f"variant={','.join(stage['variants'])}", seeds, *spec.get("overrides", []), *extra]
+             f"variant={','.join(stage['variants'])}", f"seed={spec['seeds']}", *spec["overrides"], *extra]
             for stage in spec["stages"]]
 
 
 def jobs(spec: dict[str, Any]) -> list[tuple[int, str, str, int]]:
     """(stage, task, variant, seed) of every job."""
-    seeds = [int(s) for s in expand_ranges([f"seed={spec['seeds']}"])[0].split("=", 1)[1].split(",")]
+    seeds = parse_int_list(spec["seeds"], "seeds")
     return [(i + 1, spec["task"], v, s) for i, stage in enumerate(spec["stages"]) for v in stage["variants"]
             for s in seeds]
 
@@ -63,20 +91,17 @@ def implemented(task: str) -> bool:
     return True
 
 
+@exit_on_user_error
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m blinddex.sweep", description=__doc__.splitlines()[0])
+    parser = ArgumentParser(prog="python -m blinddex.sweep", description=__doc__.splitlines()[0])
     parser.add_argument("sweep", type=Path, help="a sweep file (sweeps/*.yaml)")
     parser.add_argument("--dry-run", action="store_true", help="print the commands and jobs, run nothing")
     parser.add_argument("overrides", nargs="*", help="train overrides for every job (runs_root=..., "
                                                      "hydra/launcher=slurm, scale=smoke, ...)")
     args = parser.parse_args(argv)
-    try:
-        spec = load_sweep(args.sweep)
-        all_jobs = jobs(spec)
-        commands = stage_commands(spec, args.overrides)
-    except BlindDexError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        sys.exit(2)
+    spec = load_sweep(args.sweep)
+    all_jobs = jobs(spec)
+    commands = stage_commands(spec, args.overrides)
     print(f"{args.sweep}: task {spec['task']}, {len(all_jobs)} jobs in {len(commands)} stage(s)")
     if not implemented(spec["task"]):
         print(f"task {spec['task']!r} is not implemented yet: nothing to launch")

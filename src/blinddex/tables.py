@@ -9,12 +9,12 @@ Every `eval.json` under ROOT is one run (its task, variant and seed are read fro
 (ddof = 1; shown as ± n/a for a single seed). The best seed is the one with the highest `best_by` metric
 (success; ties go to the lowest seed), and every "best" column is that seed's value, as in the paper. The paper's published values
 (`paper_tables.yaml`) are printed beside ours. Missing seeds (of `--seeds`), unfinished runs (a run directory
-without eval.json) and unreadable eval.json files are listed under the table.
+without eval.json) are listed under the table; every eval.json no table uses (unreadable, or of a task
+without a paper table) is listed at the end, with the reason.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
@@ -25,7 +25,7 @@ from typing import Any
 import pandas as pd
 import yaml
 
-from blinddex.config import key_value_args, parse_int_list
+from blinddex.config import ArgumentParser, key_value_args, parse_int_list
 from blinddex.errors import ConfigError, exit_on_user_error
 
 PAPER_TABLES = Path(__file__).with_name("paper_tables.yaml")
@@ -58,11 +58,13 @@ def scan(root: Path) -> Scan:
     for path in sorted(p for p in root.rglob("eval.json") if not is_backup(p.relative_to(root))):
         try:
             ev = json.loads(path.read_text())
+            if not isinstance(ev, dict) or not isinstance(ev.get("metrics"), dict):
+                raise ValueError("not an eval.json: it needs a 'metrics' mapping")
             row = {"task": str(ev["task"]), "variant": str(ev["variant"]), "seed": int(ev["seed"]),
                    "episodes": int(ev["episodes"]), "run": str(path.parent)}
             row.update({k: (math.nan if v is None else float(v)) for k, v in ev["metrics"].items()})
-        except (OSError, ValueError, KeyError, TypeError) as exc:
-            unreadable.append((path, f"{type(exc).__name__}: {exc}"))
+        except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError) as exc:
+            unreadable.append((path, " ".join(f"{type(exc).__name__}: {exc}".split())))
             continue
         rows.append(row)
     finished = {Path(r["run"]) for r in rows} | {p.parent for p, _ in unreadable}
@@ -171,9 +173,16 @@ def notes(task: str, spec: dict[str, Any], agg: pd.DataFrame, found: Scan, seeds
     for path in found.unfinished:
         if f"/{task}/" in f"/{path.as_posix()}/":
             out.append(f"unfinished run (no eval.json): {path}")
-    for path, why in found.unreadable:
-        if f"/{task}/" in f"/{path.as_posix()}/":
-            out.append(f"unreadable {path}: {why}")
+    return out
+
+
+def skipped_files(found: Scan, tables: dict[str, Any]) -> list[str]:
+    """Every eval.json that no table uses, and why: unreadable, or of a task without a paper table."""
+    out = [f"skipped {path}: {why}" for path, why in found.unreadable]
+    if len(found.runs):
+        for _, r in found.runs[~found.runs["task"].isin(list(tables))].iterrows():
+            out.append(f"skipped {Path(r['run']) / 'eval.json'}: task {r['task']!r} has no paper table "
+                       f"(tables: {', '.join(tables)})")
     return out
 
 
@@ -185,8 +194,7 @@ def build(root: Path, task: str | None = None, fmt: str = "md", seeds: list[int]
     found = scan(root)
     seeds = list(range(5)) if seeds is None else seeds
     present = set(found.runs["task"]) if len(found.runs) else set()
-    pending = {t for t in tables for p in [*found.unfinished, *(u for u, _ in found.unreadable)]
-               if f"/{t}/" in f"/{p.as_posix()}/"}
+    pending = {t for t in tables for p in found.unfinished if f"/{t}/" in f"/{p.as_posix()}/"}
     chosen = [task] if task else [t for t in tables if t in present or t in pending]
     parts = []
     for t in chosen:
@@ -198,16 +206,23 @@ def build(root: Path, task: str | None = None, fmt: str = "md", seeds: list[int]
             prefix = "% " if fmt == "latex" else "- "
             text += "\n\n" + "\n".join(prefix + line for line in extra)
         parts.append(text)
+    skipped = skipped_files(found, tables)
+    if fmt == "csv":  # the csv stays machine-readable: what was skipped goes to stderr
+        for line in skipped:
+            print(line, file=sys.stderr)
+        skipped = []
+    prefix = "% " if fmt == "latex" else "- "
+    tail = ("\n\n" + "\n".join(prefix + line for line in skipped)) if skipped else ""
     if not parts:
-        return f"no evaluated runs under {root}"
+        return f"no evaluated runs under {root}" + tail
     footer = "" if fmt == "csv" else ("\n\n" + ("% " if fmt == "latex" else "")
                                        + "± is the sample standard deviation over seeds (ddof = 1)")
-    return "\n\n".join(parts) + footer
+    return "\n\n".join(parts) + tail + footer
 
 
 @exit_on_user_error
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m blinddex.tables", description=__doc__.splitlines()[0])
+    parser = ArgumentParser(prog="python -m blinddex.tables", description=__doc__.splitlines()[0])
     parser.add_argument("root", type=Path, help="runs root (searched recursively for eval.json)")
     parser.add_argument("--task", default=None, help="one table only (locomotion, football, skateboard, suitcase)")
     parser.add_argument("--format", choices=("md", "csv", "latex"), default="md")

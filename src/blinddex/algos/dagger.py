@@ -21,7 +21,6 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import torch
-import yaml
 from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModule
 from torch import nn
@@ -32,6 +31,7 @@ from blinddex.algos.minibatch import minibatches
 from blinddex.algos.ppo import Networks
 from blinddex.checkpoint import Checkpoint, layout_record
 from blinddex.errors import CheckpointError, ConfigError
+from blinddex.runs import read_run_config
 
 log = logging.getLogger(__name__)
 
@@ -186,10 +186,9 @@ def load_teacher(cfg: Mapping[str, Any]) -> tuple[dict[str, Any], Checkpoint, Pa
             f"variant {cfg['variant']['name']!r} distills a {want!r} teacher, but there is no teacher checkpoint at "
             f"{path}; train it first (python -m blinddex.train task={task} variant={want} seed={cfg['seed']}) "
             f"or pass teacher=<run dir or checkpoint>")
-    cfg_path = path.parent / "config.yaml"
-    if not cfg_path.is_file():
+    if not (path.parent / "config.yaml").is_file():
         raise CheckpointError(f"teacher checkpoint {path} has no config.yaml beside it (not a blinddex run)")
-    teacher_cfg = yaml.safe_load(cfg_path.read_text())
+    teacher_cfg = read_run_config(path.parent)
     ckpt = Checkpoint.load(path)
     got = (ckpt.task, ckpt.variant, ckpt.robot)
     if got != (task, want, cfg["robot"]["name"]):

@@ -172,13 +172,15 @@ class BlindDexEnv(EnvBase):
         self.sim = mujoco.batch.Batch(self.model, num_envs, nthread)
         self.decimation = int(robot_cfg["decimation"])
         self.action_scale = float(robot_cfg["action_scale"])
+        self.max_qvel = float(robot_cfg.get("max_qvel", 1000.0))
         self.dt = self.decimation * float(self.model.opt.timestep)
         self.max_episode_steps = int(round(float(task_cfg["episode_s"]) / self.dt))
         self.generator = torch.Generator().manual_seed(seed)
 
         # live (N, ...) views of the batch state (float64) and of its outputs
-        self._qpos = _torch_view(self.sim.bind("qpos"))
-        self._qvel = _torch_view(self.sim.bind("qvel"))
+        self._qpos_np, self._qvel_np = self.sim.bind("qpos"), self.sim.bind("qvel")
+        self._qpos, self._qvel = _torch_view(self._qpos_np), _torch_view(self._qvel_np)
+        self._warning = self.sim.warning  # live (N, mjNWARNING, 2) int32: [last info, count] per warning
         self._ctrl = _torch_view(self.sim.bind("ctrl"))
         self._sensordata = _torch_view(self.sim.bind("sensordata"))
         self._actuator_force = _torch_view(self.sim.bind("actuator_force"))
@@ -200,7 +202,7 @@ class BlindDexEnv(EnvBase):
         self._qd_prev = torch.zeros(n, nu)
         self._step_count = torch.zeros(n, dtype=torch.long)
         self._state: SimState | None = None
-        self.sim_errors = 0  # simulations reset after MuJoCo raised (cumulative)
+        self.sim_errors = 0  # failed (diverged) simulations, reset (cumulative; see _step_physics)
 
         self.task = task_cls(self, task_cfg)
         name = task_cls.name
@@ -467,22 +469,20 @@ class BlindDexEnv(EnvBase):
             event.tick(self)
         self.task.pre_physics(action)
         self._ctrl.copy_((self.q_default + self.action_scale * action).double())
-        failed = torch.zeros(self.num_envs, dtype=torch.bool)
-        try:
-            # mjSTAGE_VEL: body poses are computed at the new state (free: the next step starts from them)
-            self.sim.step(None, nstep=self.decimation, stage=_STAGE_VEL)
-        except mujoco.batch.SimulationError as err:  # those sims kept their state; reset them below
-            failed[torch.as_tensor(np.asarray(err.ids), dtype=torch.long)] = True
-            self.sim_errors += int(failed.sum())
-            log.warning("MuJoCo failed in %d simulations (reset): %s", int(failed.sum()), err)
+        failed = self._step_physics()
+        if failed.any():  # a fresh start for those rows: their outputs below are finite and never bootstrapped
+            self._reset_rows(failed.nonzero().squeeze(-1))
         self._step_count += 1
         self._state = None
         s = self.state()
         self.task.post_physics(s)
-        terminated = self._terminated(s) & ~failed
+        terminated = self._terminated(s, failed)
         s.extras["terminated"] = terminated  # reward terms may read this step's terminations
         reward, parts = self._reward(s)
-        truncated = (self._step_count >= self.max_episode_steps) | failed
+        if failed.any():  # a diverged simulation earns nothing for the step it diverged in
+            reward = reward.masked_fill(failed, 0.0)
+            parts = {k: v.masked_fill(failed, 0.0) for k, v in parts.items()}
+        truncated = (self._step_count >= self.max_episode_steps) & ~failed
         self._push_history()
         out = self._observations()
         done = terminated | truncated
@@ -491,6 +491,8 @@ class BlindDexEnv(EnvBase):
             rows = done.nonzero().squeeze(-1)
             at_end = {**self.task.episode_metrics(rows),
                       **{f"ended_by/{k}": v[rows].float() for k, v in self._last_parts.items()}}
+            for key in self.task.success_metrics:  # a diverged episode is never a success
+                at_end[key] = at_end[key].masked_fill(failed[rows], 0.0)
         self._episode.update(reward, parts, self.task.step_metrics(s), terminated, done, failed, at_end)
         return TensorDict(
             {**out, "reward": reward[:, None], "done": done[:, None], "terminated": terminated[:, None],
@@ -502,13 +504,45 @@ class BlindDexEnv(EnvBase):
         """Each termination term's (N,) bool at state `s`, by name."""
         return {name: fn(s, **params) for name, fn, params in self._terminations}
 
-    def _terminated(self, s: SimState) -> torch.Tensor:
-        parts = self.termination_parts(s)
+    def _terminated(self, s: SimState, failed: torch.Tensor | None = None) -> torch.Tensor:
+        """Terminations at `s`; a failed simulation terminates (as `diverged`) and by nothing else."""
+        if failed is None:
+            failed = torch.zeros(self.num_envs, dtype=torch.bool)
+        parts = {k: v & ~failed for k, v in self.termination_parts(s).items()}
+        parts["diverged"] = failed
         self._last_parts = parts  # why each episode ended, reported with its episode metrics
         out = torch.zeros(self.num_envs, dtype=torch.bool)
         for v in parts.values():
             out |= v
         return out
+
+    def _step_physics(self) -> torch.Tensor:
+        """One control period of physics for every simulation; returns the (N,) bool of those that failed.
+
+        A simulation fails when MuJoCo raises for it (`SimulationError`: it kept its previous state), when it
+        raises any of MuJoCo's warnings during the call (a NaN, Inf or huge value (> 1e10) in qpos, qvel, qacc
+        or ctrl -- MuJoCo then silently resets that simulation to the model's qpos0 -- or a full contact or
+        constraint buffer), or when its state is not finite or moves faster than `robot.max_qvel` afterwards
+        (a diverging simulation grows for a few steps before MuJoCo's 1e10 threshold: those states are
+        finite but must reach neither the rewards nor the networks). The warning counters of the failed
+        simulations are cleared, so that each failure is counted once; the message goes to MuJoCo's log
+        (`runs.mujoco_log`: the run directory's mujoco.log during training and evaluation).
+        """
+        failed = np.zeros(self.num_envs, dtype=bool)
+        try:
+            # mjSTAGE_VEL: body poses are computed at the new state (free: the next step starts from them)
+            self.sim.step(None, nstep=self.decimation, stage=_STAGE_VEL)
+        except mujoco.batch.SimulationError as err:  # those sims kept their state
+            failed[np.asarray(err.ids, dtype=np.int64)] = True
+            log.warning("MuJoCo failed in %d simulations (reset): %s", int(failed.sum()), err)
+        counts = self._warning[:, :, 1]
+        warned = counts.any(axis=1)
+        if warned.any():
+            failed |= warned
+            counts[warned] = 0
+        failed |= ~(np.isfinite(self._qpos_np).all(axis=1) & (np.abs(self._qvel_np) <= self.max_qvel).all(axis=1))
+        self.sim_errors += int(failed.sum())
+        return torch.from_numpy(failed)
 
     def _reward(self, s: SimState) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """Sum of weighted reward terms, times the control period (so weights are per second)."""
@@ -541,6 +575,7 @@ class _EpisodeStats:
         self.term_sum = {k: torch.zeros(n) for k in reward_names}
         self._finished: list[dict[str, torch.Tensor]] = []
         self.sim_failures = 0
+        self.failed_envs = torch.zeros(n, dtype=torch.bool)  # envs with a failure since the last pop
 
     def update(self, reward, parts, metrics, terminated, done, failed, at_end=None) -> None:
         """One control step. `metrics` are per-step (averaged over the episode); `at_end` holds
@@ -552,12 +587,14 @@ class _EpisodeStats:
         for k, v in parts.items():
             self.term_sum[k] += v
         self.sim_failures += int(failed.sum())
+        self.failed_envs |= failed
         if done.any():
             rows = done.nonzero().squeeze(-1)
             ep = {
                 "return": self.ret[rows].clone(),
                 "length": self.length[rows].clone(),
                 "survived": (~terminated[rows]).float(),
+                "diverged": failed[rows].float(),
                 **{k: (v[rows] / self.length[rows]).clone() for k, v in self.metric_sum.items()},
                 **{f"reward/{k}": v[rows].clone() for k, v in self.term_sum.items()},
                 **(at_end or {}),
@@ -569,11 +606,14 @@ class _EpisodeStats:
                 v[rows] = 0.0
 
     def pop(self) -> dict[str, Any]:
-        """{key: (episodes,) tensor} over the episodes finished since the last call, plus `sim_failures`."""
+        """{key: (episodes,) tensor} over the episodes finished since the last call, plus `sim_failures` (failed
+        simulations) and `sim_failed_envs` (environments with at least one) since then."""
         if self._finished:
             out = {k: torch.cat([e[k] for e in self._finished]) for k in self._finished[0]}
         else:
             out = {}
         out["sim_failures"] = self.sim_failures
+        out["sim_failed_envs"] = int(self.failed_envs.sum())
         self._finished, self.sim_failures = [], 0
+        self.failed_envs.zero_()
         return out

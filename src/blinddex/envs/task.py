@@ -79,6 +79,7 @@ class Task:
     event_terms: ClassVar[Mapping[str, Callable[..., None]]] = {}
     metric_names: ClassVar[tuple[str, ...]] = ()  # per-step metrics, averaged over each episode
     episode_metric_names: ClassVar[tuple[str, ...]] = ()  # per-episode values from `episode_metrics`
+    success_metrics: ClassVar[tuple[str, ...]] = ()  # episode metrics that a diverged simulation sets to 0
     changes_mass: ClassVar[bool] = False  # randomize() writes body masses or inertias (mj_setConst must follow)
     # a (N,) bool in `extras` that is true while the robot touches the task's object (for contact timing)
     object_contact_key: ClassVar[str | None] = None

@@ -201,6 +201,7 @@ class FootballTask(Task):
     }
     metric_names = ("foot_ball_dist",)
     episode_metric_names = ("contact_time", "success", "first_contact_s", "first_touch_s")
+    success_metrics = ("success",)
     changes_mass = True
     object_contact_key = "object_contact"
     camera = {"lookat": (0.25, -0.1, 0.4), "distance": 2.3, "elevation": -28.0, "azimuth": 145.0}
