@@ -24,6 +24,10 @@ train:
   iterations: ${task.iterations}
   checkpoint_every: 100                  # iterations between atomic checkpoint writes (and at the end)
   torch_threads: 0                       # 0 = torch's default
+  precision: auto                        # network passes: auto | fp32 | bf16 (autocast of the MLPs only; losses,
+                                         # log-probs, KL, GAE, normalizers and optimizer state stay fp32). auto =
+                                         # bf16 where the CPU (AMX / AVX-512 BF16) or GPU has native bf16 units;
+                                         # the choice is train.precision_resolved in config.yaml and in train.log
   max_diverged_frac: 0.05                # stop with an error when more than this fraction of the envs'
                                          # simulations fail (diverge) in one iteration; fewer are reset,
                                          # counted in sim_failures and never bootstrapped

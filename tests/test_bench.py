@@ -27,6 +27,12 @@ def test_bench_quick_reports_all_figures(tmp_path):
     assert abs(res["thread_scaling"] - res["env_steps_per_s"] / d["env_steps_per_s_1thread"]) < 2e-3
     assert abs(res["ppo_update_vs_torch"] - d["ppo_update_s"] / d["ppo_update_plain_torch_s"]) < 2e-3
     assert res["machine"]["cores"] == os.cpu_count() and res["machine"]["envs"] == 32
+    # the whole training iteration (quick mode: 16 envs): its parts add up, and train_vs_raw is their quotient
+    assert res["precision"] in ("fp32", "bf16") and res["device"] == "cpu"
+    it = res["iteration"][f"quick_{res['precision']}"]
+    assert abs(it["iteration_s"] - (it["collect_s"] + it["ppo_update_s"] + it["estimator_update_s"])) < 3e-3
+    assert abs(res["train_vs_raw"] - it["train_frames_per_s"] / it["raw_frames_per_s"]) < 2e-3
+    assert "quick_fp32" in res["iteration"]  # fp32 is always measured beside the chosen precision
 
 
 def test_plain_torch_reference_matches_the_learner_on_one_minibatch():

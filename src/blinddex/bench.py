@@ -365,6 +365,59 @@ class _PlainTorchPPO:
         self.count += k
 
 
+def training_iteration_times(n: int, precision: str, threads: int, iterations: int = 2) -> dict[str, float]:
+    """Seconds of full training iterations of the walking task (`imu_pe`, the train config's defaults: pushes,
+    randomization, noise, paper networks and PPO settings) with `n` envs x 24 steps, split into collection,
+    PPO update and estimator update (medians over `iterations` after one warm-up), plus the raw physics rate
+    of the same env's Batch on the same threads (`raw_same_workload_runner`) for `train_vs_raw`."""
+    from torchrl.collectors import Collector
+
+    from blinddex.algos.estimator import EstimatorLearner
+    from blinddex.algos.policy import acting_policy
+    from blinddex.algos.ppo import PPO, make_networks
+    from blinddex.algos.precision import apply_precision
+    from blinddex.config import CONF_DIR
+    from blinddex.envs import make_env
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = OmegaConf.to_container(compose("train", ["task=locomotion", "logger=none"]), resolve=True)
+    torch.manual_seed(0)
+    env = make_env(cfg, num_envs=n, seed=0, nthread=threads)
+    spec = env.observation_spec
+    dims = (spec["policy"].shape[-1], spec["critic"].shape[-1], env.action_spec.shape[-1])
+    nets = make_networks(*dims, cfg["algo"])
+    ppo = PPO(nets, cfg["algo"])
+    est = EstimatorLearner(dims[0], spec["estimator_target"].shape[-1], cfg["estimator"], cfg["algo"],
+                           groups=env.estimator_error_groups)
+    apply_precision([nets.actor, nets.critic, est.estimator], precision)
+    steps = int(cfg["algo"]["steps_per_env"])
+    collector = Collector(env, acting_policy(env, nets.actor, est.estimator), frames_per_batch=n * steps,
+                          total_frames=-1, auto_register_policy_transforms=False)
+    gen = torch.Generator().manual_seed(1)
+    parts: dict[str, list[float]] = {"collect_s": [], "ppo_update_s": [], "estimator_update_s": []}
+    it = iter(collector)
+    for i in range(iterations + 1):
+        t0 = time.perf_counter()
+        batch = next(it)
+        t1 = time.perf_counter()
+        ppo.update(batch, generator=gen)
+        t2 = time.perf_counter()
+        est.update(batch, lr=ppo.lr, generator=gen)
+        t3 = time.perf_counter()
+        if i:  # the first iteration warms up (allocations, oneDNN kernels)
+            for key, v in zip(parts, (t1 - t0, t2 - t1, t3 - t2)):
+                parts[key].append(v)
+    collector.shutdown()
+    out = {k: statistics.median(v) for k, v in parts.items()}
+    out["iteration_s"] = sum(out.values())
+    out["train_frames_per_s"] = n * steps / out["iteration_s"]
+    out["raw_frames_per_s"] = interleaved_medians({"raw": raw_same_workload_runner(env, 25)}, 3)["raw"]
+    env.close()
+    return out
+
+
 def run(args: argparse.Namespace) -> dict[str, Any]:
     import mujoco
     import tensordict
@@ -420,6 +473,18 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     algo = dict(cfg["algo"])
     t_ours, t_plain = ppo_update_times(algo, frames, max(1, min(reps, 3)))
 
+    from blinddex.algos.precision import resolve_precision
+
+    precision, why = resolve_precision(args.precision)
+    iteration: dict[str, dict[str, float]] = {}
+    for label, n_it in (("quick", args.quick_envs), ("paper", args.paper_envs)):
+        if not n_it:
+            continue
+        for prec in sorted({precision, "fp32"}):
+            log(f"[bench] training iterations, walking, {n_it} envs x 24 steps, {prec}")
+            iteration[f"{label}_{prec}"] = training_iteration_times(n_it, prec, threads, args.iterations)
+    quick, paper = iteration.get(f"quick_{precision}"), iteration.get(f"paper_{precision}")
+
     result = {
         "raw_steps_per_s": round(rate["raw"], 1),
         "env_steps_per_s": round(rate["env"], 1),
@@ -428,6 +493,12 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "thread_scaling": round(rate["env"] / rate["env_1thread"], 3),
         f"rss_gib_{args.rss_envs}": round(rss, 3),
         "ppo_update_vs_torch": round(t_ours / t_plain, 3),
+        **({"train_vs_raw": round(quick["train_frames_per_s"] / quick["raw_frames_per_s"], 3)} if quick else {}),
+        **({f"iteration_s_{args.paper_envs}": round(paper["iteration_s"], 2)} if paper else {}),
+        "precision": precision,
+        "precision_reason": why,
+        "device": "cpu",
+        "iteration": {k: {m: round(v, 3) for m, v in d.items()} for k, d in iteration.items()},
         "detail": {
             "raw_const_ctrl_steps_per_s": round(rate["raw_const"], 1),
             "raw_thread_scaling": round(rate["raw"] / rate["raw_1thread"], 3),
@@ -441,7 +512,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         },
         "targets": {"collector_vs_raw": ">= 0.85", "vs_torchrl_mujocoenv": ">= 3",
                     "thread_scaling": f">= {0.85 * cores:.2f} (0.85 x cores)", "rss_gib_4096": "<= 4",
-                    "ppo_update_vs_torch": "<= 1.1"},
+                    "ppo_update_vs_torch": "<= 1.1", "train_vs_raw": ">= 0.5",
+                    "iteration_s_4096": "<= 35"},
         "machine": {
             "cores": cores, "envs": n, "threads": threads, "window_steps": w, "reps": reps,
             "update_frames": frames, "platform": platform.platform(), "python": platform.python_version(),
@@ -464,6 +536,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--window", type=int, default=25, help="control steps per timed window (from standing)")
     parser.add_argument("--rss-envs", type=int, default=4096, help="N for the peak-memory measurement")
     parser.add_argument("--update-frames", type=int, default=512 * 24, help="frames in the timed PPO update")
+    parser.add_argument("--precision", default="auto", choices=("auto", "fp32", "bf16"),
+                        help="network precision of the training-iteration figures (fp32 is always measured too)")
+    parser.add_argument("--quick-envs", type=int, default=256, help="envs of the quick-scale iteration (0: skip)")
+    parser.add_argument("--paper-envs", type=int, default=4096, help="envs of the paper-scale iteration (0: skip)")
+    parser.add_argument("--iterations", type=int, default=2, help="timed training iterations per setting")
     parser.add_argument("--quick", action="store_true", help="small settings, about a minute (for tests)")
     parser.add_argument("--out", type=Path, default=Path("bench.json"), help="JSON file to write")
     parser.add_argument("--silent", action="store_true", help="no progress lines on stderr")
@@ -471,6 +548,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.quick:
         args.envs, args.reps, args.window = 32, 2, 10
         args.rss_envs, args.update_frames = 256, 64 * 24
+        args.quick_envs, args.paper_envs, args.iterations = 16, 0, 1
     result = run(args)
     text = json.dumps(result, indent=2)
     print(text)

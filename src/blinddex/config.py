@@ -42,6 +42,7 @@ class TrainLoopCfg:
     checkpoint_every: int = 100
     torch_threads: int = 0
     max_diverged_frac: float = 0.05
+    precision: str = "auto"
 
 
 @dataclass
@@ -224,6 +225,10 @@ def validated(cfg: dict[str, Any]) -> dict[str, Any]:
 
     check_schema(cfg)
     check_ranges(cfg, COUNTS, NON_NEGATIVE, FRACTIONS)
+    from blinddex.algos.precision import PRECISIONS
+
+    if cfg["train"]["precision"] not in PRECISIONS:
+        raise ConfigError(f"train.precision={cfg['train']['precision']} is not allowed: one of {', '.join(PRECISIONS)}")
     check_task_variant(cfg["task"]["name"], cfg["variant"]["name"])
     return cfg
 

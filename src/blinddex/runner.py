@@ -24,6 +24,7 @@ from blinddex.algos.registry import get_learner
 from blinddex.algos.estimator import EstimatorLearner
 from blinddex.algos.policy import acting_policy, sync_se_initial
 from blinddex.algos.ppo import make_networks
+from blinddex.algos.precision import apply_precision, resolve_precision
 from blinddex.checkpoint import Checkpoint, layout_record
 from blinddex.envs import make_env
 from blinddex.envs.registry import check_task_variant, get_task
@@ -118,8 +119,10 @@ class Runner:
         """Check everything that can fail before a file is written, then build env, learner and estimator.
 
         Returns the run directory's mode: "new", "resume" or "skip" (see `runs.prepare_run_dir`)."""
-        cfg = self.cfg
-        check_task_variant(cfg["task"]["name"], cfg["variant"]["name"])
+        check_task_variant(self.cfg["task"]["name"], self.cfg["variant"]["name"])
+        # the network precision this machine runs (train.precision auto -> fp32 / bf16), recorded in config.yaml
+        self.precision, self.precision_reason = resolve_precision(str(self.cfg["train"]["precision"]))
+        self.cfg = cfg = {**self.cfg, "train": {**self.cfg["train"], "precision_resolved": self.precision}}
         learner_cls = get_learner(cfg["variant"]["learner"])
         if (self.run_dir / "eval.json").exists() and not cfg["force"]:
             return prepare_run_dir(self.run_dir, False)  # says it is skipped
@@ -149,6 +152,7 @@ class Runner:
         self.learner = learner_cls.build(cfg, env, nets, prepared, self.iterations, self.seed)
         self.estimator = EstimatorLearner(self.dims["policy"], self.dims["estimator_target"], cfg["estimator"],
                                           cfg["algo"], groups=env.estimator_error_groups)
+        apply_precision([nets.actor, nets.critic, self.estimator.estimator], self.precision)
         return mode
 
     def resume(self) -> None:
@@ -281,6 +285,7 @@ class Runner:
         log.info("run %s: task=%s variant=%s seed=%d envs=%d iterations=%d, policy %d / critic %d dims", self.run_dir,
                  c["task"]["name"], c["variant"]["name"], self.seed, int(c["env"]["num_envs"]), self.iterations,
                  self.dims["policy"], self.dims["critic"])
+        log.info("network precision %s (%s)", self.precision, self.precision_reason)
         try:
             yield
         finally:

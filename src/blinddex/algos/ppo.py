@@ -23,13 +23,14 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import AddStateIndependentNormalScale, TensorDictModule, TensorDictSequential
 from torch import nn
-from torchrl.modules import MLP, IndependentNormal, ProbabilisticActor, ValueOperator
+from torchrl.modules import IndependentNormal, ProbabilisticActor, ValueOperator
 from torchrl.objectives import ClipPPOLoss, KLAdaptiveLR
 from torchrl.objectives.value import GAE
 
 from blinddex.algos.learner import Learner
 from blinddex.algos.minibatch import minibatches
 from blinddex.algos.normalizer import EmpiricalNormalization
+from blinddex.algos.precision import AutocastMLP
 
 
 def gaussian_kl(loc_old, scale_old, loc_new, scale_new) -> torch.Tensor:
@@ -62,8 +63,8 @@ class RslPPOLoss(ClipPPOLoss):
 
 
 def mlp(in_dim: int, out_dim: int, hidden: list[int]) -> nn.Module:
-    """ELU MLP with the given hidden sizes."""
-    return MLP(in_features=in_dim, out_features=out_dim, num_cells=list(hidden), activation_class=nn.ELU)
+    """ELU MLP with the given hidden sizes (fp32 unless `precision.apply_precision` switches it to bf16)."""
+    return AutocastMLP(in_features=in_dim, out_features=out_dim, num_cells=list(hidden), activation_class=nn.ELU)
 
 
 @dataclass
