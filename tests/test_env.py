@@ -127,6 +127,11 @@ def test_domain_randomization_ranges(make_walking_env):
     env = make_walking_env(num_envs=16)
     mass = env._body_mass[:, 1:] / env._nominal_mass[1:]
     assert mass.min() >= 0.9 - 1e-9 and mass.max() <= 1.1 + 1e-9 and mass.std() > 0.01
+    # a link scaled in mass keeps its shape: each principal inertia scales by the same factor (issue 16)
+    inertia = env._body_inertia[:, 1:] / env._nominal_inertia[1:]
+    assert torch.allclose(inertia, mass[..., None].expand_as(inertia), rtol=1e-12)
+    got = env.sim.get_model(3)  # and the simulation itself uses them
+    assert got.body_inertia[5] == pytest.approx((env._nominal_inertia[5] * mass[3, 4]).numpy(), rel=1e-12)
     fr = env._geom_friction[:, :, 0]
     assert fr.min() >= 0.4 and fr.max() <= 1.2
     assert torch.all(fr == fr[:, :1])  # one coefficient per environment

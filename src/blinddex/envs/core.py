@@ -267,9 +267,11 @@ class BlindDexEnv(EnvBase):
         dr = self.task_cfg.get("domain_randomization") or {}
         self._dr = dr
         self._nominal_mass = torch.as_tensor(self.model.body_mass.copy())
+        self._nominal_inertia = torch.as_tensor(self.model.body_inertia.copy())
         self._nominal_gain = torch.as_tensor(self.model.actuator_gainprm[:, 0].copy())
         self._nominal_bias = torch.as_tensor(self.model.actuator_biasprm[:, :3].copy())
         self._body_mass = self.expanded("body_mass") if dr.get("mass_scale") else None
+        self._body_inertia = self.expanded("body_inertia") if dr.get("mass_scale") else None
         self._geom_friction = self.expanded("geom_friction") if dr.get("friction") else None
         if dr.get("motor_strength"):
             self._gain = self.expanded("actuator_gainprm")
@@ -289,12 +291,15 @@ class BlindDexEnv(EnvBase):
         return low + (high - low) * torch.rand(shape, generator=self.generator, dtype=torch.float64)
 
     def _randomize(self, ids: torch.Tensor) -> None:
-        """Resample per-simulation physics (link masses, friction, motor strength) for rows `ids`."""
+        """Resample per-simulation physics (link masses with their inertias, friction, motor strength) for rows
+        `ids`."""
         k = len(ids)
         if self._body_mass is not None:
             lo, hi = self._dr["mass_scale"]
             scale = self._uniform((k, self.model.nbody), lo, hi)
             self._body_mass[ids] = self._nominal_mass * scale
+            # a link scaled in mass keeps its shape: its principal inertia scales with it (I = m * r^2)
+            self._body_inertia[ids] = self._nominal_inertia * scale[..., None]
         if self._geom_friction is not None:
             lo, hi = self._dr["friction"]  # one coefficient per env for every geom (MuJoCo combines by max)
             self._geom_friction[ids, :, 0] = self._uniform((k, 1), lo, hi)
