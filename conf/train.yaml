@@ -16,6 +16,10 @@ run_dir: ${runs_root}/${task.name}/${variant.name}/seed${seed}
 force: false                             # true: move an existing run dir aside (<dir>.old-<time>) and start over
 teacher: null                            # distilled (DAgger) only: teacher run dir or checkpoint; null = the
                                          # same task/seed's privileged run under runs_root
+device: auto                             # the learner's device: auto | cpu | cuda | cuda:N (auto = the first CUDA
+                                         # GPU if PyTorch sees one, else cpu). The physics always runs on MuJoCo's
+                                         # CPU threads; networks, optimizers, GAE and the estimator live on the
+                                         # device; the choice is device_resolved in config.yaml and in train.log
 
 env:
   num_envs: 4096

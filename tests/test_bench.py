@@ -33,6 +33,25 @@ def test_bench_quick_reports_all_figures(tmp_path):
     assert abs(it["iteration_s"] - (it["collect_s"] + it["ppo_update_s"] + it["estimator_update_s"])) < 3e-3
     assert abs(res["train_vs_raw"] - it["train_frames_per_s"] / it["raw_frames_per_s"]) < 2e-3
     assert "quick_fp32" in res["iteration"]  # fp32 is always measured beside the chosen precision
+    # the matmul lower bound of the update, and the ceiling it puts on train_vs_raw, from the reported figures
+    bound = it["update_matmul_bound_s"]
+    assert 0 < bound and it["matmul_gflops"] > 0
+    assert abs(res["update_vs_matmul_bound"] - (it["ppo_update_s"] + it["estimator_update_s"]) / bound) < 2e-3 * res["update_vs_matmul_bound"]
+    assert abs(res["train_vs_raw_ceiling"] - 1 / (1 + bound * it["raw_frames_per_s"] / (16 * 24))) < 2e-3
+    assert res["train_vs_raw"] <= res["train_vs_raw_ceiling"] * 1.05  # nothing beats the bound (5 % noise)
+
+
+def test_update_flops_by_hand():
+    """One epoch of PPO + estimator on 10 samples with one-hidden-layer nets, counted by hand."""
+    from blinddex.bench import mlp_macs, update_flops
+
+    assert mlp_macs(3, [4, 5], 2) == (3 * 4 + 4 * 5 + 5 * 2, 12)
+    cfg = {"algo": {"num_epochs": 1, "actor_hidden": [8], "critic_hidden": [6]}, "estimator": {"hidden": [4]}}
+    pd, cd, ad, td = 5, 7, 2, 3
+    actor, critic, est = 5 * 8 + 8 * 2, 7 * 6 + 6 * 1, 5 * 4 + 4 * 3
+    train = 2 * 10 * ((3 * actor - 5 * 8) + (3 * critic - 7 * 6) + (3 * est - 5 * 4))
+    extra = 2 * 2 * 10 * critic + 2 * 2 * 10 * est  # GAE's value passes, the estimator's error pass
+    assert update_flops(cfg, (pd, cd, ad, td), 10) == train + extra
 
 
 def test_plain_torch_reference_matches_the_learner_on_one_minibatch():

@@ -71,13 +71,15 @@ def test_auto_picks_bf16_only_with_native_units(monkeypatch):
 
 @pytest.mark.parametrize("prec", ["fp32", "bf16"])
 def test_smoke_training_in_each_precision_records_it(tmp_path, prec):
-    proc = run("blinddex.train", "scale=smoke", "logger=none", f"train.precision={prec}", "eval.episodes=2",
+    proc = run("blinddex.train", "scale=smoke", "device=cpu", "logger=none", f"train.precision={prec}", "eval.episodes=2",
                f"runs_root={tmp_path}", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-2000:]
     run_dir = tmp_path / "locomotion" / "imu_pe" / "seed0"
     cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
     assert cfg["train"]["precision"] == prec and cfg["train"]["precision_resolved"] == prec
+    assert cfg["device"] == "cpu" and cfg["device_resolved"] == "cpu"
     assert f"network precision {prec}" in (run_dir / "train.log").read_text()
+    assert "learner device cpu" in (run_dir / "train.log").read_text()
     assert json.loads((run_dir / "eval.json").read_text())["episodes"] == 2
 
 

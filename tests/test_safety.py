@@ -190,6 +190,7 @@ BAD = [  # (command, fragments of the one error line); {root} is the fixture's d
     ((*T, "--bogus"), ["unknown option '--bogus'"]),
     ((*T, "train.bogus=1"), ["train.bogus"]),
     ((*T, "variant=blind_se"), ["does not support variant 'blind_se'"]),
+    ((*T, "device=tpu"), ["device=tpu is not allowed", "auto, cpu, cuda"]),
     ((*T, "run_dir={root}/a_file"), ["run_dir=", "a_file", "is a file"]),
     ((*T, "runs_root={root}/a_file/runs"), ["cannot be created", "a_file is a file"]),
     ((*T, "-m", "seed=0,1", "runs_root={root}/a_file/runs"), ["runs_root=", "a_file is a file"]),

@@ -365,11 +365,60 @@ class _PlainTorchPPO:
         self.count += k
 
 
-def training_iteration_times(n: int, precision: str, threads: int, iterations: int = 2) -> dict[str, float]:
+def mlp_macs(in_dim: int, hidden: list[int], out_dim: int) -> tuple[int, int]:
+    """(multiply-adds of one forward pass per sample, those of its first layer) of an MLP."""
+    sizes = [in_dim, *hidden, out_dim]
+    return sum(a * b for a, b in zip(sizes, sizes[1:])), sizes[0] * sizes[1]
+
+
+def update_flops(cfg: dict[str, Any], dims: tuple[int, int, int, int], frames: int) -> float:
+    """Floating-point operations of the matrix products in one PPO + estimator update on `frames` samples:
+    GAE's value passes (states and next states), epochs x (forward + backward) of actor, critic and estimator
+    (the backward pass costs two forwards, less the first layer's unneeded input gradient), and the
+    estimator's error pass before the update (two forwards)."""
+    pd, cd, ad, td = dims
+    algo, est = cfg["algo"], cfg["estimator"]
+    epochs = int(algo["num_epochs"])
+    total = 0.0
+    for in_dim, hidden, out_dim in ((pd, algo["actor_hidden"], ad), (cd, algo["critic_hidden"], 1),
+                                    (pd, est["hidden"], td)):
+        macs, first = mlp_macs(in_dim, list(hidden), out_dim)
+        total += 2.0 * epochs * frames * (3 * macs - first)
+    total += 2.0 * 2 * frames * mlp_macs(cd, list(algo["critic_hidden"]), 1)[0]
+    total += 2.0 * 2 * frames * mlp_macs(pd, list(est["hidden"]), td)[0]
+    return total
+
+
+def matmul_flops_per_s(precision: str, device: str = "cpu", reps: int = 20) -> float:
+    """Measured rate of a representative product of the update (1536 x 1024 @ 1024 x 512, the quick scale's
+    minibatch through the paper networks' widest layer) in the given precision, on torch's threads."""
+    dtype = torch.bfloat16 if precision == "bf16" else torch.float32
+    gen = torch.Generator().manual_seed(0)
+    a = torch.randn(1536, 1024, generator=gen).to(device, dtype)
+    b = torch.randn(1024, 512, generator=gen).to(device, dtype)
+    for _ in range(3):
+        a @ b
+    times = []
+    for _ in range(3):
+        if device.startswith("cuda"):
+            torch.cuda.synchronize()
+        t = time.perf_counter()
+        for _ in range(reps):
+            a @ b
+        if device.startswith("cuda"):
+            torch.cuda.synchronize()
+        times.append((time.perf_counter() - t) / reps)
+    return 2.0 * 1536 * 1024 * 512 / min(times)
+
+
+def training_iteration_times(n: int, precision: str, threads: int, iterations: int = 2,
+                             device: str = "cpu") -> dict[str, float]:
     """Seconds of full training iterations of the walking task (`imu_pe`, the train config's defaults: pushes,
     randomization, noise, paper networks and PPO settings) with `n` envs x 24 steps, split into collection,
     PPO update and estimator update (medians over `iterations` after one warm-up), plus the raw physics rate
-    of the same env's Batch on the same threads (`raw_same_workload_runner`) for `train_vs_raw`."""
+    of the same env's Batch on the same threads (`raw_same_workload_runner`) for `train_vs_raw`, and the
+    update's matrix-product lower bound (`update_flops` at the measured `matmul_flops_per_s`)."""
+    from blinddex.algos.device import collector_devices, resolve_device
     from torchrl.collectors import Collector
 
     from blinddex.algos.estimator import EstimatorLearner
@@ -387,14 +436,16 @@ def training_iteration_times(n: int, precision: str, threads: int, iterations: i
     env = make_env(cfg, num_envs=n, seed=0, nthread=threads)
     spec = env.observation_spec
     dims = (spec["policy"].shape[-1], spec["critic"].shape[-1], env.action_spec.shape[-1])
-    nets = make_networks(*dims, cfg["algo"])
+    dev = resolve_device(device)[0]
+    nets = make_networks(*dims, cfg["algo"]).to(dev)
     ppo = PPO(nets, cfg["algo"])
-    est = EstimatorLearner(dims[0], spec["estimator_target"].shape[-1], cfg["estimator"], cfg["algo"],
-                           groups=env.estimator_error_groups)
+    target_dim = spec["estimator_target"].shape[-1]
+    est = EstimatorLearner(dims[0], target_dim, cfg["estimator"], cfg["algo"],
+                           groups=env.estimator_error_groups, device=dev)
     apply_precision([nets.actor, nets.critic, est.estimator], precision)
     steps = int(cfg["algo"]["steps_per_env"])
     collector = Collector(env, acting_policy(env, nets.actor, est.estimator), frames_per_batch=n * steps,
-                          total_frames=-1, auto_register_policy_transforms=False)
+                          total_frames=-1, auto_register_policy_transforms=False, **collector_devices(dev))
     gen = torch.Generator().manual_seed(1)
     parts: dict[str, list[float]] = {"collect_s": [], "ppo_update_s": [], "estimator_update_s": []}
     it = iter(collector)
@@ -403,8 +454,12 @@ def training_iteration_times(n: int, precision: str, threads: int, iterations: i
         batch = next(it)
         t1 = time.perf_counter()
         ppo.update(batch, generator=gen)
+        if dev.type == "cuda":
+            torch.cuda.synchronize(dev)
         t2 = time.perf_counter()
         est.update(batch, lr=ppo.lr, generator=gen)
+        if dev.type == "cuda":
+            torch.cuda.synchronize(dev)
         t3 = time.perf_counter()
         if i:  # the first iteration warms up (allocations, oneDNN kernels)
             for key, v in zip(parts, (t1 - t0, t2 - t1, t3 - t2)):
@@ -415,6 +470,8 @@ def training_iteration_times(n: int, precision: str, threads: int, iterations: i
     out["train_frames_per_s"] = n * steps / out["iteration_s"]
     out["raw_frames_per_s"] = interleaved_medians({"raw": raw_same_workload_runner(env, 25)}, 3)["raw"]
     env.close()
+    out["matmul_gflops"] = matmul_flops_per_s(precision, str(dev)) / 1e9
+    out["update_matmul_bound_s"] = update_flops(cfg, (*dims, target_dim), n * steps) / (out["matmul_gflops"] * 1e9)
     return out
 
 
@@ -475,14 +532,17 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
 
     from blinddex.algos.precision import resolve_precision
 
-    precision, why = resolve_precision(args.precision)
+    from blinddex.algos.device import resolve_device
+
+    device = str(resolve_device(args.device)[0])
+    precision, why = resolve_precision(args.precision, device)
     iteration: dict[str, dict[str, float]] = {}
     for label, n_it in (("quick", args.quick_envs), ("paper", args.paper_envs)):
         if not n_it:
             continue
         for prec in sorted({precision, "fp32"}):
             log(f"[bench] training iterations, walking, {n_it} envs x 24 steps, {prec}")
-            iteration[f"{label}_{prec}"] = training_iteration_times(n_it, prec, threads, args.iterations)
+            iteration[f"{label}_{prec}"] = training_iteration_times(n_it, prec, threads, args.iterations, device)
     quick, paper = iteration.get(f"quick_{precision}"), iteration.get(f"paper_{precision}")
 
     result = {
@@ -493,12 +553,18 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "thread_scaling": round(rate["env"] / rate["env_1thread"], 3),
         f"rss_gib_{args.rss_envs}": round(rss, 3),
         "ppo_update_vs_torch": round(t_ours / t_plain, 3),
-        **({"train_vs_raw": round(quick["train_frames_per_s"] / quick["raw_frames_per_s"], 3)} if quick else {}),
+        **({"train_vs_raw": round(quick["train_frames_per_s"] / quick["raw_frames_per_s"], 3),
+            # the update's time over its matrix products' lower bound at the measured matmul rate, and the
+            # train_vs_raw that collection at raw physics speed plus that bound alone would give
+            "update_vs_matmul_bound": round((quick["ppo_update_s"] + quick["estimator_update_s"])
+                                            / quick["update_matmul_bound_s"], 3),
+            "train_vs_raw_ceiling": round(1.0 / (1.0 + quick["update_matmul_bound_s"] * quick["raw_frames_per_s"]
+                                                 / (args.quick_envs * 24)), 3)} if quick else {}),
         **({f"iteration_s_{args.paper_envs}": round(paper["iteration_s"], 2)} if paper else {}),
         "precision": precision,
         "precision_reason": why,
-        "device": "cpu",
-        "iteration": {k: {m: round(v, 3) for m, v in d.items()} for k, d in iteration.items()},
+        "device": device,
+        "iteration": {k: {m: float(f"{v:.4g}") for m, v in d.items()} for k, d in iteration.items()},
         "detail": {
             "raw_const_ctrl_steps_per_s": round(rate["raw_const"], 1),
             "raw_thread_scaling": round(rate["raw"] / rate["raw_1thread"], 3),
@@ -538,6 +604,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--update-frames", type=int, default=512 * 24, help="frames in the timed PPO update")
     parser.add_argument("--precision", default="auto", choices=("auto", "fp32", "bf16"),
                         help="network precision of the training-iteration figures (fp32 is always measured too)")
+    parser.add_argument("--device", default="auto", help="learner device of the training-iteration figures: "
+                        "cpu, cuda, cuda:N or auto (the physics always runs on the CPU threads)")
     parser.add_argument("--quick-envs", type=int, default=256, help="envs of the quick-scale iteration (0: skip)")
     parser.add_argument("--paper-envs", type=int, default=4096, help="envs of the paper-scale iteration (0: skip)")
     parser.add_argument("--iterations", type=int, default=2, help="timed training iterations per setting")

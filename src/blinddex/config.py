@@ -135,6 +135,7 @@ class TrainCfg:
     run_dir: str = "?"
     force: bool = False
     teacher: Optional[str] = None
+    device: str = "auto"
     env: EnvCfg = field(default_factory=EnvCfg)
     train: TrainLoopCfg = field(default_factory=TrainLoopCfg)
     estimator: EstimatorCfg = field(default_factory=EstimatorCfg)
@@ -229,6 +230,9 @@ def validated(cfg: dict[str, Any]) -> dict[str, Any]:
 
     if cfg["train"]["precision"] not in PRECISIONS:
         raise ConfigError(f"train.precision={cfg['train']['precision']} is not allowed: one of {', '.join(PRECISIONS)}")
+    from blinddex.algos.device import resolve_device
+
+    resolve_device(cfg["device"])  # a GPU asked for where there is none: refused before anything is written
     check_task_variant(cfg["task"]["name"], cfg["variant"]["name"])
     return cfg
 

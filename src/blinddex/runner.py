@@ -24,6 +24,7 @@ from blinddex.algos.registry import get_learner
 from blinddex.algos.estimator import EstimatorLearner
 from blinddex.algos.policy import acting_policy, sync_se_initial
 from blinddex.algos.ppo import make_networks
+from blinddex.algos.device import collector_devices, resolve_device, rng_state, set_rng_state
 from blinddex.algos.precision import apply_precision, resolve_precision
 from blinddex.checkpoint import Checkpoint, layout_record
 from blinddex.envs import make_env
@@ -120,9 +121,12 @@ class Runner:
 
         Returns the run directory's mode: "new", "resume" or "skip" (see `runs.prepare_run_dir`)."""
         check_task_variant(self.cfg["task"]["name"], self.cfg["variant"]["name"])
-        # the network precision this machine runs (train.precision auto -> fp32 / bf16), recorded in config.yaml
-        self.precision, self.precision_reason = resolve_precision(str(self.cfg["train"]["precision"]))
-        self.cfg = cfg = {**self.cfg, "train": {**self.cfg["train"], "precision_resolved": self.precision}}
+        # the learner's device (device auto -> cuda / cpu) and the network precision it runs (train.precision
+        # auto -> fp32 / bf16), both recorded in config.yaml
+        self.device, self.device_reason = resolve_device(str(self.cfg.get("device", "auto")))
+        self.precision, self.precision_reason = resolve_precision(str(self.cfg["train"]["precision"]), str(self.device))
+        self.cfg = cfg = {**self.cfg, "device_resolved": str(self.device),
+                          "train": {**self.cfg["train"], "precision_resolved": self.precision}}
         learner_cls = get_learner(cfg["variant"]["learner"])
         if (self.run_dir / "eval.json").exists() and not cfg["force"]:
             return prepare_run_dir(self.run_dir, False)  # says it is skipped
@@ -147,11 +151,11 @@ class Runner:
         spec = env.observation_spec
         self.dims = {"policy": spec["policy"].shape[-1], "critic": spec["critic"].shape[-1],
                      "action": env.action_spec.shape[-1], "estimator_target": spec["estimator_target"].shape[-1]}
-        nets = make_networks(self.dims["policy"], self.dims["critic"], self.dims["action"], cfg["algo"])
+        nets = make_networks(self.dims["policy"], self.dims["critic"], self.dims["action"], cfg["algo"]).to(self.device)
         self.update_gen = torch.Generator().manual_seed(self.seed + 1)
         self.learner = learner_cls.build(cfg, env, nets, prepared, self.iterations, self.seed)
         self.estimator = EstimatorLearner(self.dims["policy"], self.dims["estimator_target"], cfg["estimator"],
-                                          cfg["algo"], groups=env.estimator_error_groups)
+                                          cfg["algo"], groups=env.estimator_error_groups, device=self.device)
         apply_precision([nets.actor, nets.critic, self.estimator.estimator], self.precision)
         return mode
 
@@ -166,6 +170,7 @@ class Runner:
             except (KeyError, RuntimeError, ValueError) as exc:
                 raise CheckpointError(f"checkpoint {path} does not fit this run: {exc}") from None
             torch.set_rng_state(ckpt.rng["torch"])
+            set_rng_state(ckpt.rng, self.device)
             self.env.generator.set_state(ckpt.rng["env"])
             self.update_gen.set_state(ckpt.rng["update"])
             self.start_it, self.frames = ckpt.iteration, ckpt.frames
@@ -194,7 +199,7 @@ class Runner:
         self.learner.begin_iteration(self.start_it + 1)
         policy = acting_policy(env, self.learner.collect_policy, self.estimator.estimator)
         collector = Collector(env, policy, frames_per_batch=n * steps, total_frames=n * steps * remaining,
-                              auto_register_policy_transforms=False)
+                              auto_register_policy_transforms=False, **collector_devices(self.device))
         previous = self._install_signal_handlers()
         t_last = time.monotonic()
         try:
@@ -251,7 +256,7 @@ class Runner:
             policy_layout=layout_record(self.env.policy_layout), learner_state=self.learner.state_dict(),
             estimator_state=self.estimator.state_dict(), teacher=self.learner.teacher_path,
             rng={"torch": torch.get_rng_state(), "env": self.env.generator.get_state(),
-                 "update": self.update_gen.get_state()},
+                 "update": self.update_gen.get_state(), **rng_state(self.device)},
         ).save(self.run_dir / "checkpoint.pt")
 
     def finish(self) -> None:
@@ -285,6 +290,8 @@ class Runner:
         log.info("run %s: task=%s variant=%s seed=%d envs=%d iterations=%d, policy %d / critic %d dims", self.run_dir,
                  c["task"]["name"], c["variant"]["name"], self.seed, int(c["env"]["num_envs"]), self.iterations,
                  self.dims["policy"], self.dims["critic"])
+        log.info("learner device %s (%s); physics on MuJoCo's CPU threads (env.nthread=%s, 0 = all cores)",
+                 self.device, self.device_reason, c["env"]["nthread"])
         log.info("network precision %s (%s)", self.precision, self.precision_reason)
         try:
             yield

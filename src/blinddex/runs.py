@@ -245,7 +245,7 @@ def atomic_write_json(path: Path, obj: Any) -> None:
 
 # config keys that may differ when an unfinished run is started again (they do not change what is trained);
 # `history` is config.yaml's record of those changes (`resumed_config`)
-RESUME_MAY_DIFFER = ("force", "teacher", "env.nthread", "train.torch_threads", "train.checkpoint_every",
+RESUME_MAY_DIFFER = ("force", "teacher", "device", "env.nthread", "train.torch_threads", "train.checkpoint_every",
                      "train.iterations", "train.max_diverged_frac", "train.precision", "eval.", "logger.", "history")
 
 

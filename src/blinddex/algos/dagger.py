@@ -57,7 +57,8 @@ class MixturePolicy(nn.Module):
             teacher = self.teacher(teacher_policy)
             student = self.student(policy)
             if self.beta > 0.0:
-                use_teacher = torch.rand(policy.shape[0], 1, generator=self.generator) < self.beta
+                # drawn on the CPU generator (saved in checkpoints), whatever device the networks are on
+                use_teacher = (torch.rand(policy.shape[0], 1, generator=self.generator) < self.beta).to(policy.device)
                 action = torch.where(use_teacher, teacher, student)
             else:
                 action = student
@@ -94,7 +95,7 @@ class DAgger(Learner):
                 or ckpt.dims["action"] != env.action_spec.shape[-1]):
             raise CheckpointError(f"teacher {path}: its observation layout ({ckpt.dims['policy']} dims) does not "
                                   f"match this environment's teacher input ({tdim} dims)")
-        teacher = ckpt.networks(teacher_cfg["algo"], critic=True)
+        teacher = ckpt.networks(teacher_cfg["algo"], critic=True).to(next(nets.actor.parameters()).device)
         log.info("DAgger teacher: %s (iteration %s)", path, ckpt.iteration)
         learner = cls(nets, teacher, cfg["variant"]["dagger"], iterations, torch.Generator().manual_seed(seed + 2))
         learner.teacher_path = str(path)

@@ -63,9 +63,9 @@ class EstimatorLearner:
     """Trains the estimator on each collected batch with PPO's epochs x minibatches and PPO's current lr."""
 
     def __init__(self, policy_dim: int, target_dim: int, cfg: Mapping[str, Any], ppo_cfg: Mapping[str, Any],
-                 groups: Mapping[str, slice | tuple[slice, float]] | None = None):
+                 groups: Mapping[str, slice | tuple[slice, float]] | None = None, device: torch.device | str = "cpu"):
         self.estimator = Estimator(policy_dim, target_dim, list(cfg["hidden"]), float(cfg["input_eps"]),
-                                   float(cfg["target_eps"]))
+                                   float(cfg["target_eps"])).to(device)
         self.loss = EstimatorLoss(self.estimator)
         self.optimizer = torch.optim.Adam(self.estimator.net.parameters(), lr=float(ppo_cfg["lr"]))
         self.epochs, self.minibatches = int(ppo_cfg["num_epochs"]), int(ppo_cfg["num_minibatches"])

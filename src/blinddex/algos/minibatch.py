@@ -14,7 +14,9 @@ def minibatches(data: TensorDictBase, num_epochs: int, num_minibatches: int,
     `num_minibatches` samples is left out). One permutation serves every epoch, as in RSL-RL."""
     n = data.shape[0]
     size = n // int(num_minibatches)
-    perm = torch.randperm(n, generator=generator)
+    perm = torch.randperm(n, generator=generator)  # drawn on the CPU: the same permutation on every device
+    if data.device is not None and data.device.type != "cpu":
+        perm = perm.to(data.device)
     for _ in range(int(num_epochs)):
         for i in range(int(num_minibatches)):
             yield data[perm[i * size : (i + 1) * size]]

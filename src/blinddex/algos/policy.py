@@ -10,7 +10,7 @@ from blinddex.errors import CheckpointError
 
 def sync_se_initial(env, estimator: Estimator) -> None:
     """+SE episodes start from the mean of the estimator's target statistics (kept current by the trainer)."""
-    env.se_initial = estimator.target_norm.mean.clone()
+    env.se_initial = estimator.target_norm.mean.detach().to("cpu", copy=True)  # the env lives on the CPU
 
 
 def acting_policy(env, actor: TensorDictModuleBase, estimator: Estimator | None) -> TensorDictModuleBase:

@@ -77,6 +77,12 @@ class Networks:
     critic_norm: EmpiricalNormalization
     std: AddStateIndependentNormalScale
 
+    def to(self, device: torch.device | str) -> "Networks":
+        """Move every parameter and normalizer statistic to `device` (in place; the same Parameter objects)."""
+        self.actor.to(device)
+        self.critic.to(device)
+        return self
+
     def action_std(self) -> torch.Tensor:
         """The learned state-independent action std (one per action dimension)."""
         return self.std.state_independent_scale.detach()
