@@ -35,6 +35,10 @@ train:
   max_diverged_frac: 0.05                # stop with an error when more than this fraction of the envs'
                                          # simulations fail (diverge) in one iteration; fewer are reset,
                                          # counted in sim_failures and never bootstrapped
+curriculum:                              # training-only schedules (evaluation always runs the full task)
+  push_ramp_iterations: null             # [start, full]: pushes off before iteration `start`, their strength
+                                         # rising linearly to the task's at `full` (tasks with a push event);
+                                         # null = full pushes from the first iteration (mjlab, the paper's setting)
 estimator:                               # proprioceptive state estimator (paper), trained beside every policy
   hidden: [256, 256, 256, 128]           # ELU MLP on exactly the actor's input
   input_eps: 1.0e-2                      # input standardization (x - mean) / (std + eps), as the actor's

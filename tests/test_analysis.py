@@ -90,6 +90,10 @@ def test_tables_print_rounded_values_paper_values_and_what_is_missing(root):
     assert "unfinished run (no eval.json):" in text and "blind_se" in text
     assert "skipped" in text and "distilled/seed0/eval.json" in text
     assert "sample standard deviation" in text
+    # the title counts our seeds (privileged 2, blind_nose 3); the paper's own count stays in its caption
+    assert lines[0].startswith("### football (ours: 2-3 seeds per row, mean ± std; paper: ")
+    walking = tables.build(root, "locomotion", "md", seeds=[0, 1]).splitlines()[0]
+    assert walking.startswith("### locomotion (ours: 2 seeds, mean ± std; paper: ") and "(5 seeds" in walking
     csv = tables.build(root, "locomotion", "csv", seeds=[0, 1])
     assert csv.splitlines()[1].startswith("locomotion,+IMU+PE,2,55.0 ± 7.1,96.1 ± 0.5,0.6000 ± 0.1414")
     latex = tables.build(root, "football", "latex")

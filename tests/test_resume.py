@@ -132,7 +132,10 @@ def test_slurm_preset_composes(tmp_path):
                cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "SlurmLauncher" in proc.stdout and "signal_delay_s: 120" in proc.stdout
-    assert "array_parallelism: 20" in proc.stdout and "gpus_per_node: 1" in proc.stdout
+    assert "array_parallelism: 20" in proc.stdout
+    # the request follows the run (resolved values: tests/test_slurm.py)
+    assert "gpus_per_node: ${blinddex_gpus:${device}}" in proc.stdout
+    assert "cpus_per_task: ${blinddex_cpus:${env.nthread}}" in proc.stdout
 
 
 def test_submitit_local_launcher_runs_a_smoke_job(tmp_path):

@@ -20,6 +20,7 @@ events:                    # interval events, per environment, before the physic
   push:                    # impulse pushes: a random change of the pelvis's horizontal velocity
     interval_s: [1.0, 3.0] # time between pushes, uniform (mjlab: every 1-3 s)
     max_vel_xy: 0.5        # m/s, uniform in [-0.5, 0.5] per axis (mjlab)
+    ramp_iterations: ${curriculum.push_ramp_iterations}   # training curriculum (conf/train.yaml), null = off
 
 init:
   joint_pos_noise: 0.1     # rad, uniform around q_default

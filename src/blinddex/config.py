@@ -25,8 +25,10 @@ from omegaconf import MISSING
 from blinddex.envs.registry import all_tasks, get_task
 from blinddex.errors import ConfigError
 from blinddex.runs import note_existing_dirs
+from blinddex.slurm import register_resolvers
 
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
+register_resolvers()  # the Slurm launcher's sizing (${blinddex_gpus:...}, ...)
 
 
 # ---------------------------------------------------------------------------- schemas (values live in conf/)
@@ -43,6 +45,11 @@ class TrainLoopCfg:
     torch_threads: int = 0
     max_diverged_frac: float = 0.05
     precision: str = "auto"
+
+
+@dataclass
+class CurriculumCfg:
+    push_ramp_iterations: Optional[List[int]] = None
 
 
 @dataclass
@@ -138,6 +145,7 @@ class TrainCfg:
     device: str = "auto"
     env: EnvCfg = field(default_factory=EnvCfg)
     train: TrainLoopCfg = field(default_factory=TrainLoopCfg)
+    curriculum: CurriculumCfg = field(default_factory=CurriculumCfg)
     estimator: EstimatorCfg = field(default_factory=EstimatorCfg)
     eval: EvalCfg = field(default_factory=EvalCfg)
     task: Any = None  # each group brings its own schema

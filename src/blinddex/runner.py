@@ -8,10 +8,11 @@ The task and the learner say which of their metrics the progress line shows; the
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import math
+import os
 import signal
+import socket
 import threading
 import time
 from pathlib import Path
@@ -31,7 +32,7 @@ from blinddex.envs import make_env
 from blinddex.envs.registry import check_task_variant, get_task
 from blinddex.errors import BlindDexError, CheckpointError
 from blinddex.evaluate import evaluate_run, format_metrics
-from blinddex.runs import (MetricsLog, Progress, RunLock, WandbLogger, mujoco_log, prepare_run_dir,
+from blinddex.runs import (MetricsLog, Progress, RunLock, RunLog, WandbLogger, mujoco_log, prepare_run_dir,
                            read_run_config, remove_new_empty_dirs, remove_stale_temps, resumed_config,
                            truncate_metrics, write_config, write_run_files)
 
@@ -81,6 +82,7 @@ class Runner:
         self.start_it, self.frames = 0, 0
         self.env = self.learner = self.estimator = None
         self._stop: dict[str, int] = {}
+        self.runlog = RunLog(self.run_dir / "train.log")  # opened by run(); until then `say` only prints
 
     # ------------------------------------------------------------------ stages
     def run(self) -> Path | None:
@@ -95,14 +97,14 @@ class Runner:
             if mode == "skip":
                 return None
             started = True
-            with mujoco_log(self.run_dir / "mujoco.log"):
+            with mujoco_log(self.run_dir / "mujoco.log"), RunLog(self.run_dir / "train.log") as self.runlog:
+                self._log_start(mode)
                 try:
                     if mode == "resume":
                         self.resume()
                     else:
                         write_run_files(self.run_dir, self.cfg)
-                    with self._logging():
-                        self.iterate()
+                    self.iterate()
                 finally:
                     if self.env is not None:
                         self.env.close()
@@ -176,12 +178,12 @@ class Runner:
             self.start_it, self.frames = ckpt.iteration, ckpt.frames
         kept = truncate_metrics(self.run_dir / "metrics.jsonl", self.start_it)
         if self.start_it > self.iterations:  # the run is longer than asked: it stays as it is
-            print(f"the checkpoint of {self.run_dir} is at iteration {self.start_it}, past train.iterations="
-                  f"{self.iterations}: nothing to train; the run keeps its {self.start_it} iterations")
+            self.runlog.say(f"the checkpoint of {self.run_dir} is at iteration {self.start_it}, past train.iterations="
+                            f"{self.iterations}: nothing to train; the run keeps its {self.start_it} iterations")
             self.iterations = self.start_it
             self.cfg = {**self.cfg, "train": {**self.cfg["train"], "iterations": self.start_it}}
         else:
-            print(f"resuming {self.run_dir} from iteration {self.start_it} (metrics.jsonl keeps {kept} rows)")
+            self.runlog.say(f"resuming {self.run_dir} from iteration {self.start_it} (metrics.jsonl keeps {kept} rows)")
         write_config(self.run_dir, resumed_config(read_run_config(self.run_dir), self.cfg, self.start_it))
 
     def iterate(self) -> None:
@@ -193,10 +195,11 @@ class Runner:
             return
         metrics = MetricsLog(self.run_dir / "metrics.jsonl")
         wandb_log = WandbLogger(dict(cfg), self.run_dir)
-        progress = Progress(self.iterations, first=self.start_it + 1)
+        progress = Progress(self.iterations, first=self.start_it + 1, echo=self.runlog)
         fields = {**PROGRESS_KEYS, **get_task(cfg["task"]["name"]).progress_keys, **self.learner.progress_keys,
                   "est_err": "estimator/err"}
         self.learner.begin_iteration(self.start_it + 1)
+        env.set_training_iteration(self.start_it + 1)  # the events' curricula (pushes ramped in, if configured)
         policy = acting_policy(env, self.learner.collect_policy, self.estimator.estimator)
         collector = Collector(env, policy, frames_per_batch=n * steps, total_frames=n * steps * remaining,
                               auto_register_policy_transforms=False, **collector_devices(self.device))
@@ -213,18 +216,21 @@ class Runner:
                 row = {"iteration": it, "frames": self.frames, "fps": batch.numel() / (t_updated - t_last),
                        "collect_s": t_collected - t_last, "update_s": t_updated - t_collected,
                        "mean_reward": float(batch["next", "reward"].mean()),
-                       **episode_summary(env.pop_episode_stats()), **stats}
+                       **episode_summary(env.pop_episode_stats()), **env.curriculum(), **stats}
                 t_last = t_updated
                 metrics.write(row)
                 wandb_log.log(row, step=it)
                 progress.line(it, row["fps"], {label: row.get(key) for label, key in fields.items()})
                 self._check_divergence(it, row["sim_failed_envs"], n)
                 self.learner.begin_iteration(it + 1)
+                env.set_training_iteration(it + 1)
                 if it % int(cfg["train"]["checkpoint_every"]) == 0 or it == self.iterations or self._stop:
                     self.save_checkpoint(it)
                 if self._stop:
                     signum = self._stop["signum"]
-                    log.warning("signal %d: checkpointed iteration %d; stopping (start again to resume)", signum, it)
+                    then = ("the scheduler's handler requeues the job, which resumes from this checkpoint"
+                            if callable(previous.get(signum)) else "start again to resume")
+                    log.warning("signal %d: checkpointed iteration %d; stopping (%s)", signum, it, then)
                     raise Preempted(signum, previous.get(signum))
         finally:
             for sig, handler in previous.items():
@@ -265,8 +271,9 @@ class Runner:
         if ev["enabled"]:
             result = evaluate_run(self.run_dir, int(ev["episodes"]), int(ev["seed"]), int(ev["max_envs"]),
                                   int(self.cfg["env"]["nthread"]))
-            print(f"evaluation ({result['episodes']} episodes): " + format_metrics(result["metrics"]))
-        print(f"results in {self.run_dir}: metrics.jsonl, checkpoint.pt" + (", eval.json" if ev["enabled"] else ""))
+            self.runlog.say(f"evaluation ({result['episodes']} episodes): " + format_metrics(result["metrics"]))
+        self.runlog.say(f"results in {self.run_dir}: metrics.jsonl, checkpoint.pt"
+                        + (", eval.json" if ev["enabled"] else ""))
 
     # ------------------------------------------------------------------ helpers
     def _install_signal_handlers(self) -> dict[int, Any]:
@@ -280,21 +287,15 @@ class Runner:
 
         return {sig: signal.signal(sig, on_signal) for sig in PREEMPT_SIGNALS}
 
-    @contextlib.contextmanager
-    def _logging(self):
-        """train.log in the run directory, for the duration of training."""
-        handler = logging.FileHandler(self.run_dir / "train.log")
-        handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
-        logging.getLogger().addHandler(handler)
+    def _log_start(self, mode: str) -> None:
+        """The run's first lines in train.log: what it is, where it runs (a resumed or requeued run appends)."""
         c = self.cfg
-        log.info("run %s: task=%s variant=%s seed=%d envs=%d iterations=%d, policy %d / critic %d dims", self.run_dir,
-                 c["task"]["name"], c["variant"]["name"], self.seed, int(c["env"]["num_envs"]), self.iterations,
-                 self.dims["policy"], self.dims["critic"])
+        job = os.environ.get("SLURM_JOB_ID")
+        log.info("%s run %s: task=%s variant=%s seed=%d envs=%d iterations=%d, policy %d / critic %d dims%s",
+                 "resuming" if mode == "resume" else "new", self.run_dir, c["task"]["name"], c["variant"]["name"],
+                 self.seed, int(c["env"]["num_envs"]), self.iterations, self.dims["policy"], self.dims["critic"],
+                 f"; Slurm job {job} (restart {os.environ.get('SLURM_RESTART_COUNT', '0')}) on "
+                 f"{socket.gethostname()}" if job else "")
         log.info("learner device %s (%s); physics on MuJoCo's CPU threads (env.nthread=%s, 0 = all cores)",
                  self.device, self.device_reason, c["env"]["nthread"])
         log.info("network precision %s (%s)", self.precision, self.precision_reason)
-        try:
-            yield
-        finally:
-            logging.getLogger().removeHandler(handler)
-            handler.close()

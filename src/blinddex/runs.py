@@ -391,13 +391,50 @@ def format_duration(seconds: float) -> str:
     return f"{h}h{m:02d}m" if h else f"{m}m{s:02d}s"
 
 
+class RunLog:
+    """`<run>/train.log` for as long as a run is open: every logging record (warnings, preemption, the
+    learner's notes) and everything the run says on the console (`say`: progress lines, resume, evaluation),
+    so that the file holds what the job printed about this run — on a cluster too, where stdout goes to the
+    scheduler's log folder. Appends: a resumed or requeued run continues the same file."""
+
+    FORMAT = "%(asctime)s %(levelname)s %(name)s: %(message)s"
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        self.handler: logging.Handler | None = None
+        self.echo = logging.getLogger("blinddex.run")  # console lines, written to the file only
+        self.echo.propagate = False
+        self.echo.setLevel(logging.INFO)
+
+    def __enter__(self) -> "RunLog":
+        self.handler = logging.FileHandler(self.path)
+        self.handler.setFormatter(logging.Formatter(self.FORMAT))
+        logging.getLogger().addHandler(self.handler)
+        self.echo.addHandler(self.handler)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.handler is not None:
+            logging.getLogger().removeHandler(self.handler)
+            self.echo.removeHandler(self.handler)
+            self.handler.close()
+            self.handler = None
+
+    def say(self, text: str, stream=None) -> None:
+        """Print `text` (stdout) and, while the log is open, append it to train.log."""
+        print(text, file=stream or sys.stdout, flush=True)
+        if self.handler is not None:
+            self.echo.info(text)
+
+
 class Progress:
     """One console line per iteration: iteration, frames/s, key metrics, elapsed and ETA."""
 
-    def __init__(self, total: int, stream=sys.stdout, first: int = 1):
+    def __init__(self, total: int, stream=sys.stdout, first: int = 1, echo: "RunLog | None" = None):
         self.total, self.first = total, first  # `first` > 1 when a run resumes
         self.start = time.monotonic()
         self.stream = stream
+        self.echo = echo  # also written to the run's train.log
 
     def line(self, it: int, fps: float, fields: Mapping[str, Any]) -> str:
         elapsed = time.monotonic() - self.start
@@ -410,7 +447,10 @@ class Progress:
         parts.append(f"elapsed {format_duration(elapsed)}")
         parts.append(f"ETA {format_duration(eta)}")
         text = " | ".join(parts)
-        print(text, file=self.stream, flush=True)
+        if self.echo is not None:
+            self.echo.say(text, self.stream)
+        else:
+            print(text, file=self.stream, flush=True)
         return text
 
 

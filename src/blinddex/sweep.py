@@ -1,16 +1,19 @@
 """Launch one paper table's grid (task x variants x seeds) from a sweep file, stage by stage.
 
-    python -m blinddex.sweep sweeps/football.yaml --dry-run            # the jobs, without running them
+    python -m blinddex.sweep sweeps/football.yaml --dry-run            # the jobs and what waits for what
     python -m blinddex.sweep sweeps/football.yaml                      # locally, one Hydra multirun per stage
-    python -m blinddex.sweep sweeps/football.yaml hydra/launcher=slurm hydra.launcher.partition=gpu
-    python -m blinddex.sweep sweeps/football.yaml scale=smoke runs_root=/tmp/runs   # any train override
+    python -m blinddex.sweep sweeps/football.yaml hydra/launcher=slurm # Slurm: every stage at once, then exit
+    python -m blinddex.sweep sweeps/football.yaml seeds=0-1 variants=privileged,distilled scale=smoke
 
 A sweep file (sweeps/*.yaml) names the task, the seeds (`0-4`), the stages (each a list of variants) and the
-overrides every job gets. Each stage is one `python -m blinddex.train -m ...` command; the next stage starts
-when it has finished (Hydra's launchers, submitit's included, wait for their jobs), which is how distilled
-students find their finished privileged teachers. Jobs that finished before are skipped by train itself, and
-unfinished ones resume, so a sweep can simply be launched again. A task that is not implemented yet is
-reported and skipped.
+overrides every job gets. `seeds=` and `variants=` narrow the file's grid from the command line; every other
+key=value is a train override for every job; flags and overrides go in any order. Each stage is one
+`python -m blinddex.train -m ...` command. Locally the next stage starts when the previous one has finished,
+which is how distilled students find their finished privileged teachers. On Slurm
+(`hydra/launcher=slurm`) every stage is submitted at once: a student's job depends on its own teacher's job
+(`--dependency=afterok`), the job ids are printed and the sweep exits (`--wait` waits for every job). Jobs that
+finished before are skipped by train itself, and unfinished ones resume, so a sweep can simply be launched
+again. A task that is not implemented yet is reported and skipped.
 """
 
 from __future__ import annotations
@@ -67,11 +70,48 @@ def load_sweep(path: Path) -> dict[str, Any]:
     return spec
 
 
-def stage_commands(spec: dict[str, Any], extra: list[str]) -> list[list[str]]:
-    """The train command of each stage."""
+def narrow(spec: dict[str, Any], seeds: str | None, variants: str | None, path: Path) -> dict[str, Any]:
+    """The sweep restricted to the given seeds (a subset, "0-1,3") and variants (a subset of the stages')."""
+    if seeds is not None:
+        wanted = parse_int_list(seeds.replace(" ", ""), "seeds")
+        known = parse_int_list(spec["seeds"], "seeds")
+        extra = [s for s in wanted if s not in known]
+        if extra:
+            raise ConfigError(f"seeds={seeds}: seed(s) {extra} are not in {path}'s seeds {spec['seeds']}")
+        spec = {**spec, "seeds": ",".join(map(str, wanted))}
+    if variants is not None:
+        wanted_v = [v for v in variants.split(",") if v]
+        known_v = [v for stage in spec["stages"] for v in stage["variants"]]
+        unknown = [v for v in wanted_v if v not in known_v]
+        if unknown or not wanted_v:
+            raise ConfigError(f"variants={variants}: {unknown[0] if unknown else 'nothing'} is not a variant of "
+                              f"{path} (its variants: {', '.join(known_v)})")
+        stages = [{**st, "variants": [v for v in st["variants"] if v in wanted_v]} for st in spec["stages"]]
+        spec = {**spec, "stages": [st for st in stages if st["variants"]]}
+    return spec
+
+
+def is_slurm(overrides: list[str]) -> bool:
+    return any(o.split("=", 1)[0] == "hydra/launcher" and o.split("=", 1)[1] == "slurm" for o in overrides)
+
+
+def stage_commands(spec: dict[str, Any], extra: list[str], wait: bool = True) -> list[list[str]]:
+    """The train command of each stage (on Slurm without `wait`: submit and return)."""
+    tail = ["hydra.launcher.wait=false"] if is_slurm(extra) and not wait else []
     return [[sys.executable, "-m", "blinddex.train", "-m", f"task={spec['task']}",
-             f"variant={','.join(stage['variants'])}", f"seed={spec['seeds']}", *spec["overrides"], *extra]
+             f"variant={','.join(stage['variants'])}", f"seed={spec['seeds']}", *spec["overrides"], *extra, *tail]
             for stage in spec["stages"]]
+
+
+def teacher_of(variant: str) -> str | None:
+    """The variant a distilled variant's students learn from (None for every other variant)."""
+    from blinddex.config import CONF_DIR
+
+    try:
+        cfg = yaml.safe_load((CONF_DIR / "variant" / f"{variant}.yaml").read_text()) or {}
+    except OSError:
+        return None
+    return cfg.get("teacher_variant") if cfg.get("learner") == "dagger" else None
 
 
 def jobs(spec: dict[str, Any]) -> list[tuple[int, str, str, int]]:
@@ -95,14 +135,29 @@ def implemented(task: str) -> bool:
 def main(argv: list[str] | None = None) -> None:
     parser = ArgumentParser(prog="python -m blinddex.sweep", description=__doc__.splitlines()[0])
     parser.add_argument("sweep", type=Path, help="a sweep file (sweeps/*.yaml)")
-    parser.add_argument("--dry-run", action="store_true", help="print the commands and jobs, run nothing")
-    parser.add_argument("overrides", nargs="*", help="train overrides for every job (runs_root=..., "
+    parser.add_argument("--dry-run", action="store_true", help="print the commands, the jobs and what waits for "
+                                                                "what; run nothing")
+    parser.add_argument("--wait", action="store_true", help="on Slurm, wait for every job (default: submit every "
+                                                            "stage with dependencies and exit)")
+    parser.add_argument("overrides", nargs="*", help="seeds=0-1 / variants=a,b narrow the grid; every other "
+                                                     "key=value is a train override for every job (runs_root=..., "
                                                      "hydra/launcher=slurm, scale=smoke, ...)")
-    args = parser.parse_args(argv)
-    spec = load_sweep(args.sweep)
+    args = parser.parse_intermixed_args(argv)
+    narrowing = {k: None for k in ("seeds", "variants")}
+    overrides = []
+    for o in args.overrides:
+        key, _, value = o.partition("=")
+        if key in narrowing:
+            narrowing[key] = value
+        else:
+            overrides.append(o)
+    spec = narrow(load_sweep(args.sweep), narrowing["seeds"], narrowing["variants"], args.sweep)
     all_jobs = jobs(spec)
-    commands = stage_commands(spec, args.overrides)
-    print(f"{args.sweep}: task {spec['task']}, {len(all_jobs)} jobs in {len(commands)} stage(s)")
+    slurm = is_slurm(overrides)
+    commands = stage_commands(spec, overrides, wait=args.wait)
+    print(f"{args.sweep}: task {spec['task']}, {len(all_jobs)} jobs in {len(commands)} stage(s)"
+          + (" on Slurm: " + ("waiting for every job" if args.wait else "every stage submitted at once, "
+                              "students after their teachers' jobs") if slurm else ""))
     if not implemented(spec["task"]):
         print(f"task {spec['task']!r} is not implemented yet: nothing to launch")
         return
@@ -111,13 +166,18 @@ def main(argv: list[str] | None = None) -> None:
         print(f"stage {i} ({len(stage_jobs)} jobs): {shlex.join(cmd[1:])}")
         if args.dry_run:
             for _, task, variant, seed in stage_jobs:
-                print(f"  {task}/{variant}/seed{seed}")
+                teacher = teacher_of(variant)
+                after = (f"   after {task}/{teacher}/seed{seed} ({'its job' if slurm else 'stage ' + str(i - 1)})"
+                         if teacher else "")
+                print(f"  {task}/{variant}/seed{seed}{after}")
             continue
         proc = subprocess.run(cmd)
         if proc.returncode != 0:
             print(f"error: stage {i} failed (exit status {proc.returncode}); later stages not started",
                   file=sys.stderr)
             sys.exit(proc.returncode)
+    if slurm and not args.dry_run and not args.wait:
+        print("all stages submitted; follow them with squeue / sacct, then python -m blinddex.tables <runs_root>")
 
 
 if __name__ == "__main__":

@@ -137,8 +137,20 @@ def table_cells(task: str, spec: dict[str, Any], agg: pd.DataFrame, latex: bool 
     return header, body
 
 
+def seed_count(agg: pd.DataFrame) -> str:
+    """How many seeds our rows hold, as counted: "2 seeds", "1-3 seeds per row", "no runs"."""
+    counts = sorted({len(s) for s in agg["seeds"] if len(s)}) if len(agg) else []
+    if not counts:
+        return "no runs"
+    if len(counts) == 1:
+        return f"{counts[0]} seed{'s' if counts[0] != 1 else ''}"
+    return f"{counts[0]}-{counts[-1]} seeds per row"
+
+
 def render(task: str, spec: dict[str, Any], agg: pd.DataFrame, fmt: str) -> str:
     header, body = table_cells(task, spec, agg, latex=fmt == "latex")
+    # the caption is the paper's (its seed count); ours is counted from the runs found
+    title = f"ours: {seed_count(agg)}, mean ± std; paper: {spec['caption']}"
     if fmt == "csv":
         import csv
         import io
@@ -150,12 +162,12 @@ def render(task: str, spec: dict[str, Any], agg: pd.DataFrame, fmt: str) -> str:
             writer.writerow([task, *cells])
         return buf.getvalue().rstrip("\n")
     if fmt == "latex":
-        lines = [f"% {spec['caption']}", "\\begin{tabular}{l" + "c" * (len(header) - 1) + "}", "\\toprule",
+        lines = [f"% {title}", "\\begin{tabular}{l" + "c" * (len(header) - 1) + "}", "\\toprule",
                  " & ".join(h.replace("%", "\\%") for h in header) + " \\\\", "\\midrule"]
         lines += [" & ".join(c.replace("%", "\\%") for c in cells) + " \\\\" for cells in body]
         lines += ["\\bottomrule", "\\end{tabular}"]
         return "\n".join(lines)
-    lines = [f"### {task}: {spec['caption']}", "", "| " + " | ".join(header) + " |",
+    lines = [f"### {task} ({title})", "", "| " + " | ".join(header) + " |",
              "|" + "|".join("---" for _ in header) + "|"]
     lines += ["| " + " | ".join(cells) + " |" for cells in body]
     return "\n".join(lines)

@@ -9,6 +9,7 @@ terminations and the episode bookkeeping. Tasks write simulation state only thro
 
 from __future__ import annotations
 
+import inspect
 import logging
 import warnings
 from typing import Any, Callable, Mapping
@@ -96,14 +97,37 @@ class _IntervalEvent:
     """An event term run on the rows whose countdown (in control steps) reaches 0; re-armed from U[lo, hi] s.
 
     The countdown is ceil(T / dt) steps for an interval T drawn at reset and after each firing (an interval
-    with lo == hi draws nothing)."""
+    with lo == hi draws nothing).
+
+    Curriculum (`ramp_iterations: [start, full]`, optional): during training the event is off before iteration
+    `start` and its strength (`scale`, for terms that take one: the push's velocity) rises linearly to 1 at
+    `full`. Outside training (evaluation, rendering: no iteration set) every event is at full strength."""
 
     def __init__(self, name: str, fn: Callable[..., None], interval_s, params: Mapping[str, Any], n: int, dt: float):
         lo, hi = (float(x) for x in interval_s)
         if not 0.0 < lo <= hi:
             raise ConfigError(f"events.{name}.interval_s must be [lo, hi] with 0 < lo <= hi, got {list(interval_s)}")
-        self.name, self.fn, self.lo, self.hi, self.params, self.dt = name, fn, lo, hi, dict(params), dt
+        params = dict(params)
+        ramp = params.pop("ramp_iterations", None)
+        if ramp is not None:
+            if len(ramp) != 2 or not 0 <= int(ramp[0]) <= int(ramp[1]):
+                raise ConfigError(f"events.{name}.ramp_iterations must be [start, full] with 0 <= start <= full, "
+                                  f"got {list(ramp)}")
+            ramp = (int(ramp[0]), int(ramp[1]))
+        self.name, self.fn, self.lo, self.hi, self.params, self.dt = name, fn, lo, hi, params, dt
+        self.ramp = ramp
+        self.scale = 1.0
+        self.takes_scale = "scale" in inspect.signature(fn).parameters
         self.remaining = torch.zeros(n, dtype=torch.long)
+
+    def set_iteration(self, iteration: int | None) -> None:
+        """The strength for training iteration `iteration` (None: not training, full strength)."""
+        if self.ramp is None or iteration is None:
+            self.scale = 1.0
+        else:
+            start, full = self.ramp
+            self.scale = 1.0 if iteration >= full else (0.0 if iteration < start else
+                                                        (iteration - start + 1) / (full - start + 1))
 
     def arm(self, ids: torch.Tensor, generator: torch.Generator) -> None:
         if self.lo == self.hi:
@@ -116,7 +140,8 @@ class _IntervalEvent:
         self.remaining -= 1
         due = (self.remaining <= 0).nonzero().squeeze(-1)
         if len(due):
-            self.fn(env, due, **self.params)
+            if self.scale > 0.0:
+                self.fn(env, due, **self.params, **({"scale": self.scale} if self.takes_scale else {}))
             self.arm(due, env.generator)
 
 
@@ -564,6 +589,15 @@ class BlindDexEnv(EnvBase):
             self.generator.manual_seed(int(seed))
 
     # ------------------------------------------------------------------ logging
+    def set_training_iteration(self, iteration: int | None) -> None:
+        """The training iteration the next steps belong to, for the events' curricula (None: full strength)."""
+        for event in self._events:
+            event.set_iteration(iteration)
+
+    def curriculum(self) -> dict[str, float]:
+        """`curriculum/<event>`: the current strength of each event that has a curriculum."""
+        return {f"curriculum/{e.name}": e.scale for e in self._events if e.ramp is not None}
+
     def pop_episode_stats(self) -> dict[str, Any]:
         """Statistics of the episodes finished since the last call (see `_EpisodeStats.pop`)."""
         return self._episode.pop()

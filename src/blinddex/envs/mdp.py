@@ -131,9 +131,10 @@ def term_body_floor_contact(s: SimState, bodies: list[str], min_force: float) ->
 
 
 # ---------------------------------------------------------------------------- events and resets
-def event_push(env, ids: torch.Tensor, max_vel_xy: float) -> None:
-    """Impulse push: add a uniform [-max, max] change to the pelvis's horizontal velocity (m/s) of rows `ids`."""
-    kick = (2.0 * torch.rand(len(ids), 2, generator=env.generator) - 1.0) * float(max_vel_xy)
+def event_push(env, ids: torch.Tensor, max_vel_xy: float, scale: float = 1.0) -> None:
+    """Impulse push: add a uniform [-m, m] change to the pelvis's horizontal velocity (m/s) of rows `ids`,
+    m = scale x max_vel_xy (`scale` < 1 while a curriculum ramps the pushes in)."""
+    kick = (2.0 * torch.rand(len(ids), 2, generator=env.generator) - 1.0) * (float(max_vel_xy) * float(scale))
     env.root.add_velocity(ids, lin_xy=kick)
 
 

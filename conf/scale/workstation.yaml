@@ -1,0 +1,24 @@
+# @package _global_
+# A CPU workstation budget that learns (issue 16): 256 envs x 24 steps x 3000 iterations = 18.4 M frames,
+# about 2 h 10 min on the 2-core reference machine (bf16, ~2.5 s per iteration); the networks, the action scale
+# (0.25), the PPO epochs / minibatches / clip / GAE and the evaluation (20 s episodes, velocity commands, pushes)
+# are the paper's. What differs from scale=paper, each from the single-seed probes of issue 16:
+# - a fixed learning rate 3e-4 instead of RSL-RL's adaptive rule: with 256 envs the rule drops the rate to its
+#   1e-5 floor in iteration 1 and never climbs back (probe: episode length 173 vs 89 steps at iteration 120);
+# - an initial action std of 0.5 instead of 1.0 (1.0 x 0.25 rad makes the feet hop; most early episodes end
+#   within a second);
+# - pushes ramped in over iterations 100-300 (off before), so that standing is learned before recovery.
+env:
+  num_envs: 256
+train:
+  iterations: 3000
+  checkpoint_every: 50
+algo:
+  schedule: fixed
+  lr: 3.0e-4
+  init_noise_std: 0.5
+curriculum:
+  push_ramp_iterations: [100, 300]
+eval:
+  episodes: 4096
+  max_envs: 1024

@@ -1,0 +1,1 @@
+"""blinddex's Hydra plugins (the Slurm launcher)."""
