@@ -73,6 +73,11 @@ def test_a_preemption_signal_checkpoints_at_the_iteration_and_exits(tmp_path, si
     done = run("blinddex.train", *ARGS, f"runs_root={tmp_path}", cwd=tmp_path)
     assert done.returncode == 0, done.stderr[-3000:]
     assert _iterations(run_dir) == list(range(1, ITS + 1))
+    # train.log holds what both processes printed about the run: progress, the signal, the resume, the evaluation
+    log = (run_dir / "train.log").read_text()
+    assert f"signal {int(sig)}: checkpointed iteration {logged[-1]}" in log
+    assert f"resuming {run_dir} from iteration {logged[-1]}" in log
+    assert f"it {ITS}/{ITS} |" in log and "evaluation (2 episodes)" in log
 
 
 def test_an_unfinished_run_of_another_config_is_not_resumed(tmp_path):
@@ -107,6 +112,25 @@ def test_design_command_sweeps_a_seed_range(tmp_path):
             assert (tmp_path / "football" / v / f"seed{seed}" / "eval.json").is_file()
     assert_clean_error(run("blinddex.train", "-m", "seed=4-1", cwd=tmp_path), "malformed range", "4-1")
 
+
+
+def test_sweep_cli_takes_flags_anywhere_narrows_the_grid_and_shows_dependencies(tmp_path):
+    proc = run("blinddex.sweep", str(REPO / "sweeps" / "football.yaml"), "hydra/launcher=slurm", "seeds=0-1",
+               "--dry-run", "variants=privileged,distilled", "scale=smoke", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    listed = [line.split()[0] for line in proc.stdout.splitlines() if line.startswith("  ")]
+    assert listed == ["football/privileged/seed0", "football/privileged/seed1", "football/distilled/seed0",
+                      "football/distilled/seed1"]
+    assert "football/distilled/seed1   after football/privileged/seed1 (its job)" in proc.stdout
+    assert proc.stdout.count("hydra.launcher.wait=false") == 2  # Slurm: submit every stage, do not wait
+    assert "seeds=" not in proc.stdout and "variants=" not in proc.stdout  # narrowing keys are not train overrides
+    assert "seed=0,1 " in proc.stdout
+    waited = run("blinddex.sweep", str(REPO / "sweeps" / "football.yaml"), "--wait", "--dry-run",
+                 "hydra/launcher=slurm", cwd=tmp_path)
+    assert "hydra.launcher.wait=false" not in waited.stdout and "waiting for every job" in waited.stdout
+    for bad, fragment in (("seeds=7", "seed(s) [7] are not in"), ("variants=imu_pe", "imu_pe is not a variant")):
+        assert_clean_error(run("blinddex.sweep", str(REPO / "sweeps" / "football.yaml"), bad, "--dry-run",
+                               cwd=tmp_path), fragment)
 
 
 @pytest.mark.parametrize("name,jobs,stages,implemented", [

@@ -123,8 +123,10 @@ def test_two_stage_sweep_submits_everything_and_exits(tmp_path):
     after submitting; every run ends with eval.json and a train.log with its progress."""
     root = tmp_path / "runs"
     t0 = time.monotonic()
+    # the teachers may not start for a minute (--begin), so they are surely queued when the students are submitted
     proc = _py("blinddex.sweep", str(REPO / "sweeps" / "football.yaml"), "hydra/launcher=slurm", "seeds=0",
-               "variants=privileged,distilled", f"runs_root={root}", *SMOKE, cwd=tmp_path)
+               "variants=privileged,distilled", f"runs_root={root}", *SMOKE,
+               "+hydra.launcher.additional_parameters.begin=now+60", cwd=tmp_path)
     client_s = time.monotonic() - t0
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     ids = _job_ids(proc.stdout)

@@ -83,6 +83,7 @@ class Runner:
         self.env = self.learner = self.estimator = None
         self._stop: dict[str, int] = {}
         self.runlog = RunLog(self.run_dir / "train.log")  # opened by run(); until then `say` only prints
+        self.nthread = int(cfg["env"]["nthread"])
 
     # ------------------------------------------------------------------ stages
     def run(self) -> Path | None:
@@ -145,11 +146,15 @@ class Runner:
         stale = remove_stale_temps(self.run_dir)  # the lock is ours: no one else is writing here
         if stale:
             log.warning("removed temporary files a killed process left in %s: %s", self.run_dir, ", ".join(stale))
-        if cfg["train"]["torch_threads"]:
-            torch.set_num_threads(int(cfg["train"]["torch_threads"]))
+        # threads: what was asked for; 0 = all cores, which inside a Slurm job means the CPUs it was given
+        slurm_cpus = int(os.environ.get("SLURM_CPUS_PER_TASK", "0") or 0)
+        self.nthread = int(cfg["env"]["nthread"]) or slurm_cpus
+        torch_threads = int(cfg["train"]["torch_threads"]) or slurm_cpus
+        if torch_threads:
+            torch.set_num_threads(torch_threads)
         torch.manual_seed(self.seed)
         self.env = env = make_env(cfg, num_envs=int(cfg["env"]["num_envs"]), seed=self.seed,
-                                  nthread=int(cfg["env"]["nthread"]), teacher_variant=learner_cls.teacher_variant(prepared))
+                                  nthread=self.nthread, teacher_variant=learner_cls.teacher_variant(prepared))
         spec = env.observation_spec
         self.dims = {"policy": spec["policy"].shape[-1], "critic": spec["critic"].shape[-1],
                      "action": env.action_spec.shape[-1], "estimator_target": spec["estimator_target"].shape[-1]}
@@ -270,7 +275,7 @@ class Runner:
         ev = self.cfg["eval"]
         if ev["enabled"]:
             result = evaluate_run(self.run_dir, int(ev["episodes"]), int(ev["seed"]), int(ev["max_envs"]),
-                                  int(self.cfg["env"]["nthread"]))
+                                  self.nthread)
             self.runlog.say(f"evaluation ({result['episodes']} episodes): " + format_metrics(result["metrics"]))
         self.runlog.say(f"results in {self.run_dir}: metrics.jsonl, checkpoint.pt"
                         + (", eval.json" if ev["enabled"] else ""))
@@ -296,6 +301,6 @@ class Runner:
                  self.seed, int(c["env"]["num_envs"]), self.iterations, self.dims["policy"], self.dims["critic"],
                  f"; Slurm job {job} (restart {os.environ.get('SLURM_RESTART_COUNT', '0')}) on "
                  f"{socket.gethostname()}" if job else "")
-        log.info("learner device %s (%s); physics on MuJoCo's CPU threads (env.nthread=%s, 0 = all cores)",
-                 self.device, self.device_reason, c["env"]["nthread"])
+        log.info("learner device %s (%s); physics on %s MuJoCo CPU threads, torch on %d", self.device,
+                 self.device_reason, self.nthread or "all", torch.get_num_threads())
         log.info("network precision %s (%s)", self.precision, self.precision_reason)

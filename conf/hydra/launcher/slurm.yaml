@@ -7,7 +7,8 @@
 _target_: hydra_plugins.blinddex_launcher.slurm_launcher.BlindDexSlurmLauncher
 partition: null          # your cluster's partition (null: the cluster's default)
 gpus_per_node: ${blinddex_gpus:${device}}        # 1 for device=cuda, else 0 (a CPU run holds no GPU)
-cpus_per_task: ${blinddex_cpus:${env.nthread}}   # the MuJoCo threads: set env.nthread=N to ask for N CPUs (0 -> 16)
+cpus_per_task: ${blinddex_cpus:${env.nthread}}   # the MuJoCo threads: set env.nthread=N to ask for N CPUs (0 -> 16);
+                         # in the job, env.nthread=0 and train.torch_threads=0 use exactly the CPUs it was given
 mem_gb: ${blinddex_mem_gb:${env.num_envs},${eval.episodes},${eval.max_envs}}  # measured footprint x 1.5 at
                          # the larger of env.num_envs and the evaluation's envs (blinddex.slurm.memory_gb)
 tasks_per_node: 1

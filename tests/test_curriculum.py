@@ -1,0 +1,70 @@
+"""Event curricula (`curriculum.push_ramp_iterations`): training ramps the pushes in; evaluation never does."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from conftest import compose_train
+
+from blinddex.envs import mdp
+from blinddex.envs.core import _IntervalEvent
+from blinddex.errors import ConfigError
+
+
+def test_ramp_is_off_then_linear_then_full_and_full_outside_training():
+    ev = _IntervalEvent("push", mdp.event_push, [1.0, 1.0], {"max_vel_xy": 0.5, "ramp_iterations": [100, 300]},
+                        n=2, dt=0.02)
+    got = {}
+    for it in (1, 99, 100, 200, 299, 300, 5000, None):
+        ev.set_iteration(it)
+        got[it] = ev.scale
+    assert got[1] == got[99] == 0.0
+    assert got[100] == pytest.approx(1 / 201) and got[200] == pytest.approx(101 / 201)  # linear in the iteration
+    assert got[299] == pytest.approx(200 / 201) and got[300] == got[5000] == 1.0
+    assert got[None] == 1.0  # evaluation and rendering set no iteration: the task as the paper evaluates it
+    assert ev.params == {"max_vel_xy": 0.5} and ev.takes_scale
+
+
+def test_malformed_ramp_is_one_clear_error():
+    for bad in ([300, 100], [5], [-1, 3]):
+        with pytest.raises(ConfigError, match="events.push.ramp_iterations must be"):
+            _IntervalEvent("push", mdp.event_push, [1.0, 1.0], {"max_vel_xy": 0.5, "ramp_iterations": bad}, 2, 0.02)
+
+
+def test_push_strength_scales_the_kick_and_an_off_event_only_rearms(make_walking_env):
+    env = make_walking_env(num_envs=4, noise=False, dr=False)
+    env.reset()
+    ids = torch.arange(4)
+    v = env.root.qvel_adr
+    kicks = {}
+    for scale in (1.0, 0.25):
+        before = env._qvel[:, v : v + 2].clone()
+        state = env.generator.get_state()
+        mdp.event_push(env, ids, max_vel_xy=0.5, scale=scale)
+        kicks[scale] = env._qvel[:, v : v + 2] - before
+        env.generator.set_state(state)  # the same draws for the second scale
+    assert kicks[1.0].abs().max() > 0.05 and kicks[1.0].abs().max() <= 0.5
+    assert torch.allclose(kicks[0.25], 0.25 * kicks[1.0])
+
+    push = next(e for e in env._events if e.name == "push")
+    push.ramp = (10, 20)
+    env.set_training_iteration(1)  # before the ramp: due pushes are skipped, their countdowns re-armed
+    assert env.curriculum() == {"curriculum/push": 0.0}
+    push.remaining[:] = 1
+    calls = []
+    push.fn = lambda *a, **k: calls.append(k)
+    push.tick(env)
+    assert calls == [] and bool((push.remaining >= 1).all())
+    env.set_training_iteration(15)
+    push.remaining[:] = 1
+    push.tick(env)
+    assert calls and calls[0]["scale"] == pytest.approx(6 / 11)
+
+
+def test_the_workstation_preset_ramps_walking_pushes_and_the_paper_scale_does_not():
+    ws = compose_train("task=locomotion", "scale=workstation")
+    assert ws["task"]["events"]["push"]["ramp_iterations"] == [100, 300]
+    assert (ws["algo"]["schedule"], ws["algo"]["lr"], ws["algo"]["init_noise_std"]) == ("fixed", 3e-4, 0.5)
+    paper = compose_train("task=locomotion", "scale=paper")
+    assert paper["task"]["events"]["push"]["ramp_iterations"] is None
+    assert (paper["algo"]["schedule"], paper["algo"]["init_noise_std"]) == ("adaptive", 1.0)  # the paper's PPO
