@@ -121,3 +121,12 @@ def fake_batch(nets, n=32, seed=0):
     }, batch_size=[n, 1])
     td["next"] = nxt
     return td
+
+
+@pytest.fixture
+def make_skateboard_env():
+    """Factory: a small skateboard env, without noise and robot randomization unless asked."""
+    make, envs = _env_factory("skateboard", "blind_nose", False, False)
+    yield make
+    for env in envs:
+        env.close()

@@ -134,7 +134,7 @@ def test_sweep_cli_takes_flags_anywhere_narrows_the_grid_and_shows_dependencies(
 
 
 @pytest.mark.parametrize("name,jobs,stages,implemented", [
-    ("walking", 15, 1, True), ("football", 20, 2, True), ("skateboard", 20, 2, False), ("suitcase", 30, 2, False)])
+    ("walking", 15, 1, True), ("football", 20, 2, True), ("skateboard", 20, 2, True), ("suitcase", 30, 2, False)])
 def test_each_sweep_files_dry_run_lists_its_jobs(tmp_path, name, jobs, stages, implemented):
     proc = run("blinddex.sweep", str(REPO / "sweeps" / f"{name}.yaml"), "--dry-run", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
@@ -143,7 +143,7 @@ def test_each_sweep_files_dry_run_lists_its_jobs(tmp_path, name, jobs, stages, i
     if implemented:
         assert len(listed) == jobs and len(set(listed)) == jobs
         assert "scale=paper" in proc.stdout
-        if name == "football":  # the students come after their teachers
+        if name in ("football", "skateboard"):  # the students come after their teachers
             stage2 = proc.stdout.split("stage 2")[1]
             assert "variant=distilled" in stage2 and all("distilled" in j for j in stage2.splitlines()[1:] if j)
     else:

@@ -92,16 +92,21 @@ def _set_option(spec: mujoco.MjSpec, option: Mapping[str, Any]) -> None:
 
 
 def add_contact_sensor(spec: mujoco.MjSpec, name: str, body: str, other_geom: str = "floor",
-                       subtree: bool = False) -> None:
-    """Contact sensor between the geoms of `body` (with `subtree`, of every body below it too) and `other_geom`:
+                       subtree: bool = False, other_body: str | None = None, other_subtree: bool = False) -> None:
+    """Contact sensor between the geoms of `body` (with `subtree`, of every body below it too) and `other_geom`
+    (or, with `other_body`, that body's geoms; with `other_subtree`, its whole subtree's):
     data = (number of matched contacts, net force xyz in world)."""
+    if other_body is not None:
+        reftype = mujoco.mjtObj.mjOBJ_XBODY if other_subtree else mujoco.mjtObj.mjOBJ_BODY
+    else:
+        reftype = mujoco.mjtObj.mjOBJ_GEOM
     spec.add_sensor(
         name=name,
         type=mujoco.mjtSensor.mjSENS_CONTACT,
         objtype=mujoco.mjtObj.mjOBJ_XBODY if subtree else mujoco.mjtObj.mjOBJ_BODY,
         objname=body,
-        reftype=mujoco.mjtObj.mjOBJ_GEOM,
-        refname=other_geom,
+        reftype=reftype,
+        refname=other_body if other_body is not None else other_geom,
         intprm=[3, 3, 1],  # data: found | force; reduce: netforce; num: 1
     )
 

@@ -366,6 +366,16 @@ class BlindDexEnv(EnvBase):
             raise ValueError(f"the model has no free joint called {name!r}")
         return FreeJoint(self._qpos, self._qvel, int(self.model.jnt_qposadr[j]), int(self.model.jnt_dofadr[j]))
 
+    def reset_passive_joints(self, ids: torch.Tensor, names: tuple[str, ...]) -> None:
+        """Zero the position and velocity of the named 1-dof joints (an object's hinges) in rows `ids`."""
+        for name in names:
+            j = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, name)
+            if j < 0 or int(self.model.jnt_type[j]) not in (int(mujoco.mjtJoint.mjJNT_HINGE),
+                                                            int(mujoco.mjtJoint.mjJNT_SLIDE)):
+                raise ValueError(f"the model has no hinge or slide joint called {name!r}")
+            self._qpos[ids, int(self.model.jnt_qposadr[j])] = 0.0
+            self._qvel[ids, int(self.model.jnt_dofadr[j])] = 0.0
+
     def set_joint_positions(self, ids: torch.Tensor, q: torch.Tensor) -> None:
         """Joint positions (k, 29), in actuator order, of rows `ids`."""
         self._qpos[ids[:, None], self._qpos_idx[None, :]] = q.double()

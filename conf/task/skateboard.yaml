@@ -1,0 +1,87 @@
+# Skateboard mounting (paper: "Blind Skateboard Mounting"): find a randomly placed skateboard by feel and step
+# onto it with both feet over the bolts. The paper does not publish its weights or thresholds; the values below
+# are this project's first choice (issue 17; not yet tuned by training). Rewards are summed as
+# weight * term * dt (dt = 0.02 s): weights are "per second".
+defaults:
+  - /schema/task/skateboard@_here_
+  - _self_
+name: skateboard
+episode_s: 12.0            # paper: 12 s episodes
+iterations: 8000           # paper: skateboard policies train for 8000 PPO iterations
+soft_joint_limit: 0.9
+success_mount_s: 2.0       # paper: success = both feet on the deck at the same time for >= 2 s
+torso_body: torso_link     # the frame of the board's pose (estimator target, privileged state)
+sole_offset: [0.04, 0.0, -0.034]   # centre of the sole in the ankle-roll link's frame (as football)
+
+board:                     # the model (src/blinddex/envs/tasks/skateboard.py, BoardCfg: each value's source)
+  flat_length: 0.47        # m; with the kicks and round ends the deck is 0.80 m long
+  width: 0.21
+  thickness: 0.015
+  kick_length: 0.07
+  kick_deg: 18.0
+  deck_mass: 1.0           # kg; total with trucks and wheels 2.8 kg (DHAL's parts)
+  deck_friction: 1.0
+  wheelbase: 0.40
+  truck_mass: 0.5
+  truck_drop: 0.07
+  tilt_limit: 0.1
+  tilt_stiffness: 100.0
+  tilt_damping: 10.0
+  rake_deg: 45.0
+  wheel_radius: 0.03
+  wheel_width: 0.044
+  wheel_mass: 0.2
+  track: 0.20
+  wheel_friction: 0.9
+  wheel_damping: 1.0e-4
+  # Spawn: the board's centre in a 0.2 m (forward) x 0.5 m (sideways) rectangle (paper), yaw uniform in
+  # ±22.5° (paper). The near edge: the board's rear end reaches 0.41 m behind its centre at 22.5° yaw and the
+  # toes stand at x = 0.14 m, so a centre at x >= 0.6 never touches the robot at reset (tested).
+  spawn:
+    x: [0.6, 0.8]
+    y: [-0.25, 0.25]
+    yaw_deg: 22.5
+  randomize:               # per environment, at every reset
+    mass_scale: [0.8, 1.2]          # one scale for deck, trucks and wheels (inertias follow)
+    deck_friction: [0.7, 1.2]       # grip tape, worn to new
+    tilt_stiffness_scale: [0.6, 1.5]   # bushings, soft to hard
+
+init:
+  joint_pos_noise: 0.05
+  base_vel_noise: 0.05
+
+terminations:
+  fall: {max_tilt_deg: 45.0, min_base_height: 0.5}
+  illegal_board_contact: {}      # any robot part but the feet touching the board (deck, trucks, wheels)
+  illegal_ground_contact: {}     # any robot part but the feet touching the floor
+  board_force: {max_force: 600.0}        # N, one foot on the deck: stamping (body weight is 327 N)
+  board_displacement: {max_distance: 1.0}  # m from where the board was placed: kicked away
+  board_tilt: {max_tilt_deg: 30.0}       # the deck flipped or on its edge
+  # The paper's foot-lift / contact-timing constraints are not modelled yet (issue 17): none terminates here.
+
+noise:
+  projected_gravity: 0.05
+  ang_vel: 0.2
+  q_rel: 0.01
+  qd: 1.5
+
+domain_randomization:      # robot and floor (the board: see board.randomize; its masses are set there)
+  mass_scale: [0.9, 1.1]
+  friction: [0.4, 1.2]
+  motor_strength: [0.9, 1.1]
+
+rewards:
+  feet_on_bolts: {weight: 4.0, std: 0.25}    # soles over the two bolts (either foot forward)
+  torso_over_board: {weight: 1.0, std: 0.3}  # the torso centred above the deck
+  feet_on_deck: {weight: 4.0}                # both feet on the deck, off the floor
+  deck_level: {weight: -2.0}                 # keep the deck level
+  alive: {weight: 5.0}                       # survival bonus (as football: standing must pay)
+  lin_vel_z: {weight: -0.5}
+  ang_vel_xy: {weight: -0.05}
+  flat_orientation: {weight: -2.0}
+  joint_torques: {weight: -1.5e-7}
+  joint_acc: {weight: -2.5e-7}
+  action_rate: {weight: -0.01}
+  joint_pos_limits: {weight: -1.0}
+  upper_body_deviation: {weight: -0.1}
+  termination: {weight: -200.0}

@@ -1,0 +1,543 @@
+"""Skateboard mounting (paper: "Blind Skateboard Mounting"): find a randomly placed board by feel and step onto it.
+
+The board is placed in front of the standing robot (centre in a 0.2 m x 0.5 m rectangle, yaw within ±22.5°);
+the robot must mount it with both feet over the bolts. An episode succeeds when both feet stay on the deck
+together for 2 s. Weights, ranges and thresholds live in conf/task/skateboard.yaml.
+
+The board is written here with `mujoco.MjSpec` (no asset to download): a free body `board` (the deck) with
+two trucks and four passive wheels.
+
+- **Deck**: a flat middle section and two kicks (nose, tail) inclined upwards, each ending in a half-disc (the
+  "inclined semicircular ends" the paper's robot learns to touch). Grip tape: high friction.
+- **Trucks**: each hangs from the deck by a steer hinge (about the deck's normal) and a tilt hinge (about the
+  deck's long axis), the tilt sprung and damped and limited. An equality constraint couples them as a real
+  truck's inclined kingpin does: tan(steer) = tan(rake) * sin(tilt), where tilt is the deck's lean relative to
+  the truck — with the sign that turns the board *into* its lean (lean right -> the front truck steers right,
+  the rear truck left, the board turns right). MuJoCo couples joints by a polynomial, so the relation is its
+  Taylor expansion to third order (4e-6 rad short of exact at the ±0.1 rad tilt limit with a 45° rake).
+- **Wheels**: passive hinges about the axles; cylinders with sliding friction, so the board rolls along its
+  major axis and resists sliding across it.
+
+Every mass is explicit (set per geom, so each inertia follows from its shape); see `BoardCfg` for each value
+and its source. Sources: DHAL (the paper adapts its board: deck 0.75 x 0.25 x 0.02 m, 1.0 kg; trucks 0.5 kg
+with a Kp 100 / Kd 10 tilt spring; wheels r 0.03 m, width 0.044 m, 0.2 kg, track 0.20 m, 0.07 m below the
+truck), HUSKY (lean-to-steer, deck 0.8 x 0.2 m, wheelbase 0.40 m, steer within ±0.1 rad) and real boards
+(~0.8 m long, kicks inclined 15-20°, 2-3.5 kg).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import List
+
+import mujoco
+import torch
+
+from blinddex.envs import math_utils as mu
+from blinddex.envs import mdp
+from blinddex.envs.state import SimState
+from blinddex.envs.task import Task, TaskCfg
+from blinddex.robot import add_contact_sensor
+
+BOARD_BODY, BOARD_JOINT = "board", "board_joint"
+TRUCKS = ("front", "rear")
+
+
+@dataclass
+class BoardCfg:
+    # deck (real board / HUSKY: 0.8 m long, 0.2 m wide; DHAL 0.02 m thick)
+    flat_length: float = 0.47          # m, the flat section between the kick bends
+    width: float = 0.21                # m (real decks 0.20-0.21; HUSKY 0.20)
+    thickness: float = 0.015           # m (7-ply maple ~12 mm + grip; DHAL 0.02)
+    kick_length: float = 0.07          # m, straight part of each kick before its half-disc end (r = width / 2)
+    kick_deg: float = 18.0             # inclination of nose and tail (real boards 15-20°)
+    deck_mass: float = 1.0             # kg (DHAL 1.0; a real deck 1.0-1.4)
+    deck_friction: float = 1.0         # grip tape
+    # trucks (DHAL)
+    wheelbase: float = 0.40            # m between the truck pivots (HUSKY 0.40 for a 0.8 m deck; DHAL 0.485)
+    truck_mass: float = 0.5            # kg each (DHAL 0.5; real trucks 0.3-0.4)
+    truck_drop: float = 0.07           # m from the deck's underside to the axle (DHAL 0.07)
+    tilt_limit: float = 0.1            # rad, the deck's lean relative to a truck (HUSKY steer ±0.1, DHAL ±0.05)
+    tilt_stiffness: float = 100.0      # N m / rad, the bushings (DHAL Kp 100)
+    tilt_damping: float = 10.0         # N m s / rad (DHAL Kd 10)
+    rake_deg: float = 45.0             # kingpin rake: steer = atan(tan(rake) sin(tilt)) (a common truck ~45-50°)
+    # wheels (DHAL)
+    wheel_radius: float = 0.03         # m
+    wheel_width: float = 0.044         # m
+    wheel_mass: float = 0.2            # kg each (DHAL 0.2; a real 52 mm wheel with bearings ~0.1)
+    track: float = 0.20                # m between the wheel centres of an axle (DHAL 0.20)
+    wheel_friction: float = 0.9        # urethane on the floor: sliding across the wheels is resisted
+    wheel_damping: float = 1.0e-4      # N m s / rad, the bearings (nearly free)
+
+    @property
+    def deck_height(self) -> float:
+        """Height of the deck's underside above the floor when all four wheels touch it."""
+        return self.wheel_radius + self.truck_drop
+
+    @property
+    def total_mass(self) -> float:
+        return self.deck_mass + 2 * self.truck_mass + 4 * self.wheel_mass
+
+
+def steer_coefficients(rake_deg: float, sign: float) -> list[float]:
+    """MuJoCo joint-equality polycoef (steer = c0 + c1 t + c2 t^2 + c3 t^3 + c4 t^4) for
+    steer = sign * atan(tan(rake) * sin(t)), expanded to third order in the tilt t."""
+    k = math.tan(math.radians(rake_deg))
+    return [0.0, sign * k, 0.0, -sign * (k / 6.0 + k**3 / 3.0), 0.0]
+
+
+def steer_of_tilt(tilt: float, rake_deg: float) -> float:
+    """The exact lean-to-steer relation (the front truck's sign)."""
+    return math.atan(math.tan(math.radians(rake_deg)) * math.sin(tilt))
+
+
+def add_board(spec: mujoco.MjSpec, cfg: BoardCfg, pos=(0.6, 0.0)) -> None:
+    """Add the skateboard (free body `board`) to `spec`, standing on its wheels at `pos` (x, y), facing +x."""
+    c = cfg
+    h = c.thickness / 2
+    board = spec.worldbody.add_body(name=BOARD_BODY, pos=[pos[0], pos[1], c.deck_height + h])
+    board.add_freejoint(name=BOARD_JOINT)
+    # deck mass split over its geoms by volume (so the deck's inertia follows its shape)
+    kick_angle = math.radians(c.kick_deg)
+    r_end = c.width / 2
+    vol_flat = c.flat_length * c.width
+    vol_kick = c.kick_length * c.width
+    vol_disc = math.pi * r_end**2 / 2  # the half of each end disc outside the kick box
+    total = vol_flat + 2 * (vol_kick + vol_disc)
+    mass = lambda v: c.deck_mass * v / total  # noqa: E731
+    grip = dict(friction=[c.deck_friction, 0.005, 0.0001], rgba=[0.15, 0.15, 0.15, 1.0], condim=3)
+    board.add_geom(name="deck", type=mujoco.mjtGeom.mjGEOM_BOX, size=[c.flat_length / 2, c.width / 2, h],
+                   mass=mass(vol_flat), **grip)
+    for end, s in (("nose", 1.0), ("tail", -1.0)):
+        # the kick box starts at the bend and rises at kick_deg; its half-disc end is centred at its far edge
+        bend = s * c.flat_length / 2
+        cx = bend + s * (c.kick_length / 2) * math.cos(kick_angle)
+        cz = (c.kick_length / 2) * math.sin(kick_angle)
+        quat = _quat_y(-s * kick_angle)
+        board.add_geom(name=f"deck_{end}", type=mujoco.mjtGeom.mjGEOM_BOX,
+                       size=[c.kick_length / 2, c.width / 2, h], pos=[cx, 0.0, cz], quat=quat,
+                       mass=mass(vol_kick), **grip)
+        ex = bend + s * c.kick_length * math.cos(kick_angle)
+        ez = c.kick_length * math.sin(kick_angle)
+        # a full disc (the half inside the kick box adds nothing to the surface; its mass counts the outer half)
+        board.add_geom(name=f"deck_{end}_round", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[r_end, h, 0.0],
+                       pos=[ex, 0.0, ez], quat=quat, mass=mass(vol_disc), **grip)  # axis = the kick's normal
+    for name, s in zip(TRUCKS, (1.0, -1.0)):
+        truck = board.add_body(name=f"truck_{name}", pos=[s * c.wheelbase / 2, 0.0, -h])
+        truck.add_joint(name=f"steer_{name}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0.0, 0.0, 1.0],
+                        range=[-0.5, 0.5], limited=True, damping=0.01, armature=1e-4)
+        truck.add_joint(name=f"tilt_{name}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[1.0, 0.0, 0.0],
+                        range=[-c.tilt_limit, c.tilt_limit], limited=True, stiffness=c.tilt_stiffness,
+                        damping=c.tilt_damping, armature=1e-4)
+        # the hanger: a bar along the axle, carrying the truck's mass
+        truck.add_geom(name=f"truck_{name}", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                       fromto=[0.0, -c.track / 2 + c.wheel_width, -c.truck_drop, 0.0, c.track / 2 - c.wheel_width,
+                               -c.truck_drop],
+                       size=[0.01, 0.0, 0.0], mass=c.truck_mass, contype=0, conaffinity=0,
+                       rgba=[0.7, 0.7, 0.75, 1.0])
+        for side, y in (("left", 1.0), ("right", -1.0)):
+            wheel = truck.add_body(name=f"wheel_{name}_{side}", pos=[0.0, y * c.track / 2, -c.truck_drop])
+            wheel.add_joint(name=f"wheel_{name}_{side}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0.0, 1.0, 0.0],
+                            damping=c.wheel_damping, armature=1e-5)
+            wheel.add_geom(name=f"wheel_{name}_{side}", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                           size=[c.wheel_radius, c.wheel_width / 2, 0.0], quat=_quat_x(math.pi / 2),
+                           mass=c.wheel_mass, friction=[c.wheel_friction, 0.005, 0.0001], condim=3,
+                           rgba=[0.95, 0.9, 0.75, 1.0])
+        # lean-to-steer: the deck leaning right is the truck tilting left relative to it (tilt joint < 0); the
+        # front truck then steers right (steer < 0) and the rear one left, so the sign is +1 front, -1 rear
+        spec.add_equality(type=mujoco.mjtEq.mjEQ_JOINT, name1=f"steer_{name}", name2=f"tilt_{name}",
+                          data=steer_coefficients(c.rake_deg, s) + [0.0] * 7,
+                          solref=[0.01, 1.0])  # stiffer than MuJoCo's default 0.02 s: a kingpin is rigid
+
+
+def _quat_y(angle: float) -> list[float]:
+    return [math.cos(angle / 2), 0.0, math.sin(angle / 2), 0.0]
+
+
+def _quat_x(angle: float) -> list[float]:
+    return [math.cos(angle / 2), math.sin(angle / 2), 0.0, 0.0]
+
+
+
+# ============================================================================ the task
+BOARD_HINGES = tuple(f"{kind}_{t}" for t in TRUCKS for kind in ("steer", "tilt")) + tuple(
+    f"wheel_{t}_{side}" for t in TRUCKS for side in ("left", "right"))
+
+
+@dataclass
+class BoardSpawnCfg:
+    x: List[float] = field(default_factory=lambda: [0.6, 0.8])
+    y: List[float] = field(default_factory=lambda: [-0.25, 0.25])
+    yaw_deg: float = 22.5
+
+
+@dataclass
+class BoardRandomCfg:
+    mass_scale: List[float] = field(default_factory=lambda: [1.0, 1.0])
+    deck_friction: List[float] = field(default_factory=lambda: [1.0, 1.0])
+    tilt_stiffness_scale: List[float] = field(default_factory=lambda: [1.0, 1.0])
+
+
+@dataclass
+class BoardTaskCfg(BoardCfg):
+    spawn: BoardSpawnCfg = field(default_factory=BoardSpawnCfg)
+    randomize: BoardRandomCfg = field(default_factory=BoardRandomCfg)
+
+
+@dataclass
+class SkateboardCfg(TaskCfg):
+    success_mount_s: float = 2.0
+    torso_body: str = "torso_link"
+    sole_offset: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    board: BoardTaskCfg = field(default_factory=BoardTaskCfg)
+
+
+# ---------------------------------------------------------------------------- board state
+def board_pos_w(s: SimState) -> torch.Tensor:
+    """Board (deck) centre in the world, (N, 3)."""
+    a = s.extras["board_qpos_adr"]
+    return s.qpos[:, a : a + 3]
+
+
+def board_quat_w(s: SimState) -> torch.Tensor:
+    a = s.extras["board_qpos_adr"] + 3
+    q = s.qpos[:, a : a + 4]
+    return q / q.norm(dim=-1, keepdim=True)
+
+
+def _torso(s: SimState) -> tuple[torch.Tensor, torch.Tensor]:
+    b = s.extras["torso_body"]
+    return s.body_pos[:, b], s.body_quat[:, b]
+
+
+def rotation_6d(q_rel: torch.Tensor) -> torch.Tensor:
+    """The continuous 6-D rotation representation (Zhou et al. 2019): the first two columns of the rotation
+    matrix of the unit quaternion (w, x, y, z), as (x-column, y-column), (N, 6)."""
+    ex = torch.zeros(q_rel.shape[0], 3, dtype=q_rel.dtype)
+    ey = torch.zeros_like(ex)
+    ex[:, 0] = 1.0
+    ey[:, 1] = 1.0
+    return torch.cat([mu.quat_rotate(q_rel, ex), mu.quat_rotate(q_rel, ey)], dim=-1)
+
+
+def quat_mul(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    aw, ax, ay, az = a.unbind(-1)
+    bw, bx, by, bz = b.unbind(-1)
+    return torch.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+                        aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw], dim=-1)
+
+
+def board_in_torso(s: SimState) -> tuple[torch.Tensor, torch.Tensor]:
+    """(board position (N, 3) m, board orientation (N, 4)) relative to the torso, in the torso frame."""
+    pos, quat = _torso(s)
+    rel = mu.quat_rotate_inverse(quat, board_pos_w(s).float() - pos)
+    conj = quat * torch.tensor([1.0, -1.0, -1.0, -1.0])
+    return rel, quat_mul(conj, board_quat_w(s).float())
+
+
+def bolt_points(s: SimState) -> torch.Tensor:
+    """World positions of the front and rear bolts (on the deck's top, above each truck), (N, 2, 3)."""
+    off = s.extras["bolt_offsets"]  # (2, 3) in the board frame
+    n = s.qpos.shape[0]
+    q = board_quat_w(s).float()
+    pts = [board_pos_w(s).float() + mu.quat_rotate(q, off[i].expand(n, 3)) for i in range(2)]
+    return torch.stack(pts, dim=1)
+
+
+def sole_points(s: SimState) -> torch.Tensor:
+    """World positions of the two soles' centres (left, right), (N, 2, 3)."""
+    ex = s.extras
+    n = s.qpos.shape[0]
+    out = []
+    for b in ex["feet_body"]:
+        out.append(s.body_pos[:, b] + mu.quat_rotate(s.body_quat[:, b], ex["sole_offset"].expand(n, 3)))
+    return torch.stack(out, dim=1)
+
+
+# ---------------------------------------------------------------------------- observation terms
+def obs_object_state(s: SimState) -> torch.Tensor:
+    """Board position, 6-D rotation, linear and angular velocity in the torso frame (privileged), (N, 15)."""
+    _, tq = _torso(s)
+    rel, q = board_in_torso(s)
+    a = s.extras["board_qvel_adr"]
+    lin = mu.quat_rotate_inverse(tq, s.qvel[:, a : a + 3].float())
+    ang_w = mu.quat_rotate(board_quat_w(s).float(), s.qvel[:, a + 3 : a + 6].float())  # body -> world
+    return torch.cat([rel, rotation_6d(q), lin, mu.quat_rotate_inverse(tq, ang_w)], dim=-1)
+
+
+def obs_board_pos(s: SimState) -> torch.Tensor:
+    """Board centre in the torso frame (m), (N, 3): estimator target."""
+    return board_in_torso(s)[0]
+
+
+def obs_board_rot6d(s: SimState) -> torch.Tensor:
+    """Board orientation in the torso frame as the 6-D representation, (N, 6): estimator target."""
+    return rotation_6d(board_in_torso(s)[1])
+
+
+def obs_feet_contact(s: SimState) -> torch.Tensor:
+    """1 where a foot touches the floor (privileged), (N, 2)."""
+    return torch.stack([s.contact_count[f] > 0 for f in s.extras["feet"]], dim=-1).float()
+
+
+def obs_feet_on_deck(s: SimState) -> torch.Tensor:
+    """1 where a foot touches the deck (privileged), (N, 2)."""
+    return s.extras["feet_on_deck"].float()
+
+
+def edit_board_pose_and_velocity(env) -> None:
+    """Move and spin the board (what a blind actor must not observe directly)."""
+    env.task.board.translate(delta=torch.tensor([0.1, -0.08]))
+    env.task.board.set_velocity(lin=torch.tensor([0.5, 0.3, 0.0]), ang=torch.tensor([0.0, 0.0, 2.0]))
+
+
+# ---------------------------------------------------------------------------- rewards
+def rew_feet_on_bolts(s: SimState, std: float) -> torch.Tensor:
+    """Mean over the two feet of exp(-d^2 / std^2), d the distance from a sole's centre to its bolt, for the
+    better of the two foot-to-bolt assignments (either foot may go forward)."""
+    soles, bolts = sole_points(s), bolt_points(s)
+    k = lambda i, j: mu.exp_tracking(mu.l2(soles[:, i] - bolts[:, j]), std)  # noqa: E731
+    return 0.5 * torch.maximum(k(0, 0) + k(1, 1), k(0, 1) + k(1, 0))
+
+
+def rew_torso_over_board(s: SimState, std: float) -> torch.Tensor:
+    """exp(-d^2 / std^2), d the horizontal distance from the torso to the deck's centre."""
+    pos, _ = _torso(s)
+    return mu.exp_tracking(mu.l2(pos[:, :2] - board_pos_w(s)[:, :2].float()), std)
+
+
+def rew_feet_on_deck(s: SimState) -> torch.Tensor:
+    """1 while both feet touch the deck and neither the floor; 0.5 for one foot on the deck."""
+    on = s.extras["feet_on_deck"].float()
+    return on.mean(-1) * (1.0 - 0.5 * (s.extras["feet_on_floor"].float().sum(-1) > 0).float() * (on.sum(-1) == 2))
+
+
+def rew_deck_level(s: SimState) -> torch.Tensor:
+    """Squared horizontal part of gravity in the board's frame: 0 when the deck is level."""
+    g = mu.quat_rotate_inverse(board_quat_w(s).float(), torch.tensor([0.0, 0.0, -1.0]).expand(s.qpos.shape[0], 3))
+    return mu.l2(g[:, :2])
+
+
+# ---------------------------------------------------------------------------- terminations
+def term_illegal_board_contact(s: SimState) -> torch.Tensor:
+    """A robot part other than the feet' soles touches any part of the board (deck, trucks, wheels)."""
+    return s.contact_count["board_robot"] > sum(s.contact_count[f"board_{f}"] for f in s.extras["feet"])
+
+
+def term_illegal_ground_contact(s: SimState) -> torch.Tensor:
+    """A robot part other than the feet touches the floor."""
+    return s.contact_count["robot_floor"] > sum(s.contact_count[f] for f in s.extras["feet"])
+
+
+def term_board_force(s: SimState, max_force: float) -> torch.Tensor:
+    """A foot presses on the deck with more than `max_force` (N): a stamp, not a step."""
+    return torch.stack([s.contact_force[f"board_{f}"] for f in s.extras["feet"]], -1).max(-1).values > float(max_force)
+
+
+def term_board_displacement(s: SimState, max_distance: float) -> torch.Tensor:
+    """The board's centre moved more than `max_distance` (m, horizontal) from where it was placed."""
+    return (board_pos_w(s)[:, :2].float() - s.extras["board_spawn_xy"]).norm(dim=-1) > float(max_distance)
+
+
+def term_board_tilt(s: SimState, max_tilt_deg: float) -> torch.Tensor:
+    """The deck tilted more than `max_tilt_deg` from level (flipped or standing on its edge)."""
+    g = mu.quat_rotate_inverse(board_quat_w(s).float(), torch.tensor([0.0, 0.0, -1.0]).expand(s.qpos.shape[0], 3))
+    return g[:, 2] > -math.cos(math.radians(float(max_tilt_deg)))
+
+
+class SkateboardTask(Task):
+    """Find the board by feel and mount it with both feet over the bolts; 12 s episodes."""
+
+    name = "skateboard"
+    Config = SkateboardCfg
+    variants = ("privileged", "distilled", "blind_nose", "blind_se")
+    obs_terms = {
+        **mdp.PROPRIOCEPTION,
+        "object_state": obs_object_state,
+        "base_lin_vel": mdp.obs_base_lin_vel,
+        "base_height": mdp.obs_base_height,
+        "feet_contact": obs_feet_contact,
+        "feet_on_deck": obs_feet_on_deck,
+        "board_pos": obs_board_pos,
+        "board_rot6d": obs_board_rot6d,
+    }
+    privileged_terms = ("object_state", "feet_on_deck", "base_lin_vel", "base_height", "feet_contact")
+    estimator_target_terms = ("board_pos", "board_rot6d")
+    estimator_units = {"board_pos": ("board_pos_cm", 100.0), "board_rot6d": ("board_rot6d", 1.0)}
+    reward_terms = {
+        "feet_on_bolts": rew_feet_on_bolts,
+        "torso_over_board": rew_torso_over_board,
+        "feet_on_deck": rew_feet_on_deck,
+        "deck_level": rew_deck_level,
+        **mdp.BALANCE_AND_SMOOTHNESS,
+        "termination": mdp.rew_termination,
+        "alive": mdp.rew_alive,
+    }
+    termination_terms = {
+        "fall": mdp.term_fall,
+        "illegal_board_contact": term_illegal_board_contact,
+        "illegal_ground_contact": term_illegal_ground_contact,
+        "board_force": term_board_force,
+        "board_displacement": term_board_displacement,
+        "board_tilt": term_board_tilt,
+    }
+    metric_names = ("feet_bolt_dist",)
+    episode_metric_names = ("mount_time", "success", "first_touch_s")
+    success_metrics = ("success",)
+    changes_mass = True
+    object_contact_key = "object_contact"
+    camera = {"lookat": (0.5, 0.0, 0.4), "distance": 2.6, "elevation": -25.0, "azimuth": 150.0}
+    estimate_unit = "cm"
+    progress_keys = {"success": "episode/success", "mount_s": "episode/mount_time"}
+    plot_panels = (
+        ("mean_reward", "mean reward per step"),
+        ("episode/length", "episode length (steps)"),
+        ("episode/success", "success (fraction of finished episodes)"),
+        ("episode/mount_time", "longest time with both feet on the deck (s)"),
+        ("episode/feet_bolt_dist", "soles to bolts (m, mean)"),
+        ("episode/ended_by/", "why episodes ended (fraction)"),
+        ("estimator/rmse_board_pos_cm", "estimator: board position RMS error (cm)"),
+        ("lr_mean", "learning rate (mean over minibatches)"),
+    )
+    figure_keys = ("episode/success", "episode/mount_time", "episode/length", "estimator/rmse_board_pos_cm")
+
+    @classmethod
+    def edit_spec(cls, spec: mujoco.MjSpec, cfg) -> None:
+        """Add the board (a free body; reset places it) and its contact sensors."""
+        b = cfg["board"]
+        add_board(spec, BoardCfg(**{k: v for k, v in b.items() if k in BoardCfg.__dataclass_fields__}))
+        for foot in ("left_ankle_roll_link", "right_ankle_roll_link"):
+            add_contact_sensor(spec, f"contact_board_{foot}", foot, other_body=BOARD_BODY)
+        add_contact_sensor(spec, "contact_board_robot", "pelvis", subtree=True, other_body=BOARD_BODY,
+                           other_subtree=True)
+        add_contact_sensor(spec, "contact_robot_floor", "pelvis", "floor", subtree=True)
+
+    @classmethod
+    def privileged_edits(cls, variant):
+        if "object_state" in variant["policy_terms"]:
+            return {}
+        return {"board_pose_and_velocity": edit_board_pose_and_velocity}
+
+    def __init__(self, env, cfg):
+        super().__init__(env, cfg)
+        n, m = self.num_envs, env.model
+        body = lambda name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)  # noqa: E731
+        feet = tuple(env.robot_cfg["feet"])
+        if feet != ("left_ankle_roll_link", "right_ankle_roll_link"):
+            raise ValueError(f"the skateboard task expects robot.feet = left/right ankle roll links, not {feet}")
+        self.board = env.free_joint(BOARD_JOINT)
+        b = cfg["board"]
+        self.board_bodies = [body(BOARD_BODY)] + [body(f"truck_{t}") for t in TRUCKS] + [
+            body(f"wheel_{t}_{s}") for t in TRUCKS for s in ("left", "right")]
+        self.deck_geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] == body(BOARD_BODY)]
+        self.tilt_joints = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"tilt_{t}") for t in TRUCKS]
+        top = float(b["thickness"]) / 2
+        self.extras = {
+            "board_qpos_adr": self.board.qpos_adr,
+            "board_qvel_adr": self.board.qvel_adr,
+            "torso_body": body(cfg["torso_body"]),
+            "feet": feet,
+            "feet_body": tuple(body(f) for f in feet),
+            "sole_offset": torch.tensor(cfg["sole_offset"], dtype=torch.float32),
+            "bolt_offsets": torch.tensor([[float(b["wheelbase"]) / 2, 0.0, top], [-float(b["wheelbase"]) / 2, 0.0, top]]),
+            **mdp.joint_extras(env, cfg["soft_joint_limit"]),
+            "feet_on_deck": torch.zeros(n, 2, dtype=torch.bool),
+            "feet_on_floor": torch.zeros(n, 2, dtype=torch.bool),
+            "object_contact": torch.zeros(n, dtype=torch.bool),
+            "mount_run": torch.zeros(n),  # s with both feet on the deck, continuing
+            "mount_time": torch.zeros(n),  # the longest such run this episode
+            "first_touch_s": torch.full((n,), math.nan),
+            "board_spawn_xy": torch.zeros(n, 2),
+        }
+        self._mass = env.expanded("body_mass")
+        self._inertia = env.expanded("body_inertia")
+        self._friction = env.expanded("geom_friction")
+        self._stiffness = env.expanded("jnt_stiffness")
+        self._nominal_mass = torch.as_tensor(m.body_mass[self.board_bodies]).clone()
+        self._nominal_inertia = torch.as_tensor(m.body_inertia[self.board_bodies]).clone()
+
+    def _uniform(self, k: int, bounds) -> torch.Tensor:
+        lo, hi = float(bounds[0]), float(bounds[1])
+        return lo + (hi - lo) * torch.rand(k, generator=self.env.generator, dtype=torch.float64)
+
+    def randomize(self, ids: torch.Tensor) -> None:
+        """Per-env board physics: one mass scale for all its parts (inertias follow), deck friction, bushings."""
+        r, k = self.cfg["board"]["randomize"], len(ids)
+        scale = self._uniform(k, r["mass_scale"])
+        bodies = torch.tensor(self.board_bodies)
+        self._mass[ids[:, None], bodies[None, :]] = self._nominal_mass[None, :] * scale[:, None]
+        self._inertia[ids[:, None], bodies[None, :]] = self._nominal_inertia[None] * scale[:, None, None]
+        friction = self._uniform(k, r["deck_friction"])
+        for g in self.deck_geoms:
+            self._friction[ids, g, 0] = friction
+        stiff = self._uniform(k, r["tilt_stiffness_scale"]) * float(self.cfg["board"]["tilt_stiffness"])
+        for j in self.tilt_joints:
+            self._stiffness[ids, j] = stiff
+
+    def reset(self, ids: torch.Tensor) -> None:
+        """Robot standing (heading +x), board at rest on its wheels inside the spawn rectangle, yaw in range."""
+        env, init, b = self.env, self.cfg["init"], self.cfg["board"]
+        k = len(ids)
+        mdp.reset_joints_and_base_velocity(env, ids, init["joint_pos_noise"], init["base_vel_noise"])
+        sp = b["spawn"]
+        xy = torch.stack([self._uniform(k, sp["x"]), self._uniform(k, sp["y"])], dim=-1)
+        yaw = self._uniform(k, [-math.radians(float(sp["yaw_deg"])), math.radians(float(sp["yaw_deg"]))])
+        z = torch.full((k, 1), float(b["wheel_radius"]) + float(b["truck_drop"]) + float(b["thickness"]) / 2,
+                       dtype=torch.float64)
+        self.board.set_pose(ids, pos=torch.cat([xy, z], -1), quat=mu.yaw_quat(yaw))
+        self.board.set_velocity(ids, lin=torch.zeros(3), ang=torch.zeros(3))
+        env.reset_passive_joints(ids, BOARD_HINGES)
+        ex = self.extras
+        ex["board_spawn_xy"][ids] = xy.float()
+        for key in ("feet_on_deck", "feet_on_floor", "object_contact"):
+            ex[key][ids] = False
+        ex["mount_run"][ids] = 0.0
+        ex["mount_time"][ids] = 0.0
+        ex["first_touch_s"][ids] = math.nan
+
+    def post_physics(self, s: SimState) -> None:
+        """Which feet are on the deck and the floor, the running and longest two-foot mount, first touch."""
+        ex = self.extras
+        on_deck = torch.stack([s.contact_count[f"board_{f}"] > 0 for f in ex["feet"]], -1)
+        ex["feet_on_deck"] = on_deck
+        ex["feet_on_floor"] = torch.stack([s.contact_count[f] > 0 for f in ex["feet"]], -1)
+        touch = s.contact_count["board_robot"] > 0
+        ex["object_contact"] = touch
+        both = on_deck.all(-1)
+        ex["mount_run"] = torch.where(both, ex["mount_run"] + s.dt, torch.zeros_like(ex["mount_run"]))
+        ex["mount_time"] = torch.maximum(ex["mount_time"], ex["mount_run"])
+        t = s.step.float() * s.dt
+        ex["first_touch_s"] = torch.where(touch & ex["first_touch_s"].isnan(), t, ex["first_touch_s"])
+
+    # -------------------------------------------------------------------- metrics
+    def estimate_marker(self, s: SimState, estimate: torch.Tensor) -> tuple[torch.Tensor, float]:
+        """The estimated board centre (torso frame) in the world."""
+        pos, quat = _torso(s)
+        return pos + mu.quat_rotate(quat, estimate[:, :3]), 0.05
+
+    def step_metrics(self, s: SimState) -> dict[str, torch.Tensor]:
+        soles, bolts = sole_points(s), bolt_points(s)
+        d = lambda i, j: (soles[:, i] - bolts[:, j]).norm(dim=-1)  # noqa: E731
+        return {"feet_bolt_dist": 0.5 * torch.minimum(d(0, 0) + d(1, 1), d(0, 1) + d(1, 0))}
+
+    def episode_metrics(self, rows: torch.Tensor) -> dict[str, torch.Tensor]:
+        ex = self.extras
+        mount = ex["mount_time"][rows].clone()
+        # a run of exactly 2 s is 100 control steps; the float sum of 0.02 s steps is compared with a margin
+        return {"mount_time": mount, "success": (mount >= float(self.cfg["success_mount_s"]) - 1e-4).float(),
+                "first_touch_s": ex["first_touch_s"][rows].clone()}
+
+    @classmethod
+    def eval_metrics(cls, episodes):
+        """`success_pct` (both feet on the deck together for >= 2 s), `pos_err_cm` (the estimator's board-position
+        error over the episode), `rot6d_err` (its 6-D rotation error, Euclidean, unitless), `mount_time_s` and
+        `touch_pct` (episodes in which the robot touched the board)."""
+        out = {"success_pct": 100.0 * float(episodes["success"].mean())}
+        if "est_err/board_pos_cm" in episodes:
+            out["pos_err_cm"] = float(episodes["est_err/board_pos_cm"].mean())
+        if "est_err/board_rot6d" in episodes:
+            out["rot6d_err"] = float(episodes["est_err/board_rot6d"].mean())
+        out["mount_time_s"] = float(episodes["mount_time"].mean())
+        out["touch_pct"] = 100.0 * float((~episodes["first_touch_s"].isnan()).float().mean())
+        return out
