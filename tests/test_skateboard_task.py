@@ -145,3 +145,28 @@ def test_estimator_target_is_the_board_in_the_torso_frame(make_skateboard_env):
     bq = sk.board_quat_w(s).float()
     ex = torch.tensor([1.0, 0.0, 0.0]).expand(2, 3)
     assert torch.allclose(sk.obs_board_rot6d(s)[:, :3], mu.quat_rotate_inverse(quat, mu.quat_rotate(bq, ex)), atol=1e-5)
+
+
+def test_rotation_error_and_pose_error_by_hand():
+    yaw = lambda th: sk.rotation_6d(mu.yaw_quat(torch.tensor([th])).float())  # noqa: E731
+    assert sk.rotation_angle_deg(yaw(0.3), yaw(0.0)).item() == pytest.approx(math.degrees(0.3), abs=1e-3)
+    # an estimate off in scale and orthogonality still names a rotation (Gram-Schmidt): 2x the x column, and a
+    # y column leaning on x, is the same yaw
+    est = yaw(0.5).clone()
+    est[:, :3] *= 2.0
+    est[:, 3:] += 0.3 * est[:, :3]
+    assert sk.rotation_angle_deg(est, yaw(0.5)).item() == pytest.approx(0.0, abs=0.05)
+    layout = {"board_pos": slice(0, 3), "board_rot6d": slice(3, 9)}
+    target = torch.cat([torch.tensor([[0.7, 0.0, -0.6]]), yaw(0.0)], -1)
+    estimate = torch.cat([torch.tensor([[0.73, 0.04, -0.6]]), yaw(0.1)], -1)
+    errs = sk.SkateboardTask.extra_estimate_errors(estimate, target, layout)
+    r6 = (yaw(0.1) - yaw(0.0)).norm().item()
+    assert errs["pose"].item() == pytest.approx(math.sqrt(0.03**2 + 0.04**2 + r6**2), rel=1e-5)
+    assert errs["board_rot_deg"].item() == pytest.approx(math.degrees(0.1), abs=1e-3)
+    m = sk.SkateboardTask.eval_metrics({"success": torch.tensor([1.0, 0.0]), "est_err/pose": torch.tensor([0.1, 0.2]),
+                                        "est_err/board_pos_cm": torch.tensor([5.0, 7.0]),
+                                        "est_err/board_rot_deg": torch.tensor([10.0, 20.0]),
+                                        "mount_time": torch.tensor([2.5, 0.0]),
+                                        "first_touch_s": torch.tensor([0.4, float("nan")])})
+    assert m == pytest.approx({"success_pct": 50.0, "pose_err": 0.15, "pos_err_cm": 6.0, "rot_err_deg": 15.0,
+                               "mount_time_s": 1.25, "touch_pct": 50.0})

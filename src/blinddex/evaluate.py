@@ -73,7 +73,7 @@ def run_episodes(env, actor, episodes: int, estimator=None, record_steps: bool =
     collected: dict[str, torch.Tensor] = {}
     groups = getattr(env, "estimator_error_groups", {})
     err_sum, err_steps = torch.zeros(n), torch.zeros(n)
-    group_sum = {g: torch.zeros(n) for g in groups}
+    group_sum: dict[str, torch.Tensor] = {}
     contact_key = env.task.object_contact_key
     record: dict[str, list[torch.Tensor]] = {}
     env.pop_episode_stats()
@@ -88,8 +88,9 @@ def run_episodes(env, actor, episodes: int, estimator=None, record_steps: bool =
                 err_steps += active.float()
                 est = estimator.estimate(policy)
                 group_err = {g: scale * (est[:, sl] - target[:, sl]).norm(dim=-1) for g, (sl, scale) in groups.items()}
+                group_err.update(env.task.extra_estimate_errors(est, target, env.estimator_target_layout))
                 for g, e in group_err.items():
-                    group_sum[g] += e * active
+                    group_sum[g] = group_sum.get(g, torch.zeros(n)) + e * active
                 if record_steps:
                     t = env.state().step.float() * env.dt
                     touching = (env.state().extras[contact_key] if contact_key is not None

@@ -46,14 +46,16 @@ def _config(run: Path | None, task: str, variant: str | None) -> tuple[dict[str,
     return OmegaConf.to_container(cfg, resolve=True), None
 
 
-def _add_sphere(scene, pos: np.ndarray, radius: float, rgba) -> None:
-    """Append a sphere to the renderer's scene (drawn with the next render)."""
+def _add_marker(scene, kind: str, pos: np.ndarray, mat: np.ndarray | None, size, rgba) -> None:
+    """Append a geom (`kind`: sphere, box, ...) to the renderer's scene (drawn with the next render)."""
     import mujoco
 
     if scene.ngeom >= scene.maxgeom:
         return
-    mujoco.mjv_initGeom(scene.geoms[scene.ngeom], mujoco.mjtGeom.mjGEOM_SPHERE, np.array([radius, 0.0, 0.0]),
-                        np.asarray(pos, dtype=np.float64), np.eye(3).ravel(), np.asarray(rgba, dtype=np.float32))
+    geom = getattr(mujoco.mjtGeom, f"mjGEOM_{kind.upper()}")
+    mujoco.mjv_initGeom(scene.geoms[scene.ngeom], geom, np.asarray(size, dtype=np.float64),
+                        np.asarray(pos, dtype=np.float64), (np.eye(3) if mat is None else np.asarray(mat)).ravel(),
+                        np.asarray(rgba, dtype=np.float32))
     scene.ngeom += 1
 
 
@@ -95,19 +97,19 @@ def render_episode(run: Path | None, task: str, seconds: float, frames: int, out
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
         for t in range(steps):
             s = env.state()
-            marker = None
+            markers = []
             if estimator is not None:
                 est = estimator.estimate(td["policy"])
-                marker = env.task.estimate_marker(s, est)
+                markers = env.task.estimate_marker(s, est)
                 target = td["estimator_target"]
                 (sl, scale), = list(env.estimator_error_groups.values())[:1]
                 errors.append(float(scale * (est[:, sl] - target[:, sl]).norm(dim=-1)[0]))
             env.sim.get_data(0, data)
             mujoco.mj_forward(model, data)
             renderer.update_scene(data, camera=cam)
-            if marker is not None:
-                pos, radius = marker
-                _add_sphere(renderer.scene, pos[0].double().numpy(), radius, ESTIMATE_RGBA)
+            for mk in markers:
+                _add_marker(renderer.scene, mk.kind, mk.pos[0].double().numpy(),
+                            None if mk.mat is None else mk.mat[0].double().numpy(), mk.size, ESTIMATE_RGBA)
             image = renderer.render().copy()
             video.append(image)
             if t in keep:

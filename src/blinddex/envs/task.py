@@ -63,6 +63,17 @@ class TaskCfg:
     events: Dict[str, Any] = field(default_factory=dict)
 
 
+@dataclass
+class Marker:
+    """A shape drawn in renders: MuJoCo geom `kind` ("sphere", "box", ...), world position (N, 3), orientation
+    (N, 3, 3) or None (upright), half-sizes (3,) as MuJoCo's geom size."""
+
+    kind: str
+    pos: torch.Tensor
+    mat: torch.Tensor | None
+    size: tuple[float, float, float]
+
+
 class Task:
     """Base class of the tasks; subclasses fill the class attributes and override the hooks they need."""
 
@@ -127,9 +138,10 @@ class Task:
         """
         return {}
 
-    def estimate_marker(self, state: SimState, estimate: torch.Tensor) -> tuple[torch.Tensor, float] | None:
-        """Where to draw the estimator's output in the world, ((N, 3), radius), or None (nothing to draw)."""
-        return None
+    def estimate_marker(self, state: SimState, estimate: torch.Tensor) -> list[Marker]:
+        """How to draw the estimator's output in the world (render.py draws row 0 translucent green): a list of
+        `Marker`s, empty when there is nothing to draw."""
+        return []
 
     def step_metrics(self, state: SimState) -> dict[str, torch.Tensor]:
         """Per-step task metrics (N,), averaged over each episode by the environment."""
@@ -138,6 +150,13 @@ class Task:
     def episode_metrics(self, rows: torch.Tensor) -> dict[str, torch.Tensor]:
         """Per-episode values (len(rows),) of the episodes ending now in `rows`, read before they reset
         (keys: `episode_metric_names`)."""
+        return {}
+
+    @classmethod
+    def extra_estimate_errors(cls, estimate: torch.Tensor, target: torch.Tensor,
+                              layout: Mapping[str, slice]) -> dict[str, torch.Tensor]:
+        """Per-step estimation errors (N,) beyond each target group's Euclidean error (evaluation averages
+        them over each episode as `est_err/<name>`): e.g. a rotation's angle. None by default."""
         return {}
 
     @classmethod

@@ -21,7 +21,7 @@ import torch
 from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
 from blinddex.envs.state import SimState
-from blinddex.envs.task import Task, TaskCfg
+from blinddex.envs.task import Marker, Task, TaskCfg
 from blinddex.robot import add_contact_sensor
 
 BALL_BODY, BALL_GEOM, BALL_JOINT = "ball", "ball", "ball_joint"
@@ -346,10 +346,11 @@ class FootballTask(Task):
         self.extras["support_foot_prev_xy"][ids] = xy
 
     # -------------------------------------------------------------------- metrics
-    def estimate_marker(self, s: SimState, estimate: torch.Tensor) -> tuple[torch.Tensor, float]:
+    def estimate_marker(self, s: SimState, estimate: torch.Tensor) -> list[Marker]:
         """The estimated ball (torso frame) in the world, drawn with the ball's radius."""
         pos, quat = _torso(s)
-        return pos + mu.quat_rotate(quat, estimate[:, :3]), float(self.cfg["ball"]["radius"])
+        r = float(self.cfg["ball"]["radius"])
+        return [Marker("sphere", pos + mu.quat_rotate(quat, estimate[:, :3]), None, (r, r, r))]
 
     def step_metrics(self, s: SimState) -> dict[str, torch.Tensor]:
         d = (kick_foot_point(s)[:, :2] - ball_pos_w(s)[:, :2]).norm(dim=-1)

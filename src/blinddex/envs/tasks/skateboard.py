@@ -37,7 +37,7 @@ import torch
 from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
 from blinddex.envs.state import SimState
-from blinddex.envs.task import Task, TaskCfg
+from blinddex.envs.task import Marker, Task, TaskCfg
 from blinddex.robot import add_contact_sensor
 
 BOARD_BODY, BOARD_JOINT = "board", "board_joint"
@@ -219,6 +219,23 @@ def rotation_6d(q_rel: torch.Tensor) -> torch.Tensor:
     ex[:, 0] = 1.0
     ey[:, 1] = 1.0
     return torch.cat([mu.quat_rotate(q_rel, ex), mu.quat_rotate(q_rel, ey)], dim=-1)
+
+
+def matrix_from_6d(r6: torch.Tensor) -> torch.Tensor:
+    """The rotation matrix (N, 3, 3) nearest a (possibly unnormalized) 6-D estimate: Gram-Schmidt on its two
+    columns, the third their cross product (Zhou et al. 2019)."""
+    a, b = r6[:, :3], r6[:, 3:6]
+    x = a / a.norm(dim=-1, keepdim=True).clamp_min(1e-8)
+    b = b - (x * b).sum(-1, keepdim=True) * x
+    y = b / b.norm(dim=-1, keepdim=True).clamp_min(1e-8)
+    return torch.stack([x, y, torch.cross(x, y, dim=-1)], dim=-1)
+
+
+def rotation_angle_deg(r6_a: torch.Tensor, r6_b: torch.Tensor) -> torch.Tensor:
+    """The angle (degrees, (N,)) of the rotation between two 6-D orientations (the geodesic distance)."""
+    ra, rb = matrix_from_6d(r6_a), matrix_from_6d(r6_b)
+    cos = ((ra.transpose(1, 2) @ rb).diagonal(dim1=1, dim2=2).sum(-1) - 1.0) / 2.0
+    return torch.rad2deg(torch.arccos(cos.clamp(-1.0, 1.0)))
 
 
 def quat_mul(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
@@ -511,10 +528,18 @@ class SkateboardTask(Task):
         ex["first_touch_s"] = torch.where(touch & ex["first_touch_s"].isnan(), t, ex["first_touch_s"])
 
     # -------------------------------------------------------------------- metrics
-    def estimate_marker(self, s: SimState, estimate: torch.Tensor) -> tuple[torch.Tensor, float]:
-        """The estimated board centre (torso frame) in the world."""
+    def estimate_marker(self, s: SimState, estimate: torch.Tensor) -> list[Marker]:
+        """The estimated board (its pose in the torso frame, brought to the world) as a deck-sized box, as the
+        paper's figure draws it."""
         pos, quat = _torso(s)
-        return pos + mu.quat_rotate(quat, estimate[:, :3]), 0.05
+        centre = pos + mu.quat_rotate(quat, estimate[:, :3])
+        r_torso = matrix_from_6d(estimate[:, 3:9])  # board orientation in the torso frame
+        ex = torch.eye(3).expand(quat.shape[0], 3, 3)
+        r_world = torch.stack([mu.quat_rotate(quat, ex[:, :, i]) for i in range(3)], dim=-1) @ r_torso
+        b = self.cfg["board"]
+        half = (float(b["flat_length"]) / 2 + float(b["kick_length"]) + float(b["width"]) / 2,
+                float(b["width"]) / 2, float(b["thickness"]) / 2)
+        return [Marker("box", centre, r_world, half)]
 
     def step_metrics(self, s: SimState) -> dict[str, torch.Tensor]:
         soles, bolts = sole_points(s), bolt_points(s)
@@ -529,15 +554,28 @@ class SkateboardTask(Task):
                 "first_touch_s": ex["first_touch_s"][rows].clone()}
 
     @classmethod
+    def extra_estimate_errors(cls, estimate, target, layout):
+        """`pose`: the Euclidean norm of the whole 9-D error (position in m, 6-D rotation unitless);
+        `board_rot_deg`: the angle between the estimated and the true orientation."""
+        pos, rot = layout["board_pos"], layout["board_rot6d"]
+        full = torch.cat([estimate[:, pos] - target[:, pos], estimate[:, rot] - target[:, rot]], dim=-1)
+        return {"pose": full.norm(dim=-1), "board_rot_deg": rotation_angle_deg(estimate[:, rot], target[:, rot])}
+
+    @classmethod
     def eval_metrics(cls, episodes):
-        """`success_pct` (both feet on the deck together for >= 2 s), `pos_err_cm` (the estimator's board-position
-        error over the episode), `rot6d_err` (its 6-D rotation error, Euclidean, unitless), `mount_time_s` and
-        `touch_pct` (episodes in which the robot touched the board)."""
+        """`success_pct` (both feet on the deck together for >= 2 s); the estimator's errors, each the mean over an
+        episode's steps, averaged over episodes: `pose_err` (the norm of the 9-D error of position in m and 6-D
+        rotation, unitless — our definition: the paper prints a "pose error over episode" of 0.098-0.110
+        without defining it),
+        `pos_err_cm` (board position) and `rot_err_deg` (the angle between estimated and true orientation);
+        `mount_time_s` (the longest two-foot mount) and `touch_pct` (episodes in which the robot touched the board)."""
         out = {"success_pct": 100.0 * float(episodes["success"].mean())}
+        if "est_err/pose" in episodes:
+            out["pose_err"] = float(episodes["est_err/pose"].mean())
         if "est_err/board_pos_cm" in episodes:
             out["pos_err_cm"] = float(episodes["est_err/board_pos_cm"].mean())
-        if "est_err/board_rot6d" in episodes:
-            out["rot6d_err"] = float(episodes["est_err/board_rot6d"].mean())
+        if "est_err/board_rot_deg" in episodes:
+            out["rot_err_deg"] = float(episodes["est_err/board_rot_deg"].mean())
         out["mount_time_s"] = float(episodes["mount_time"].mean())
         out["touch_pct"] = 100.0 * float((~episodes["first_touch_s"].isnan()).float().mean())
         return out
