@@ -56,7 +56,8 @@ def _stub(env, n, **kw):
     feet = env.task.extras["feet"]
     z = torch.zeros(n)
     s.contact_count = {feet[0]: z + 4, feet[1]: z + 4, "robot_floor": z + 8, f"board_{feet[0]}": z.clone(),
-                       f"board_{feet[1]}": z.clone(), "board_robot": z.clone()}
+                       f"board_{feet[1]}": z.clone(), f"boardall_{feet[0]}": z.clone(),
+                       f"boardall_{feet[1]}": z.clone(), "board_robot": z.clone()}
     s.contact_force = {f"board_{feet[0]}": z.clone(), f"board_{feet[1]}": z.clone()}
     a = env.task.board.qpos_adr
     s.qpos[:, a : a + 3] = torch.tensor([0.7, 0.0, 0.1075])
@@ -105,7 +106,10 @@ def test_each_termination_is_triggered_by_its_condition_only(make_skateboard_env
     s.contact_count["board_robot"] = torch.tensor([2.0])  # a shin on the board
     only("illegal_board_contact", s)
     s = _stub(env, 1)
-    s.contact_count["board_robot"] = s.contact_count[f"board_{feet[1]}"] = torch.tensor([3.0])  # a sole: legal
+    s.contact_count["board_robot"] = s.contact_count[f"boardall_{feet[1]}"] = torch.tensor([3.0])  # a sole: legal
+    assert not env._terminated(s)
+    s = _stub(env, 1)  # a foot on a wheel (not the deck): legal too, but not "on the deck"
+    s.contact_count["board_robot"] = s.contact_count[f"boardall_{feet[0]}"] = torch.tensor([1.0])
     assert not env._terminated(s)
     s = _stub(env, 1)
     s.contact_count["robot_floor"] = torch.tensor([9.0])
@@ -170,3 +174,22 @@ def test_rotation_error_and_pose_error_by_hand():
                                         "first_touch_s": torch.tensor([0.4, float("nan")])})
     assert m == pytest.approx({"success_pct": 50.0, "pose_err": 0.15, "pos_err_cm": 6.0, "rot_err_deg": 15.0,
                                "mount_time_s": 1.25, "touch_pct": 50.0})
+
+
+def test_randomization_ranges_and_the_wheels_keep_their_friction(make_skateboard_env):
+    env = make_skateboard_env(num_envs=64, dr=True)
+    env.reset()
+    task, m = env.task, env.model
+    body = task.board_bodies[0]
+    scale = task._mass[:, body] / float(task._nominal_mass[0])
+    assert scale.min() >= 0.8 - 1e-9 and scale.max() <= 1.2 + 1e-9 and scale.std() > 0.05
+    for b_i, b in enumerate(task.board_bodies):  # one scale for every part of a board, inertia with it
+        assert torch.allclose(task._mass[:, b], task._nominal_mass[b_i] * scale)
+        assert torch.allclose(task._inertia[:, b], task._nominal_inertia[b_i] * scale[:, None])
+    deck = task._friction[:, task.deck_geoms[0], 0]
+    assert deck.min() >= 0.7 and deck.max() <= 1.2 and deck.std() > 0.05
+    for g in task.wheel_geoms:
+        assert torch.all(task._friction[:, g, 0] == 0.9)
+    stiff = task._stiffness[:, task.tilt_joints[0]]
+    assert stiff.min() >= 60.0 - 1e-9 and stiff.max() <= 150.0 + 1e-9
+    del m

@@ -20,7 +20,8 @@ from blinddex.errors import ConfigError
 
 
 def test_request_follows_the_run():
-    assert S.gpus_for("cuda") == S.gpus_for("cuda:1") == 1 and S.gpus_for("cpu") == S.gpus_for("auto") == 0
+    assert S.gpus_for("cuda") == 1 and S.gpus_for("cpu") == S.gpus_for("auto") == 0
+    assert S.gpus_for("cuda:1") == 2  # the job must see GPUs 0 and 1 to use cuda:1
     assert S.cpus_for(4) == 4 and S.cpus_for(0) == S.DEFAULT_CPUS
     assert S.memory_gb(8) == S.MEMORY_MIN_GB  # a smoke run
     # 4096 envs: 1.5 x (0.4 + 4096 x 1.25e-3) = 8.28 -> 9 GB; evaluation rounds of 4096 envs count the same
@@ -124,19 +125,31 @@ def test_two_stage_sweep_submits_everything_and_exits(tmp_path):
     root = tmp_path / "runs"
     t0 = time.monotonic()
     # the teachers may not start for a minute (--begin), so they are surely queued when the students are submitted
-    proc = _py("blinddex.sweep", str(REPO / "sweeps" / "football.yaml"), "hydra/launcher=slurm", "seeds=0",
+    proc = _py("blinddex.sweep", str(REPO / "sweeps" / "football.yaml"), "hydra/launcher=slurm", "seeds=0-1",
                "variants=privileged,distilled", f"runs_root={root}", *SMOKE,
                "+hydra.launcher.additional_parameters.begin=now+60", cwd=tmp_path)
     client_s = time.monotonic() - t0
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     ids = _job_ids(proc.stdout)
-    assert set(ids) == {"football/privileged/seed0", "football/distilled/seed0"}, proc.stdout
-    assert f"(after {ids['football/privileged/seed0']}: its teacher)" in proc.stdout
+    runs = {f"football/{v}/seed{s}" for v in ("privileged", "distilled") for s in (0, 1)}
+    assert set(ids) == runs, proc.stdout
+    assert ids["football/privileged/seed0"].endswith("_0")  # the teachers went as one array (pending: J_[0-1])
+    for seed in (0, 1):  # each student after its own teacher's array task
+        assert f"football/distilled/seed{seed} [" in proc.stdout
+        student_line = next(line for line in proc.stdout.splitlines() if f"football/distilled/seed{seed} [" in line)
+        assert student_line.endswith(f"(after {ids[f'football/privileged/seed{seed}']}: its teacher)")
+    # launched again while they wait: nothing is submitted twice
+    again = _py("blinddex.sweep", str(REPO / "sweeps" / "football.yaml"), "hydra/launcher=slurm", "seeds=0-1",
+                "variants=privileged,distilled", f"runs_root={root}", *SMOKE,
+                "+hydra.launcher.additional_parameters.begin=now+60", cwd=tmp_path)
+    assert again.returncode == 0 and "submitted job" not in again.stdout, again.stdout + again.stderr
+    assert again.stdout.count("is already queued or running; not submitted again") == 4
     states = _wait_jobs(list(ids.values()))
     print(proc.stdout, client_s, states)
     assert all(s["state"] == "COMPLETED" for s in states.values()), states
-    teacher, student = states[ids["football/privileged/seed0"]], states[ids["football/distilled/seed0"]]
-    assert student["start"] >= teacher["end"]  # ISO times: the dependency held
+    for seed in (0, 1):
+        teacher, student = states[ids[f"football/privileged/seed{seed}"]], states[ids[f"football/distilled/seed{seed}"]]
+        assert student["start"] >= teacher["end"]  # ISO times: the dependency held
     for run in ids:
         run_dir = root / run
         assert json.loads((run_dir / "eval.json").read_text())["episodes"] == 4

@@ -240,7 +240,9 @@ def validated(cfg: dict[str, Any]) -> dict[str, Any]:
         raise ConfigError(f"train.precision={cfg['train']['precision']} is not allowed: one of {', '.join(PRECISIONS)}")
     from blinddex.algos.device import resolve_device
 
-    resolve_device(cfg["device"])  # a GPU asked for where there is none: refused before anything is written
+    # a GPU asked for where there is none is refused by the run itself, before it writes anything (on a cluster
+    # the login node that submits has no GPU: only the name is checked here)
+    resolve_device(cfg["device"], require_present=False)
     check_task_variant(cfg["task"]["name"], cfg["variant"]["name"])
     return cfg
 

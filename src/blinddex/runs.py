@@ -413,7 +413,11 @@ class RunLog:
         self.echo.addHandler(self.handler)
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if self.handler is not None and exc is not None and not isinstance(exc, KeyboardInterrupt):
+            name = type(exc).__name__
+            if name != "Preempted":  # a preemption is logged where it happens
+                logging.getLogger("blinddex.train").error("the run stopped: %s", exc if str(exc) else name)
         if self.handler is not None:
             logging.getLogger().removeHandler(self.handler)
             self.echo.removeHandler(self.handler)

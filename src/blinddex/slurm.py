@@ -47,12 +47,16 @@ DEFAULT_CPUS = 16  # env.nthread=0 ("all cores"): what a job asks for
 
 # Slurm's pending reasons that never clear by waiting
 HOPELESS_REASONS = ("PartitionConfig", "PartitionNodeLimit", "PartitionTimeLimit", "BadConstraints",
-                    "DependencyNeverSatisfied", "InvalidAccount", "InvalidQOS", "ReqNodeNotAvail, UnavailableNodes")
+                    "DependencyNeverSatisfied", "InvalidAccount", "InvalidQOS")
 
 
 def gpus_for(device: Any) -> int:
-    """GPUs a job asks for: one for a CUDA learner, none otherwise (auto on a CPU-only job resolves to cpu)."""
-    return 1 if str(device).startswith("cuda") else 0
+    """GPUs a job asks for: one for `cuda` (N + 1 for `cuda:N`, so that the job sees a GPU N), none otherwise
+    (`auto` in a job given no GPU resolves to cpu)."""
+    d = str(device)
+    if d.startswith("cuda:") and d[5:].isdigit():
+        return int(d[5:]) + 1
+    return 1 if d == "cuda" else 0
 
 
 def cpus_for(nthread: Any) -> int:
@@ -101,7 +105,11 @@ def parse_minutes(text: str) -> float:
     if text in ("infinite", "UNLIMITED", ""):
         return math.inf
     days, _, rest = text.rpartition("-")
-    parts = [int(p) for p in rest.split(":")]
+    try:
+        parts = [int(p) for p in rest.split(":")]
+        int(days or 0)
+    except ValueError:  # "n/a" and the like: no limit we can compare with
+        return math.inf
     if len(parts) == 1:
         h, m, s = 0, parts[0], 0
     elif len(parts) == 2:
@@ -197,7 +205,8 @@ def queue_states(job_ids: Sequence[str]) -> dict[str, tuple[str, str]]:
     """job id -> (state, reason) of the jobs still in the queue (`squeue`); finished jobs are absent."""
     if not job_ids or shutil.which("squeue") is None:
         return {}
-    out = subprocess.run(["squeue", "-h", "-j", ",".join(job_ids), "-o", "%i|%T|%r"], capture_output=True,
+    # -r: one line per array task (a pending array is otherwise one line, "J_[0-4%20]")
+    out = subprocess.run(["squeue", "-r", "-h", "-j", ",".join(job_ids), "-o", "%i|%T|%r"], capture_output=True,
                          text=True, timeout=60)
     states = {}
     for line in out.stdout.splitlines():
@@ -245,8 +254,9 @@ class SlurmLauncher(_SubmititSlurm):  # type: ignore[misc,valid-type]
         self.wait, self.poll_s, self.check_partition = bool(wait), float(poll_s), bool(check_partition)
         super().__init__(**params)
 
-    def _job_run_dir(self, overrides: Sequence[str]) -> tuple[str, str | None]:
-        """(the job's run directory, its DAgger teacher's run directory or None), absolute."""
+    def _job_run_dir(self, overrides: Sequence[str]) -> tuple[str, str | None, tuple[int, int, int]]:
+        """(the job's run directory, its DAgger teacher's run directory or None, absolute; the (GPUs, CPUs, GB)
+        its own config asks for)."""
         from omegaconf import OmegaConf
 
         from blinddex.algos.dagger import teacher_location
@@ -261,7 +271,9 @@ class SlurmLauncher(_SubmititSlurm):  # type: ignore[misc,valid-type]
         if plain["variant"].get("learner") == "dagger":
             plain["runs_root"] = str(sweep.dir)
             teacher = str(teacher_location(plain).parent.resolve())
-        return str(run_dir.resolve()), teacher
+        size = (gpus_for(plain["device"]), cpus_for(plain["env"]["nthread"]),
+                memory_gb(plain["env"]["num_envs"], plain["eval"]["episodes"], plain["eval"]["max_envs"]))
+        return str(run_dir.resolve()), teacher, size
 
     def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int):
         try:
@@ -289,23 +301,33 @@ class SlurmLauncher(_SubmititSlurm):  # type: ignore[misc,valid-type]
 
         # which job waits for which: a student for its teacher's queued / running job
         recorded = recorded_jobs(sweep_dir)
-        queued = queue_states([e["job_id"] for e in recorded.values()])  # teachers' jobs still queued / running
+        queued = queue_states([e["job_id"] for e in recorded.values()])  # recorded jobs still queued / running
         groups: dict[str, list[int]] = {}
-        dirs, waits_for = [], []
+        dirs, waits_for, sizes, already = [], [], set(), {}
         for i, overrides in enumerate(job_overrides):
-            run_dir, teacher = self._job_run_dir(overrides)
+            run_dir, teacher, size = self._job_run_dir(overrides)
+            sizes.add(size)
+            dirs.append(run_dir)
+            entry = recorded.get(run_dir)
+            if entry is not None and entry["job_id"] in queued:  # launched again while it waits or runs
+                already[i] = entry["job_id"]
+                waits_for.append("")
+                continue
             dep = ""
             if teacher is not None and not (Path(teacher) / "eval.json").is_file():
-                entry = recorded.get(teacher)
-                if entry is not None and entry["job_id"] in queued:
-                    dep = f"afterok:{entry['job_id']}"
-                elif not (Path(teacher) / "checkpoint.pt").is_file():
-                    raise ConfigError(f"{run_dir} distills the teacher {teacher}, which is neither trained nor "
-                                      f"queued; submit its stage first (python -m blinddex.sweep ... does)")
-            dirs.append(run_dir)
+                t_entry = recorded.get(teacher)
+                if t_entry is not None and t_entry["job_id"] in queued:
+                    dep = f"afterok:{t_entry['job_id']}"
+                else:
+                    raise ConfigError(f"{run_dir} distills the teacher {teacher}, which has not finished (no "
+                                      f"eval.json) and is not queued; submit or finish its stage first "
+                                      f"(python -m blinddex.sweep ... does both stages)")
             waits_for.append(dep)
             groups.setdefault(dep, []).append(i)
-
+        if len(sizes) > 1:  # the request comes from the launch's config, which a swept key does not change
+            raise ConfigError("this multirun sweeps a key the Slurm request follows (device, env.nthread, "
+                              "env.num_envs, eval.episodes / max_envs): its jobs would need different sizes; "
+                              "launch each size separately")
         executor = submitit.AutoExecutor(folder=params["submitit_folder"], cluster="slurm",
                                          slurm_max_num_timeout=params.get("max_num_timeout", 0))
         from hydra_plugins.hydra_submitit_launcher.config import BaseQueueConf
@@ -317,20 +339,24 @@ class SlurmLauncher(_SubmititSlurm):  # type: ignore[misc,valid-type]
         sweep_dir.mkdir(parents=True, exist_ok=True)
 
         jobs: list[Any] = [None] * len(job_overrides)
+        for i, job_id in already.items():
+            jobs[i] = submitit.SlurmJob(folder=params["submitit_folder"], job_id=job_id)
+            print(f"job {job_id}: {os.path.relpath(dirs[i], sweep_dir)} is already queued or running; not "
+                  f"submitted again", flush=True)
         for dep, indices in groups.items():
             more = {**extra, **({"dependency": dep, "kill-on-invalid-dep": "yes"} if dep else {})}
             executor.update_parameters(**sbatch, slurm_additional_parameters=more)
             args = [(list(job_overrides[i]), "hydra.sweep.dir", initial_job_idx + i, f"job_id_for_{initial_job_idx + i}",
                      Singleton.get_state()) for i in indices]
-            for i, job in zip(indices, executor.map_array(self, *zip(*args))):
+            submitted = executor.map_array(self, *zip(*args))
+            now = time.strftime("%Y-%m-%dT%H:%M:%S")
+            record_jobs(sweep_dir, [{"run_dir": dirs[i], "job_id": j.job_id, "after": dep, "time": now}
+                                    for i, j in zip(indices, submitted)])  # each group as soon as it is queued
+            for i, job in zip(indices, submitted):
                 jobs[i] = job
-        now = time.strftime("%Y-%m-%dT%H:%M:%S")
-        record_jobs(sweep_dir, [{"run_dir": d, "job_id": j.job_id, "after": w, "time": now}
-                                for d, j, w in zip(dirs, jobs, waits_for)])
-        for i, (d, j, w) in enumerate(zip(dirs, jobs, waits_for)):
-            rel = os.path.relpath(d, sweep_dir)
-            print(f"submitted job {j.job_id}: {rel} [{' '.join(filter_overrides(job_overrides[i]))}]"
-                  + (f" (after {w.split(':', 1)[1]}: its teacher)" if w else ""), flush=True)
+                rel = os.path.relpath(dirs[i], sweep_dir)
+                print(f"submitted job {job.job_id}: {rel} [{' '.join(filter_overrides(job_overrides[i]))}]"
+                      + (f" (after {dep.split(':', 1)[1]}: its teacher)" if dep else ""), flush=True)
         print(f"job logs: {sweep_dir / '.submitit'}/<job id>/; each run's own log: <run dir>/train.log", flush=True)
 
         if not self.wait:

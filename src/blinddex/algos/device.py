@@ -18,9 +18,12 @@ from blinddex.errors import ConfigError
 DEVICES = ("auto", "cpu", "cuda", "cuda:N")
 
 
-def resolve_device(name: str) -> tuple[torch.device, str]:
-    """(the torch device, why) for the configured `name`; a ConfigError if it is malformed or absent here."""
+def resolve_device(name: str, require_present: bool = True) -> tuple[torch.device, str]:
+    """(the torch device, why) for the configured `name`; a ConfigError if it is malformed or (with
+    `require_present`) absent here. A cluster's login node checks the name only: the job checks the GPU."""
     name = str(name)
+    if not require_present and (name in ("auto", "cpu", "cuda") or (name.startswith("cuda:") and name[5:].isdigit())):
+        return torch.device("cpu" if name == "auto" else name), "not checked on this machine"
     if name == "auto":
         if torch.cuda.is_available():
             return torch.device("cuda:0"), f"auto: CUDA GPU {torch.cuda.get_device_name(0)}"

@@ -338,8 +338,9 @@ def rew_deck_level(s: SimState) -> torch.Tensor:
 
 # ---------------------------------------------------------------------------- terminations
 def term_illegal_board_contact(s: SimState) -> torch.Tensor:
-    """A robot part other than the feet' soles touches any part of the board (deck, trucks, wheels)."""
-    return s.contact_count["board_robot"] > sum(s.contact_count[f"board_{f}"] for f in s.extras["feet"])
+    """A robot part other than the feet touches any part of the board (deck, trucks, wheels); a foot on a
+    wheel or a truck is legal, as on the deck."""
+    return s.contact_count["board_robot"] > sum(s.contact_count[f"boardall_{f}"] for f in s.extras["feet"])
 
 
 def term_illegal_ground_contact(s: SimState) -> torch.Tensor:
@@ -425,7 +426,9 @@ class SkateboardTask(Task):
         b = cfg["board"]
         add_board(spec, BoardCfg(**{k: v for k, v in b.items() if k in BoardCfg.__dataclass_fields__}))
         for foot in ("left_ankle_roll_link", "right_ankle_roll_link"):
-            add_contact_sensor(spec, f"contact_board_{foot}", foot, other_body=BOARD_BODY)
+            add_contact_sensor(spec, f"contact_board_{foot}", foot, other_body=BOARD_BODY)  # the deck only
+            add_contact_sensor(spec, f"contact_boardall_{foot}", foot, other_body=BOARD_BODY,
+                               other_subtree=True)  # deck, trucks, wheels
         add_contact_sensor(spec, "contact_board_robot", "pelvis", subtree=True, other_body=BOARD_BODY,
                            other_subtree=True)
         add_contact_sensor(spec, "contact_robot_floor", "pelvis", "floor", subtree=True)
@@ -448,6 +451,8 @@ class SkateboardTask(Task):
         self.board_bodies = [body(BOARD_BODY)] + [body(f"truck_{t}") for t in TRUCKS] + [
             body(f"wheel_{t}_{s}") for t in TRUCKS for s in ("left", "right")]
         self.deck_geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] == body(BOARD_BODY)]
+        self.wheel_geoms = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"wheel_{t}_{side}")
+                            for t in TRUCKS for side in ("left", "right")]
         self.tilt_joints = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"tilt_{t}") for t in TRUCKS]
         top = float(b["thickness"]) / 2
         self.extras = {
@@ -488,6 +493,8 @@ class SkateboardTask(Task):
         friction = self._uniform(k, r["deck_friction"])
         for g in self.deck_geoms:
             self._friction[ids, g, 0] = friction
+        for g in self.wheel_geoms:  # the robot's friction randomization touched every geom: the wheels keep theirs
+            self._friction[ids, g, 0] = float(self.cfg["board"]["wheel_friction"])
         stiff = self._uniform(k, r["tilt_stiffness_scale"]) * float(self.cfg["board"]["tilt_stiffness"])
         for j in self.tilt_joints:
             self._stiffness[ids, j] = stiff
