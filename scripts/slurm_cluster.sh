@@ -43,22 +43,28 @@ install_packages() {
 
 running() { pgrep -x "$1" >/dev/null 2>&1; }
 
-# start NAME CMD...: run the daemon unless one is running; record its pid when we started it
+# start NAME PIDFILE CMD...: run the daemon unless one is running; record its pid when we started it (from
+# its pid file once written: the daemons fork, so the first process seen may be the parent that exits)
 start() {
-  local name=$1
-  shift
+  local name=$1 pidfile=$2
+  shift 2
   if running "$name"; then
     log "$name already running: left alone"
     return
   fi
+  rm -f "$pidfile"
   "$@"
-  for _ in $(seq 50); do
-    running "$name" && break
-    sleep 0.2
+  local pid=""
+  for _ in $(seq 100); do
+    if [ -s "$pidfile" ] && kill -0 "$(cat "$pidfile")" 2>/dev/null; then
+      pid=$(cat "$pidfile")
+      break
+    fi
+    sleep 0.1
   done
-  running "$name" || { echo "error: $name did not start (see $STATE/*.log)" >&2; exit 1; }
-  echo "$name $(pgrep -xo "$name")" >>"$PIDS"
-  log "started $name"
+  [ -n "$pid" ] || { echo "error: $name did not start (see $STATE/*.log, /var/log/slurm/)" >&2; exit 1; }
+  echo "$name $pid" >>"$PIDS"
+  log "started $name ($pid)"
 }
 
 wait_port() {
@@ -81,11 +87,11 @@ up() {
   fi
   chown munge:munge /etc/munge/munge.key && chmod 400 /etc/munge/munge.key
   mkdir -p /run/munge /var/log/munge /var/lib/munge && chown munge:munge /run/munge /var/log/munge /var/lib/munge
-  start munged runuser -u munge -- /usr/sbin/munged
+  start munged /run/munge/munged.pid runuser -u munge -- /usr/sbin/munged
   # MariaDB for slurmdbd's accounting
   mkdir -p /run/mysqld && chown mysql:mysql /run/mysqld
-  start mariadbd bash -c "runuser -u mysql -- /usr/sbin/mariadbd --skip-networking=0 --bind-address=127.0.0.1 \
-      >$STATE/mariadb.log 2>&1 &"
+  start mariadbd /run/mysqld/mariadbd.pid bash -c "runuser -u mysql -- /usr/sbin/mariadbd --skip-networking=0 \
+      --bind-address=127.0.0.1 --pid-file=/run/mysqld/mariadbd.pid >$STATE/mariadb.log 2>&1 &"
   wait_port 3306
   mysql -uroot <<SQL
 CREATE DATABASE IF NOT EXISTS slurm_acct_db;
@@ -138,11 +144,11 @@ MinJobAge=30
 NodeName=$HOST NodeAddr=127.0.0.1 CPUs=$cpus RealMemory=$mem State=UNKNOWN
 PartitionName=debug Nodes=$HOST Default=YES MaxTime=INFINITE State=UP
 EOF
-  start slurmdbd /usr/sbin/slurmdbd
+  start slurmdbd /run/slurm/slurmdbd.pid /usr/sbin/slurmdbd
   wait_port 6819
   sacctmgr -i add cluster "$CLUSTER" >/dev/null 2>&1 || true
-  start slurmctld /usr/sbin/slurmctld
-  start slurmd /usr/sbin/slurmd
+  start slurmctld /run/slurm/slurmctld.pid /usr/sbin/slurmctld
+  start slurmd /run/slurm/slurmd.pid /usr/sbin/slurmd
   for _ in $(seq 60); do
     if sinfo -h -o "%t" 2>/dev/null | grep -qE "idle|mix|alloc"; then
       log "up: $(sinfo -h -o '%P %D %c CPUs %m MB %t' | tr '\n' ' ')"
