@@ -126,6 +126,55 @@ def test_each_termination_is_triggered_by_its_condition_only(make_skateboard_env
     only("board_tilt", s)
     s.qpos[0, a : a + 4] = quat_axis_angle([1, 0, 0], math.radians(25))[0].double()
     assert not env._terminated(s)
+    ex = task.extras
+    for key, value, name in (("deck_slip", 0.51, "board_slip"), ("flight_s", 0.12, "foot_lift")):
+        ex[key][:] = value
+        only(name, _stub(env, 1))
+        ex[key][:] = 0.0
+    s = _stub(env, 1, step=torch.tensor([200]))  # 4.0 s without touching the board
+    only("contact_timing", s)
+    ex["first_touch_s"][:] = 1.2
+    assert not env._terminated(s)
+    s.step = torch.tensor([199])
+    ex["first_touch_s"][:] = math.nan
+    assert not env._terminated(s)
+
+
+def test_flight_and_deck_slip_are_accounted_from_contacts_and_sole_motion(make_skateboard_env):
+    env = make_skateboard_env(num_envs=2)
+    env.reset()
+    task = env.task
+    ex, feet = task.extras, task.extras["feet"]
+    lf, rf = ex["feet_body"]
+    # row 0 jumps: both feet off everything for 6 steps (0.12 s); row 1 lifts one foot only
+    for step in range(1, 8):
+        s = _stub(env, 2)
+        if step <= 6:
+            s.contact_count[feet[0]] = torch.tensor([0.0, 0.0])
+            s.contact_count[feet[1]] = torch.tensor([0.0, 4.0])
+        task.post_physics(s)
+        if step == 5:
+            assert ex["flight_s"].tolist() == pytest.approx([0.1, 0.0])
+            assert not env.termination_parts(_stub(env, 2))["foot_lift"].any()  # 0.1 s is allowed
+        if step == 6:
+            assert env.termination_parts(_stub(env, 2))["foot_lift"].tolist() == [True, False]
+    assert ex["flight_s"].tolist() == [0.0, 0.0]  # landed
+    # slip: the left sole on the deck moves 1.2 cm across it in one step (0.6 m/s); row 1's moves with the board
+    def on_deck(shift0, board_dx1):
+        s = _stub(env, 2)
+        s.contact_count[f"board_{feet[0]}"] = torch.tensor([1.0, 1.0])
+        s.contact_count[f"boardall_{feet[0]}"] = s.contact_count["board_robot"] = torch.tensor([1.0, 1.0])
+        s.body_pos[:, lf] = torch.tensor([[0.7, 0.1 + shift0, 0.12], [0.7 + board_dx1, 0.1, 0.12]])
+        s.body_pos[:, rf] = torch.tensor([0.3, -0.1, 0.05])
+        s.qpos[1, task.board.qpos_adr] += board_dx1
+        task.post_physics(s)
+    on_deck(0.0, 0.0)
+    assert ex["deck_slip"].tolist() == [0.0, 0.0]  # the first step on the deck has nothing to compare with
+    on_deck(0.012, 0.05)
+    assert ex["deck_slip"].tolist() == pytest.approx([0.6, 0.0], abs=1e-4)
+    assert env.termination_parts(_stub(env, 2))["board_slip"].tolist() == [True, False]
+    task.reset(torch.tensor([0]))
+    assert ex["deck_slip"][0] == 0 and ex["flight_s"][0] == 0
 
 
 def test_rotation_6d_by_hand():

@@ -57,7 +57,10 @@ terminations:
   board_force: {max_force: 600.0}        # N, one foot on the deck: stamping (body weight is 327 N)
   board_displacement: {max_distance: 1.0}  # m from where the board was placed: kicked away
   board_tilt: {max_tilt_deg: 30.0}       # the deck flipped or on its edge
-  # The paper's foot-lift / contact-timing constraints are not modelled yet (issue 17): none terminates here.
+  board_slip: {max_speed: 0.5}           # m/s, a sole sliding over the deck (the paper's "foot-board sliding")
+  # The paper names foot-lift and contact-timing constraints without defining them; our reading:
+  foot_lift: {max_flight_s: 0.1}         # s with neither foot on the floor or the board: no jumping on
+  contact_timing: {max_first_touch_s: 4.0}   # s: the board must be touched within the first third of the episode
 
 noise:
   projected_gravity: 0.05
@@ -71,8 +74,10 @@ domain_randomization:      # robot and floor (the board: see board.randomize; it
   motor_strength: [0.9, 1.1]
 
 rewards:
-  feet_on_bolts: {weight: 4.0, std: 0.25}    # soles over the two bolts (either foot forward)
-  torso_over_board: {weight: 1.0, std: 0.3}  # the torso centred above the deck
+  feet_on_bolts: {weight: 4.0, std: 0.15}    # soles over the two bolts (either foot forward): the precise kernel
+  feet_near_bolts: {weight: 2.0, std: 0.5}   # the same, wide: at the start (soles ~0.5 m from the bolts) it pays
+                                             # exp(-1) = 0.37 where the precise kernel pays 1e-5
+  torso_over_board: {weight: 1.0, std: 0.5}  # the torso centred above the deck (starts ~0.7 m away)
   feet_on_deck: {weight: 4.0}                # both feet on the deck, off the floor
   deck_level: {weight: -2.0}                 # keep the deck level
   alive: {weight: 5.0}                       # survival bonus (as football: standing must pay)

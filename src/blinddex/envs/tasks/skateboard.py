@@ -358,6 +358,25 @@ def term_board_displacement(s: SimState, max_distance: float) -> torch.Tensor:
     return (board_pos_w(s)[:, :2].float() - s.extras["board_spawn_xy"]).norm(dim=-1) > float(max_distance)
 
 
+def term_board_slip(s: SimState, max_speed: float) -> torch.Tensor:
+    """A sole slides over the deck faster than `max_speed` (m/s): its centre, in the board's frame, moved
+    that fast across the deck's plane between two control steps on which it touched the deck (a foot that
+    drags the board with it does not slide)."""
+    return s.extras["deck_slip"] > float(max_speed)
+
+
+def term_foot_lift(s: SimState, max_flight_s: float) -> torch.Tensor:
+    """Both feet off the floor and off the board for more than `max_flight_s` (s): no jump onto the board (our
+    reading of the paper's foot-lift constraint: one foot must always bear on something)."""
+    return s.extras["flight_s"] > float(max_flight_s) + 1e-6
+
+
+def term_contact_timing(s: SimState, max_first_touch_s: float) -> torch.Tensor:
+    """No contact with the board `max_first_touch_s` (s) into the episode (our reading of the paper's
+    contact-timing constraint: seeking must find the board early enough to leave time for the mount)."""
+    return s.extras["first_touch_s"].isnan() & (s.step.float() * s.dt >= float(max_first_touch_s) - 1e-6)
+
+
 def term_board_tilt(s: SimState, max_tilt_deg: float) -> torch.Tensor:
     """The deck tilted more than `max_tilt_deg` from level (flipped or standing on its edge)."""
     g = mu.quat_rotate_inverse(board_quat_w(s).float(), torch.tensor([0.0, 0.0, -1.0]).expand(s.qpos.shape[0], 3))
@@ -385,6 +404,7 @@ class SkateboardTask(Task):
     estimator_units = {"board_pos": ("board_pos_cm", 100.0), "board_rot6d": ("board_rot6d", 1.0)}
     reward_terms = {
         "feet_on_bolts": rew_feet_on_bolts,
+        "feet_near_bolts": rew_feet_on_bolts,  # the same kernel, wider: a gradient from where the robot starts
         "torso_over_board": rew_torso_over_board,
         "feet_on_deck": rew_feet_on_deck,
         "deck_level": rew_deck_level,
@@ -399,6 +419,9 @@ class SkateboardTask(Task):
         "board_force": term_board_force,
         "board_displacement": term_board_displacement,
         "board_tilt": term_board_tilt,
+        "board_slip": term_board_slip,
+        "foot_lift": term_foot_lift,
+        "contact_timing": term_contact_timing,
     }
     metric_names = ("feet_bolt_dist",)
     episode_metric_names = ("mount_time", "success", "first_touch_s")
@@ -470,6 +493,9 @@ class SkateboardTask(Task):
             "mount_run": torch.zeros(n),  # s with both feet on the deck, continuing
             "mount_time": torch.zeros(n),  # the longest such run this episode
             "first_touch_s": torch.full((n,), math.nan),
+            "flight_s": torch.zeros(n),  # s with neither foot on the floor nor on the board, continuing
+            "soles_in_board": torch.zeros(n, 2, 3),  # the soles' centres in the board's frame, last step
+            "deck_slip": torch.zeros(n),  # m/s, the faster sole's slide over the deck since the last step
             "board_spawn_xy": torch.zeros(n, 2),
         }
         self._mass = env.expanded("body_mass")
@@ -516,6 +542,8 @@ class SkateboardTask(Task):
         ex["board_spawn_xy"][ids] = xy.float()
         for key in ("feet_on_deck", "feet_on_floor", "object_contact"):
             ex[key][ids] = False
+        for key in ("flight_s", "deck_slip"):
+            ex[key][ids] = 0.0
         ex["mount_run"][ids] = 0.0
         ex["mount_time"][ids] = 0.0
         ex["first_touch_s"][ids] = math.nan
@@ -524,8 +552,19 @@ class SkateboardTask(Task):
         """Which feet are on the deck and the floor, the running and longest two-foot mount, first touch."""
         ex = self.extras
         on_deck = torch.stack([s.contact_count[f"board_{f}"] > 0 for f in ex["feet"]], -1)
+        on_board = torch.stack([s.contact_count[f"boardall_{f}"] > 0 for f in ex["feet"]], -1)
+        on_floor = torch.stack([s.contact_count[f] > 0 for f in ex["feet"]], -1)
+        # the soles' slide over the deck: their move in the board's frame, in the deck's plane, while on it
+        q = board_quat_w(s).float()[:, None].expand(-1, 2, 4)
+        soles = mu.quat_rotate_inverse(q.reshape(-1, 4), (sole_points(s) - board_pos_w(s).float()[:, None]).reshape(-1, 3))
+        soles = soles.reshape(-1, 2, 3)
+        moved = (soles - ex["soles_in_board"])[..., :2].norm(dim=-1) / s.dt
+        ex["deck_slip"] = torch.where(on_deck & ex["feet_on_deck"], moved, torch.zeros_like(moved)).max(-1).values
+        ex["soles_in_board"] = soles
         ex["feet_on_deck"] = on_deck
-        ex["feet_on_floor"] = torch.stack([s.contact_count[f] > 0 for f in ex["feet"]], -1)
+        ex["feet_on_floor"] = on_floor
+        airborne = ~(on_board | on_floor).any(-1)
+        ex["flight_s"] = torch.where(airborne, ex["flight_s"] + s.dt, torch.zeros_like(ex["flight_s"]))
         touch = s.contact_count["board_robot"] > 0
         ex["object_contact"] = touch
         both = on_deck.all(-1)
