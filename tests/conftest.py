@@ -130,3 +130,12 @@ def make_skateboard_env():
     yield make
     for env in envs:
         env.close()
+
+
+@pytest.fixture
+def make_suitcase_env():
+    """Factory: a small suitcase env, without noise and robot randomization unless asked."""
+    make, envs = _env_factory("suitcase", "blind_nose", False, False)
+    yield make
+    for env in envs:
+        env.close()

@@ -21,7 +21,7 @@ def test_the_registry_finds_every_task_module_by_itself():
 
     modules = sorted(p.stem for p in (REPO / "src" / "blinddex" / "envs" / "tasks").glob("*.py") if p.stem != "__init__")
     found = all_tasks()
-    assert sorted(found) == sorted(modules) == ["football", "locomotion", "skateboard"]
+    assert sorted(found) == sorted(modules) == ["football", "locomotion", "skateboard", "suitcase"]
     for name, cls in found.items():
         assert cls.__module__ == f"{tasks.__name__}.{name}"
         assert cls.variants and cls.plot_panels and cls.figure_keys and cls.progress_keys

@@ -128,7 +128,7 @@ def env_runner(cfg: dict[str, Any], n: int, threads: int, window: int):
     from blinddex.envs import make_env
 
     env = make_env(cfg, num_envs=n, seed=0, nthread=threads)
-    policy = TensorDictModule(_GaussianPolicy(env.robot.nu, ACTION_STD), in_keys=["policy"], out_keys=["action"])
+    policy = TensorDictModule(_GaussianPolicy(env.action_dim, ACTION_STD), in_keys=["policy"], out_keys=["action"])
     collector = Collector(env, policy, frames_per_batch=n * window, total_frames=-1,
                           auto_register_policy_transforms=False)
     it = iter(collector)

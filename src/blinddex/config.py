@@ -88,6 +88,7 @@ class VariantCfg:
     teacher_variant: Optional[str] = None
     dagger: Optional[DaggerCfg] = None
     variable_stiffness: bool = False
+    stiffness_logit_init: float = 2.0  # +VS: the actor's initial mean gain logit (alpha = sigmoid(2) = 0.88)
 
 
 @dataclass

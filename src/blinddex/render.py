@@ -79,7 +79,11 @@ def render_episode(run: Path | None, task: str, seconds: float, frames: int, out
     env = make_env(cfg, num_envs=1, seed=seed, nthread=1, visual=True)
     policy, estimator = load_policy(cfg, ckpt, env) if ckpt is not None else (None, None)
     gen = torch.Generator().manual_seed(seed)
-    renderer = mujoco.Renderer(env.model, size, size)
+    td = env.reset()
+    # the model with this simulation's own fields (randomized sizes, masses) as the reset drew them: the
+    # renderer draws geoms from it
+    model, data = env.sim.get_model(0), mujoco.MjData(env.model)
+    renderer = mujoco.Renderer(model, size, size)
     cam = mujoco.MjvCamera()
     view = env.task.camera
     if "lookat" in view:  # a fixed view of the task's workspace
@@ -92,8 +96,6 @@ def render_episode(run: Path | None, task: str, seconds: float, frames: int, out
     steps = min(int(round(seconds / env.dt)), env.max_episode_steps)
     keep = set(np.linspace(0, steps - 1, frames).round().astype(int).tolist())
     video, strip, titles, errors = [], [], [], []
-    model, data = env.sim.get_model(0), mujoco.MjData(env.model)
-    td = env.reset()
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
         for t in range(steps):
             s = env.state()
@@ -119,9 +121,9 @@ def render_episode(run: Path | None, task: str, seconds: float, frames: int, out
             if policy is not None:
                 td = policy(td)
             elif actions == "random":
-                td = td.set("action", 0.5 * torch.randn(1, env.robot.nu, generator=gen))
+                td = td.set("action", 0.5 * torch.randn(1, env.action_dim, generator=gen))
             else:
-                td = td.set("action", torch.zeros(1, env.robot.nu))
+                td = td.set("action", torch.zeros(1, env.action_dim))
             td = env.step(td)["next"]
             if bool(td["done"].any()):
                 break

@@ -24,7 +24,7 @@ from torchrl.collectors import Collector
 from blinddex.algos.registry import get_learner
 from blinddex.algos.estimator import EstimatorLearner
 from blinddex.algos.policy import acting_policy, sync_se_initial
-from blinddex.algos.ppo import make_networks
+from blinddex.algos.ppo import init_action_bias, make_networks
 from blinddex.algos.device import collector_devices, resolve_device, rng_state, set_rng_state
 from blinddex.algos.precision import apply_precision, resolve_precision
 from blinddex.checkpoint import Checkpoint, layout_record
@@ -158,7 +158,10 @@ class Runner:
         spec = env.observation_spec
         self.dims = {"policy": spec["policy"].shape[-1], "critic": spec["critic"].shape[-1],
                      "action": env.action_spec.shape[-1], "estimator_target": spec["estimator_target"].shape[-1]}
-        nets = make_networks(self.dims["policy"], self.dims["critic"], self.dims["action"], cfg["algo"]).to(self.device)
+        nets = make_networks(self.dims["policy"], self.dims["critic"], self.dims["action"], cfg["algo"])
+        if env.variable_stiffness:  # resumed runs load their weights over this
+            init_action_bias(nets, env.robot.nu, cfg["variant"]["stiffness_logit_init"])
+        nets = nets.to(self.device)
         self.update_gen = torch.Generator().manual_seed(self.seed + 1)
         self.learner = learner_cls.build(cfg, env, nets, prepared, self.iterations, self.seed)
         self.estimator = EstimatorLearner(self.dims["policy"], self.dims["estimator_target"], cfg["estimator"],

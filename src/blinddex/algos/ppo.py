@@ -112,6 +112,14 @@ def make_networks(policy_dim: int, critic_dim: int, action_dim: int, cfg: Mappin
     return Networks(actor, critic, actor_norm, critic_norm, std)
 
 
+def init_action_bias(nets: Networks, start: int, value: float) -> None:
+    """Set the actor's initial mean of actions `start:` (the last layer's bias): +VS starts its gain logits at
+    `value` instead of 0."""
+    last = [m for m in nets.actor.modules() if isinstance(m, nn.Linear)][-1]
+    with torch.no_grad():
+        last.bias[start:] = float(value)
+
+
 class PPO(Learner):
     """One PPO learner: GAE over the collected [N, T] batch, then epochs x minibatches of RslPPOLoss."""
 

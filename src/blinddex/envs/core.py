@@ -188,9 +188,6 @@ class BlindDexEnv(EnvBase):
         self.task_cfg, self.robot_cfg, self.variant_cfg = task_cfg, robot_cfg, variant_cfg
         task_cls = get_task(task_cfg["name"])
         check_task_variant(task_cls.name, variant_cfg["name"])
-        if variant_cfg.get("variable_stiffness"):
-            raise ConfigError(f"variant {variant_cfg['name']!r} asks for variable stiffness, which no task "
-                              f"implements yet (the suitcase task, issue 18)")
         spec = build_g1_spec(robot_cfg, visual=visual)
         task_cls.edit_spec(spec, task_cfg)
         self.model, self.robot = compile_robot(spec, robot_cfg)
@@ -222,8 +219,16 @@ class BlindDexEnv(EnvBase):
         self._init_domain_randomization()
 
         n, nu = num_envs, r.nu
-        self._action = torch.zeros(n, nu)
-        self._prev_action = torch.zeros(n, nu)
+        # +VS (variable stiffness): the action is [position targets (nu), gain logits (nu)]; each control step
+        # scales every actuator's whole PD force by alpha = sigmoid(logit) (paper: tau = alpha [Kp (q_des - q)
+        # - Kd qd]), on top of the motor-strength randomization, through per-simulation actuator parameters
+        self.variable_stiffness = bool(variant_cfg.get("variable_stiffness", False))
+        self.action_dim = 2 * nu if self.variable_stiffness else nu
+        if self.variable_stiffness and self._gain is None:
+            self._gain = self.expanded("actuator_gainprm")
+            self._bias = self.expanded("actuator_biasprm")
+        self._action = torch.zeros(n, self.action_dim)
+        self._prev_action = torch.zeros(n, self.action_dim)
         self._qd_prev = torch.zeros(n, nu)
         self._step_count = torch.zeros(n, dtype=torch.long)
         self._state: SimState | None = None
@@ -298,6 +303,7 @@ class BlindDexEnv(EnvBase):
         self._body_mass = self.expanded("body_mass") if dr.get("mass_scale") else None
         self._body_inertia = self.expanded("body_inertia") if dr.get("mass_scale") else None
         self._geom_friction = self.expanded("geom_friction") if dr.get("friction") else None
+        self._strength = torch.ones(self.num_envs, self.model.nu, dtype=torch.float64)  # motor strength per env
         if dr.get("motor_strength"):
             self._gain = self.expanded("actuator_gainprm")
             self._bias = self.expanded("actuator_biasprm")
@@ -328,9 +334,11 @@ class BlindDexEnv(EnvBase):
         if self._geom_friction is not None:
             lo, hi = self._dr["friction"]  # one coefficient per env for every geom (MuJoCo combines by max)
             self._geom_friction[ids, :, 0] = self._uniform((k, 1), lo, hi)
-        if self._gain is not None:
+        if self._dr.get("motor_strength"):
             lo, hi = self._dr["motor_strength"]
-            s = self._uniform((k, self.model.nu), lo, hi)
+            self._strength[ids] = self._uniform((k, self.model.nu), lo, hi)
+        if self._gain is not None:
+            s = self._strength[ids]
             self._gain[ids, :, 0] = self._nominal_gain * s
             self._bias[ids, :, 1:3] = self._nominal_bias[:, 1:3] * s[..., None]
         self.task.randomize(ids)  # task-owned physics (object mass, friction, restitution)
@@ -349,7 +357,7 @@ class BlindDexEnv(EnvBase):
                                        for k, sl in self.estimator_target_layout.items()}
         self.observation_spec = Composite(
             {k: Unbounded(shape=(n, b.dim)) for k, b in self.buffers.items()}, shape=(n,))
-        self.action_spec = Unbounded(shape=(n, self.robot.nu))
+        self.action_spec = Unbounded(shape=(n, self.action_dim))
         self.reward_spec = Unbounded(shape=(n, 1))
         self.done_spec = Composite(
             done=Categorical(2, shape=(n, 1), dtype=torch.bool),
@@ -365,6 +373,17 @@ class BlindDexEnv(EnvBase):
         if j < 0 or self.model.jnt_type[j] != mujoco.mjtJoint.mjJNT_FREE:
             raise ValueError(f"the model has no free joint called {name!r}")
         return FreeJoint(self._qpos, self._qvel, int(self.model.jnt_qposadr[j]), int(self.model.jnt_dofadr[j]))
+
+    def apply_stiffness(self, alpha: torch.Tensor) -> None:
+        """+VS: every row's actuators at alpha (N, nu) in (0, 1] times their (randomized) PD gains: the force
+        becomes alpha * [Kp (q_des - q) - Kd qd], then clamped to the effort limit."""
+        s = self._strength * alpha.double()
+        self._gain[:, :, 0] = self._nominal_gain * s
+        self._bias[:, :, 1:3] = self._nominal_bias[:, 1:3] * s[..., None]
+
+    def mocap_positions(self) -> torch.Tensor:
+        """Live (N, nmocap, 3) positions of the mocap bodies (a task's static props: a table)."""
+        return _torch_view(self.sim.bind("mocap_pos"))
 
     def reset_passive_joints(self, ids: torch.Tensor, names: tuple[str, ...]) -> None:
         """Zero the position and velocity of the named 1-dof joints (an object's hinges) in rows `ids`."""
@@ -508,7 +527,10 @@ class BlindDexEnv(EnvBase):
         for event in self._events:
             event.tick(self)
         self.task.pre_physics(action)
-        self._ctrl.copy_((self.q_default + self.action_scale * action).double())
+        nu = self.robot.nu
+        if self.variable_stiffness:
+            self.apply_stiffness(torch.sigmoid(action[:, nu:]))
+        self._ctrl.copy_((self.q_default + self.action_scale * action[:, :nu]).double())
         failed = self._step_physics()
         if failed.any():  # a fresh start for those rows: their outputs below are finite and never bootstrapped
             self._reset_rows(failed.nonzero().squeeze(-1))

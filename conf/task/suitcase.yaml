@@ -1,0 +1,95 @@
+# Suitcase lifting (paper: "Gentle Blind Manipulation (Suitcase)"): find a slender case on a table by touch,
+# feel for its recessed top handle, insert the right hand under the bar and lift the case clear of the table
+# without tipping it over. The paper does not publish its weights or thresholds; the values below are this
+# project's first choice (issue 18; not yet tuned by training). Rewards are summed as weight * term * dt
+# (dt = 0.02 s): weights are "per second".
+defaults:
+  - /schema/task/suitcase@_here_
+  - _self_
+name: suitcase
+episode_s: 8.0             # paper: 8 s episodes
+iterations: 6000           # paper: suitcase policies train for 6000 PPO iterations
+soft_joint_limit: 0.9
+torso_body: torso_link     # the frame of the case's pose and size (estimator target, privileged state)
+# Success (paper: "lift the suitcase clear of the table"; our thresholds): the case's bottom >= 3 cm above the
+# table top, not touching the table, upright, for >= 0.5 s without a break.
+success_lift_m: 0.03
+success_hold_s: 0.5
+tip_deg: 30.0              # tilted past this from upright = tipped (tipping_pct; the suitcase_tilt termination)
+
+case:                      # src/blinddex/envs/tasks/suitcase.py: the geometry; REFERENCE.md §6: the ranges
+  length: [0.38, 0.45]     # m along the handle's bar, uniform per environment at every reset
+  height: [0.30, 0.35]     # m
+  thickness: [0.10, 0.13]  # m, front to back: the case is slender and tips easily towards or away from the robot
+  mass: [2.0, 4.0]         # kg; inertia follows as a solid box of the drawn size
+  recess_depth: 0.04       # m: the recess under the bar (typical 30-40 mm); 18 mm clear under the 22 mm bar
+  recess_span: 0.11        # m: the bar's free length (typical 100-120 mm)
+  bar_radius: 0.011        # m (a 22 mm bar), its top flush with the case's top
+  friction: 0.5            # hard plastic
+  # Spawn (paper: a 0.2 m x 0.2 m region and ±45° yaw): the centre ahead of the robot and in front of its right
+  # arm; yaw 0 = broad faces towards the robot, the bar running left-right.
+  # The near limit: at 45° yaw the largest case reaches 0.205 m towards the robot from its centre; x >= 0.42
+  # keeps it 1.5 cm inside the table's near edge (tested: never overhanging, never touching the robot).
+  spawn:
+    x: [0.42, 0.62]
+    y: [-0.25, -0.05]
+    yaw_deg: 45.0
+
+table:                     # a mocap body: its height is state, drawn at every reset
+  # Heights: the standing G1's hands (elbows bent) hang at 0.6-0.75 m, 0.1-0.25 m ahead of the pelvis: a top at
+  # <= 0.55 m clears them; the handle ends up at 0.75-0.9 m (the hands' height, a lean forward away).
+  height: [0.45, 0.55]     # m, the top surface
+  near_edge_x: 0.20        # m ahead of the starting pelvis (the thighs reach 0.15 m)
+  thickness: 0.04          # m, a slab without legs: the knees fit under it
+  depth: 0.6
+  width: 1.0
+  friction: 0.5
+
+hand:                      # the G1's hands replaced by flat box plates ("plastic rectangles")
+  half_size: [0.045, 0.006, 0.03]   # m: 9 cm long (along the wrist), 12 mm thin, 6 cm wide
+  pos: [0.11, 0.0, 0.0]             # centre in the wrist-yaw link's frame (where the hand capsule was)
+
+init:
+  joint_pos_noise: 0.05
+  base_vel_noise: 0.05
+
+terminations:              # paper: falls, both feet off the ground, foot sliding, joint velocity, suitcase tilt,
+                           # illegal body / table contacts
+  fall: {max_tilt_deg: 45.0, min_base_height: 0.5}
+  feet_off_ground: {}              # neither foot on the floor
+  foot_slide: {max_speed: 0.5}     # m/s, a foot on the floor sliding
+  joint_velocity: {max_qd: 25.0}   # rad/s, any joint
+  suitcase_tilt: {}                # tilted past tip_deg
+  suitcase_drop: {}                # the case's centre below the table top (pushed off)
+  illegal_table_contact: {}        # any robot part but the hands touching the table
+  illegal_case_contact: {}         # any robot part but the hands touching the case
+  illegal_ground_contact: {}       # any robot part but the feet touching the floor
+
+noise:
+  projected_gravity: 0.05
+  ang_vel: 0.2
+  q_rel: 0.01
+  qd: 1.5
+
+domain_randomization:      # robot and floor (the case: see case.*)
+  mass_scale: [0.9, 1.1]
+  friction: [0.4, 1.2]
+  motor_strength: [0.9, 1.1]
+
+rewards:
+  hand_to_handle: {weight: 2.0, std: 0.3}   # right hand towards the gap under the bar (felt from the start)
+  hand_in_gap: {weight: 4.0, std: 0.04}     # the same, narrow: in the gap
+  hand_alignment: {weight: 2.0, std: 0.1}   # near the gap: the plate flat and across the bar (insertion)
+  handle_contact: {weight: 4.0}             # the right hand touches the bar
+  lift: {weight: 10.0, target_m: 0.1}       # with the bar in hand: the case's bottom up to 10 cm above the table
+  case_upright: {weight: -10.0}             # 1 - cos(tilt): gentle, do not tip the case
+  alive: {weight: 5.0}                      # survival bonus (as football: standing must pay)
+  lin_vel_z: {weight: -0.5}
+  ang_vel_xy: {weight: -0.05}
+  flat_orientation: {weight: -2.0}
+  joint_torques: {weight: -1.5e-7}
+  joint_acc: {weight: -2.5e-7}
+  action_rate: {weight: -0.01}
+  joint_pos_limits: {weight: -1.0}
+  upper_body_deviation: {weight: 0.0}       # the arms must move: not penalized here
+  termination: {weight: -200.0}
