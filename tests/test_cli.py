@@ -201,3 +201,31 @@ def test_render_writes_video_and_strip_with_the_estimate(tmp_path):
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     video = out.with_suffix(".mp4")
     assert video.stat().st_size > 1000 and b"ftyp" in video.read_bytes()[:64]
+
+
+@pytest.mark.parametrize("task,variants,seeds,metrics", [
+    ("skateboard", "blind_se,blind_nose", "0-1", ("success_pct", "pose_err", "pos_err_cm", "rot_err_deg")),
+    ("suitcase", "privileged,blind_vs_se", "0", ("success_pct", "tipping_pct", "se_err", "size_err_cm")),
+])
+def test_object_task_multirun_trains_evaluates_and_prints_its_paper_table(tmp_path, task, variants, seeds, metrics):
+    import numpy as np
+
+    proc = run("blinddex.train", "-m", f"task={task}", f"variant={variants}", f"seed={seeds}", "scale=smoke",
+               "logger=none", f"runs_root={tmp_path}", cwd=tmp_path, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    runs = sorted((tmp_path / task).glob("*/seed*"))
+    assert len(runs) == len(variants.split(",")) * (2 if seeds == "0-1" else 1)
+    for run_dir in runs:
+        ev = json.loads((run_dir / "eval.json").read_text())
+        m = ev["metrics"]
+        assert ev["task"] == task and 0.0 <= m["success_pct"] <= 100.0
+        if run_dir.parent.name != "privileged":
+            assert all(np.isfinite(m[k]) and m[k] >= 0 for k in metrics), m
+            steps = np.load(run_dir / ev["steps_file"])
+            assert {"episode", "t", "since_contact"} <= set(steps.files)
+    table = run("blinddex.tables", str(tmp_path), "--task", task, cwd=tmp_path)
+    assert table.returncode == 0, table.stderr
+    label = "Blind+SE" if task == "skateboard" else "Blind+VS+SE"
+    row = next(line for line in table.stdout.splitlines() if line.startswith(f"| {label} |"))
+    assert "| 2 |" in row or "| 1 |" in row
+    assert ("89.7" if task == "skateboard" else "85.1") in row  # the paper's value beside ours

@@ -133,21 +133,18 @@ def test_sweep_cli_takes_flags_anywhere_narrows_the_grid_and_shows_dependencies(
                                cwd=tmp_path), fragment)
 
 
-@pytest.mark.parametrize("name,jobs,stages,implemented", [
-    ("walking", 15, 1, True), ("football", 20, 2, True), ("skateboard", 20, 2, True), ("suitcase", 30, 2, False)])
-def test_each_sweep_files_dry_run_lists_its_jobs(tmp_path, name, jobs, stages, implemented):
+@pytest.mark.parametrize("name,jobs,stages", [
+    ("walking", 15, 1), ("football", 20, 2), ("skateboard", 20, 2), ("suitcase", 30, 2)])
+def test_each_sweep_files_dry_run_lists_its_jobs(tmp_path, name, jobs, stages):
     proc = run("blinddex.sweep", str(REPO / "sweeps" / f"{name}.yaml"), "--dry-run", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert f"{jobs} jobs in {stages} stage(s)" in proc.stdout
     listed = [line for line in proc.stdout.splitlines() if line.startswith("  ")]
-    if implemented:
-        assert len(listed) == jobs and len(set(listed)) == jobs
-        assert "scale=paper" in proc.stdout
-        if name in ("football", "skateboard"):  # the students come after their teachers
-            stage2 = proc.stdout.split("stage 2")[1]
-            assert "variant=distilled" in stage2 and all("distilled" in j for j in stage2.splitlines()[1:] if j)
-    else:
-        assert "not implemented yet" in proc.stdout and not listed
+    assert len(listed) == jobs and len(set(listed)) == jobs
+    assert "scale=paper" in proc.stdout
+    if stages == 2:  # the students come after their teachers
+        stage2 = proc.stdout.split("stage 2")[1]
+        assert "variant=distilled" in stage2 and all("distilled" in j for j in stage2.splitlines()[1:] if j)
     assert not list(tmp_path.iterdir())  # a dry run writes nothing
 
 
