@@ -139,3 +139,65 @@ def test_the_exported_module_is_the_training_computation_on_a_hand_sized_net():
         # by hand for one input: (x - mean) / (std + eps) into the net
         z = (x[:1] - norm.mean) / (norm.var.sqrt() + 0.01)
         assert torch.equal(NormalizedMLP(norm, net)(x[:1]), net(z))
+
+
+def _quiet_cfg(run_dir):
+    """The run's config without observation noise, robot randomization or pushes (a deterministic bench)."""
+    from blinddex.runs import read_run_config
+
+    cfg = read_run_config(run_dir)
+    cfg["task"]["noise"] = {}
+    cfg["task"]["domain_randomization"] = {}
+    if "push" in (cfg["task"].get("events") or {}):
+        cfg["task"]["events"]["push"] = None
+    return cfg
+
+
+@pytest.mark.parametrize("key", [("locomotion", "imu_pe"), ("locomotion", "noimu_pe"), ("football", "blind_se")],
+                         ids=lambda k: f"{k[0]}-{k[1]}")
+def test_play_builds_the_training_observations_from_deploy_yaml_alone(exported, key):
+    """On a quiet bench, the plain-MuJoCo controller (deploy.yaml + ONNX) takes the actions the training env and
+    the torch policy take, step after step: the observation, history, +SE and control metadata are complete."""
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    from blinddex.checkpoint import Checkpoint
+    from blinddex.envs import make_env
+    from blinddex.evaluate import load_policy
+    from blinddex.play import _onnx_callables, play_episode
+
+    run_dir = exported[key]
+    cfg = _quiet_cfg(run_dir)
+    meta = yaml.safe_load((run_dir / "export" / "deploy.yaml").read_text())
+    policy, estimator = _onnx_callables(run_dir / "export")
+    referee = make_env(cfg, num_envs=1, seed=3, nthread=1, visual=True)
+    played = play_episode(referee, meta, policy, estimator)
+    referee.close()
+    env = make_env(cfg, num_envs=1, seed=3, nthread=1, visual=True)
+    torch_policy, _ = load_policy(cfg, Checkpoint.load(run_dir / "checkpoint.pt"), env)
+    trained = []
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        td = env.reset()
+        for _ in range(min(len(played), 40)):
+            td = torch_policy(td)
+            trained.append(td["action"][0].double().numpy())
+            td = env.step(td)["next"]
+            if bool(td["done"].any()):
+                break
+    env.close()
+    n = min(len(trained), len(played), 40)
+    assert n >= 10
+    diff = max(float(np.abs(played[i] - trained[i]).max()) for i in range(n))
+    assert diff < 1e-3 * max(1.0, float(np.abs(np.stack(trained[:n])).max())), diff
+
+
+def test_play_reports_the_task_metrics_and_refuses_privileged_inputs(exported, tmp_path):
+    from blinddex.play import play_run
+
+    res = play_run(exported[("football", "blind_nose")], onnx=True, episodes=3, seed=5)
+    assert res["episodes"] == 3 and res["source"] == "onnx"
+    assert {"success_pct", "mean_episode_length", "termination_pct"} <= set(res["metrics"])
+    proc = run("blinddex.play", f"run={exported[('football', 'privileged')]}", "episodes=1", cwd=tmp_path)
+    assert_clean_error(proc, "which a robot cannot measure")
+    proc = run("blinddex.play", f"run={exported[('locomotion', 'imu_pe')]}", "episodes=2", cwd=tmp_path)
+    assert proc.returncode == 0 and "played 2 episodes (onnx, plain MuJoCo)" in proc.stdout, proc.stderr[-2000:]
+    assert "survival_pct" in proc.stdout

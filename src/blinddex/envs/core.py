@@ -521,17 +521,27 @@ class BlindDexEnv(EnvBase):
             if estimate is None:
                 raise KeyError("a +SE variant needs the policy to pass its state estimate as 'estimate'")
             self._se_prev = estimate.detach().to(torch.float32).clone()
+        self.begin_step(action)
+        nu = self.robot.nu
+        if self.variable_stiffness:
+            self.apply_stiffness(torch.sigmoid(action[:, nu:]))
+        self._ctrl.copy_((self.q_default + self.action_scale * action[:, :nu]).double())
+        return self.finish_step(self._step_physics())
+
+    def begin_step(self, action: torch.Tensor) -> None:
+        """The part of a control step before the physics: the action recorded, the interval events (pushes,
+        command changes) applied to the state, the task's pre-physics hook. (`blinddex.play` calls this and
+        `finish_step` around physics it runs itself.)"""
         self._prev_action = self._action
         self._action = action.clone()
         self._qd_prev = self.state().qd.clone()
         for event in self._events:
             event.tick(self)
         self.task.pre_physics(action)
-        nu = self.robot.nu
-        if self.variable_stiffness:
-            self.apply_stiffness(torch.sigmoid(action[:, nu:]))
-        self._ctrl.copy_((self.q_default + self.action_scale * action[:, :nu]).double())
-        failed = self._step_physics()
+
+    def finish_step(self, failed: torch.Tensor) -> TensorDictBase:
+        """The part of a control step after the physics (whose end state the batch holds): failed rows reset,
+        task state, terminations, rewards, observations, episode statistics; returns the step's output."""
         if failed.any():  # a fresh start for those rows: their outputs below are finite and never bootstrapped
             self._reset_rows(failed.nonzero().squeeze(-1))
         self._step_count += 1
