@@ -32,6 +32,11 @@ train:
                                          # log-probs, KL, GAE, normalizers and optimizer state stay fp32). auto =
                                          # bf16 where the CPU (AMX / AVX-512 BF16) or GPU has native bf16 units;
                                          # the choice is train.precision_resolved in config.yaml and in train.log
+  video_every: 500                       # render a rollout of the current policy (deterministic, one env, the
+                                         # true and the estimated object) every this many iterations, at a
+                                         # checkpoint: <run>/videos/it<N>.mp4 and wandb "rollout"; 0 = never;
+                                         # a machine without OpenGL logs one warning and trains on
+  video_seconds: 4.0                     # length of each video (capped at the episode's time-out)
   max_diverged_frac: 0.05                # stop with an error when more than this fraction of the envs'
                                          # simulations fail (diverge) in one iteration; fewer are reset,
                                          # counted in sim_failures and never bootstrapped

@@ -229,3 +229,38 @@ def test_object_task_multirun_trains_evaluates_and_prints_its_paper_table(tmp_pa
     row = next(line for line in table.stdout.splitlines() if line.startswith(f"| {label} |"))
     assert "| 2 |" in row or "| 1 |" in row
     assert ("89.7" if task == "skateboard" else "85.1") in row  # the paper's value beside ours
+
+
+def test_training_renders_rollout_videos_and_survives_a_machine_without_opengl(tmp_path):
+    proc = run("blinddex.train", "task=football", "variant=blind_se", "scale=smoke", "logger=none",
+               "train.video_every=2", "train.video_seconds=0.5", f"runs_root={tmp_path}", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    videos = tmp_path / "football" / "blind_se" / "seed0" / "videos"
+    assert sorted(p.name for p in videos.iterdir()) == ["it00002.mp4", "it00002.png"]
+    assert (videos / "it00002.mp4").stat().st_size > 1000
+
+
+def test_a_failed_rollout_render_is_one_warning_and_training_goes_on(tmp_path, monkeypatch):
+    """A machine without OpenGL: the render subprocess fails; training warns once and finishes."""
+    from conftest import compose_train
+
+    import blinddex.runner as runner
+
+    calls = []
+
+    real_run = subprocess.run
+
+    def no_gl(cmd, **kw):
+        if "blinddex.render" not in cmd:
+            return real_run(cmd, **kw)
+        calls.append(cmd)
+        return subprocess.CompletedProcess(cmd, 2, "", "error: could not render (FatalError: no OpenGL context)\n")
+
+    monkeypatch.setattr(runner.subprocess, "run", no_gl)
+    cfg = compose_train("task=football", "variant=blind_nose", "scale=smoke", "logger=none", "train.iterations=3",
+                        "train.video_every=1", f"run_dir={tmp_path / 'run'}")
+    runner.Runner(cfg).run()
+    log_text = (tmp_path / "run" / "train.log").read_text()
+    assert log_text.count("warning: no rollout videos for this run (render failed: error: could not render") == 1
+    assert len(calls) == 1  # tried once, then off for the run
+    assert (tmp_path / "run" / "eval.json").is_file()

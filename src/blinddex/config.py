@@ -45,6 +45,8 @@ class TrainLoopCfg:
     torch_threads: int = 0
     max_diverged_frac: float = 0.05
     precision: str = "auto"
+    video_every: int = 500
+    video_seconds: float = 4.0
 
 
 @dataclass

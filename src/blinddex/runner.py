@@ -13,6 +13,8 @@ import math
 import os
 import signal
 import socket
+import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -232,8 +234,11 @@ class Runner:
                 self._check_divergence(it, row["sim_failed_envs"], n)
                 self.learner.begin_iteration(it + 1)
                 env.set_training_iteration(it + 1)
-                if it % int(cfg["train"]["checkpoint_every"]) == 0 or it == self.iterations or self._stop:
+                video = int(cfg["train"]["video_every"]) > 0 and it % int(cfg["train"]["video_every"]) == 0
+                if it % int(cfg["train"]["checkpoint_every"]) == 0 or it == self.iterations or self._stop or video:
                     self.save_checkpoint(it)
+                if video and not self._stop:
+                    self._rollout_video(it, wandb_log)
                 if self._stop:
                     signum = self._stop["signum"]
                     then = ("the scheduler's handler requeues the job, which resumes from this checkpoint"
@@ -248,6 +253,32 @@ class Runner:
             wandb_log.finish()
         log.info("training finished: %d iterations, %d frames; checkpoint %s", self.iterations, self.frames,
                  self.run_dir / "checkpoint.pt")
+
+    def _rollout_video(self, it: int, wandb_log) -> None:
+        """A short video of the checkpoint just written (`python -m blinddex.render` in a subprocess, which picks
+        its own OpenGL backend: one env, deterministic actions, the true and the estimated object):
+        <run>/videos/it<N>.mp4 with its frame strip, and wandb's `rollout`. A failure (no OpenGL on this machine)
+        is one warning, and videos stop for this run."""
+        if getattr(self, "_videos_off", False):
+            return
+        out = self.run_dir / "videos" / f"it{it:05d}.png"
+        out.parent.mkdir(exist_ok=True)
+        cmd = [sys.executable, "-m", "blinddex.render", "--run", str(self.run_dir), "--seconds",
+               str(float(self.cfg["train"]["video_seconds"])), "--frames", "4", "--size", "320", "--seed", str(it),
+               "--out", str(out)]
+        t0 = time.monotonic()
+        try:
+            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+            ok = proc.returncode == 0 and out.with_suffix(".mp4").is_file()
+            why = (proc.stderr.strip().splitlines() or ["no output"])[-1] if not ok else ""
+        except (OSError, subprocess.SubprocessError) as exc:
+            ok, why = False, f"{type(exc).__name__}: {exc}"
+        if not ok:
+            self._videos_off = True
+            self.runlog.say(f"warning: no rollout videos for this run (render failed: {why[:300]})")
+            return
+        wandb_log.video(out.with_suffix(".mp4"), step=it, fps=50)
+        log.info("rollout video %s (%.0f s)", out.with_suffix(".mp4"), time.monotonic() - t0)
 
     def _check_divergence(self, it: int, failed_envs: int, n: int) -> None:
         """Stop with one clear error when too many environments' simulations failed in this iteration."""

@@ -481,6 +481,17 @@ class WandbLogger:
         if self.run is not None:
             self.run.log(row, step=step)
 
+    def video(self, path: Path, step: int, fps: int) -> None:
+        """Log an MP4 as `rollout` (never stops training)."""
+        if self.run is None:
+            return
+        try:
+            import wandb
+
+            self.run.log({"rollout": wandb.Video(str(path), fps=fps, format="mp4")}, step=step)
+        except Exception as exc:  # noqa: BLE001
+            log.warning("wandb could not log the video %s (%s)", path, exc)
+
     def finish(self) -> None:
         if self.run is not None:
             self.run.finish()
