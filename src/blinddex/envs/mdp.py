@@ -118,6 +118,43 @@ def joint_extras(env, soft_joint_limit: float) -> dict[str, torch.Tensor]:
     return {"soft_lower": mid - half, "soft_upper": mid + half, "upper_body_mask": upper.float()}
 
 
+# ---------------------------------------------------------------------------- objects in the torso frame
+def object_pos_w(s: SimState, name: str) -> torch.Tensor:
+    """World position (N, 3) of the free object whose qpos address the task keeps as extras[f"{name}_qpos_adr"]."""
+    a = s.extras[f"{name}_qpos_adr"]
+    return s.qpos[:, a : a + 3]
+
+
+def object_quat_w(s: SimState, name: str) -> torch.Tensor:
+    """World orientation (N, 4), normalized, of that free object."""
+    a = s.extras[f"{name}_qpos_adr"] + 3
+    q = s.qpos[:, a : a + 4]
+    return q / q.norm(dim=-1, keepdim=True)
+
+
+def torso_pose(s: SimState) -> tuple[torch.Tensor, torch.Tensor]:
+    """(position (N, 3), orientation (N, 4)) of the body extras["torso_body"] (the estimators' frame)."""
+    b = s.extras["torso_body"]
+    return s.body_pos[:, b], s.body_quat[:, b]
+
+
+def object_in_torso(s: SimState, name: str) -> tuple[torch.Tensor, torch.Tensor]:
+    """(position (N, 3) m, orientation (N, 4)) of that free object relative to the torso, in the torso frame."""
+    pos, quat = torso_pose(s)
+    rel = mu.quat_rotate_inverse(quat, object_pos_w(s, name).float() - pos)
+    return rel, mu.quat_mul(mu.quat_conj(quat), object_quat_w(s, name).float())
+
+
+def torso_frame_box(s: SimState, pos_t: torch.Tensor, rot6d_t: torch.Tensor, half) -> "Marker":
+    """A box marker (half-sizes `half`) at a pose estimated in the torso frame (position, 6-D rotation),
+    brought to the world."""
+    from blinddex.envs.task import Marker
+
+    pos, quat = torso_pose(s)
+    centre = pos + mu.quat_rotate(quat, pos_t)
+    return Marker("box", centre, mu.quat_matrix(quat) @ mu.matrix_from_6d(rot6d_t), tuple(half))
+
+
 # ---------------------------------------------------------------------------- terminations
 def term_fall(s: SimState, max_tilt_deg: float, min_base_height: float) -> torch.Tensor:
     """The pelvis tilted more than `max_tilt_deg` from upright, or lower than `min_base_height` (m)."""

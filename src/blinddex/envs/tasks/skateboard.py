@@ -36,6 +36,7 @@ import torch
 
 from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
+from blinddex.envs.math_utils import matrix_from_6d, rotation_6d, rotation_angle_deg  # noqa: F401 (re-exported)
 from blinddex.envs.state import SimState
 from blinddex.envs.task import Marker, Task, TaskCfg
 from blinddex.robot import add_contact_sensor
@@ -196,61 +197,19 @@ class SkateboardCfg(TaskCfg):
 # ---------------------------------------------------------------------------- board state
 def board_pos_w(s: SimState) -> torch.Tensor:
     """Board (deck) centre in the world, (N, 3)."""
-    a = s.extras["board_qpos_adr"]
-    return s.qpos[:, a : a + 3]
+    return mdp.object_pos_w(s, "board")
 
 
 def board_quat_w(s: SimState) -> torch.Tensor:
-    a = s.extras["board_qpos_adr"] + 3
-    q = s.qpos[:, a : a + 4]
-    return q / q.norm(dim=-1, keepdim=True)
+    return mdp.object_quat_w(s, "board")
 
 
-def _torso(s: SimState) -> tuple[torch.Tensor, torch.Tensor]:
-    b = s.extras["torso_body"]
-    return s.body_pos[:, b], s.body_quat[:, b]
-
-
-def rotation_6d(q_rel: torch.Tensor) -> torch.Tensor:
-    """The continuous 6-D rotation representation (Zhou et al. 2019): the first two columns of the rotation
-    matrix of the unit quaternion (w, x, y, z), as (x-column, y-column), (N, 6)."""
-    ex = torch.zeros(q_rel.shape[0], 3, dtype=q_rel.dtype)
-    ey = torch.zeros_like(ex)
-    ex[:, 0] = 1.0
-    ey[:, 1] = 1.0
-    return torch.cat([mu.quat_rotate(q_rel, ex), mu.quat_rotate(q_rel, ey)], dim=-1)
-
-
-def matrix_from_6d(r6: torch.Tensor) -> torch.Tensor:
-    """The rotation matrix (N, 3, 3) nearest a (possibly unnormalized) 6-D estimate: Gram-Schmidt on its two
-    columns, the third their cross product (Zhou et al. 2019)."""
-    a, b = r6[:, :3], r6[:, 3:6]
-    x = a / a.norm(dim=-1, keepdim=True).clamp_min(1e-8)
-    b = b - (x * b).sum(-1, keepdim=True) * x
-    y = b / b.norm(dim=-1, keepdim=True).clamp_min(1e-8)
-    return torch.stack([x, y, torch.cross(x, y, dim=-1)], dim=-1)
-
-
-def rotation_angle_deg(r6_a: torch.Tensor, r6_b: torch.Tensor) -> torch.Tensor:
-    """The angle (degrees, (N,)) of the rotation between two 6-D orientations (the geodesic distance)."""
-    ra, rb = matrix_from_6d(r6_a), matrix_from_6d(r6_b)
-    cos = ((ra.transpose(1, 2) @ rb).diagonal(dim1=1, dim2=2).sum(-1) - 1.0) / 2.0
-    return torch.rad2deg(torch.arccos(cos.clamp(-1.0, 1.0)))
-
-
-def quat_mul(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    aw, ax, ay, az = a.unbind(-1)
-    bw, bx, by, bz = b.unbind(-1)
-    return torch.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-                        aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw], dim=-1)
+_torso = mdp.torso_pose
 
 
 def board_in_torso(s: SimState) -> tuple[torch.Tensor, torch.Tensor]:
     """(board position (N, 3) m, board orientation (N, 4)) relative to the torso, in the torso frame."""
-    pos, quat = _torso(s)
-    rel = mu.quat_rotate_inverse(quat, board_pos_w(s).float() - pos)
-    conj = quat * torch.tensor([1.0, -1.0, -1.0, -1.0])
-    return rel, quat_mul(conj, board_quat_w(s).float())
+    return mdp.object_in_torso(s, "board")
 
 
 def bolt_points(s: SimState) -> torch.Tensor:
@@ -577,15 +536,10 @@ class SkateboardTask(Task):
     def estimate_marker(self, s: SimState, estimate: torch.Tensor) -> list[Marker]:
         """The estimated board (its pose in the torso frame, brought to the world) as a deck-sized box, as the
         paper's figure draws it."""
-        pos, quat = _torso(s)
-        centre = pos + mu.quat_rotate(quat, estimate[:, :3])
-        r_torso = matrix_from_6d(estimate[:, 3:9])  # board orientation in the torso frame
-        ex = torch.eye(3).expand(quat.shape[0], 3, 3)
-        r_world = torch.stack([mu.quat_rotate(quat, ex[:, :, i]) for i in range(3)], dim=-1) @ r_torso
         b = self.cfg["board"]
         half = (float(b["flat_length"]) / 2 + float(b["kick_length"]) + float(b["width"]) / 2,
                 float(b["width"]) / 2, float(b["thickness"]) / 2)
-        return [Marker("box", centre, r_world, half)]
+        return [mdp.torso_frame_box(s, estimate[:, :3], estimate[:, 3:9], half)]
 
     def step_metrics(self, s: SimState) -> dict[str, torch.Tensor]:
         soles, bolts = sole_points(s), bolt_points(s)

@@ -33,8 +33,8 @@ from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
 from blinddex.envs.state import SimState
 from blinddex.envs.task import Marker, Task, TaskCfg
+from blinddex.envs.math_utils import rotation_6d, rotation_angle_deg
 from blinddex.robot import add_contact_sensor
-from blinddex.envs.tasks.skateboard import matrix_from_6d, quat_mul, rotation_6d, rotation_angle_deg
 
 CASE_BODY, CASE_JOINT, TABLE_BODY = "suitcase", "suitcase_joint", "table"
 CASE_GEOMS = ("case_lower", "case_end_left", "case_end_right", "case_bar")
@@ -168,27 +168,20 @@ def replace_hands(spec: mujoco.MjSpec, cfg) -> None:
 
 # ============================================================================ state
 def case_pos_w(s: SimState) -> torch.Tensor:
-    a = s.extras["case_qpos_adr"]
-    return s.qpos[:, a : a + 3]
+    """The case's centre in the world, (N, 3)."""
+    return mdp.object_pos_w(s, "case")
 
 
 def case_quat_w(s: SimState) -> torch.Tensor:
-    a = s.extras["case_qpos_adr"] + 3
-    q = s.qpos[:, a : a + 4]
-    return q / q.norm(dim=-1, keepdim=True)
+    return mdp.object_quat_w(s, "case")
 
 
-def _torso(s: SimState) -> tuple[torch.Tensor, torch.Tensor]:
-    b = s.extras["torso_body"]
-    return s.body_pos[:, b], s.body_quat[:, b]
+_torso = mdp.torso_pose
 
 
 def case_in_torso(s: SimState) -> tuple[torch.Tensor, torch.Tensor]:
     """(case centre (N, 3) m, case orientation (N, 4)) relative to the torso, in the torso frame."""
-    pos, quat = _torso(s)
-    rel = mu.quat_rotate_inverse(quat, case_pos_w(s).float() - pos)
-    conj = quat * torch.tensor([1.0, -1.0, -1.0, -1.0])
-    return rel, quat_mul(conj, case_quat_w(s).float())
+    return mdp.object_in_torso(s, "case")
 
 
 def case_tilt_cos(s: SimState) -> torch.Tensor:
@@ -552,14 +545,8 @@ class SuitcaseTask(Task):
     # -------------------------------------------------------------------- metrics
     def estimate_marker(self, s: SimState, estimate: torch.Tensor) -> list[Marker]:
         """The estimated case (pose and size, torso frame, brought to the world) as a box."""
-        pos, quat = _torso(s)
-        centre = pos + mu.quat_rotate(quat, estimate[:, :3])
-        n = quat.shape[0]
-        ex = torch.eye(3).expand(n, 3, 3)
-        r_world = torch.stack([mu.quat_rotate(quat, ex[:, :, i]) for i in range(3)], dim=-1) @ matrix_from_6d(
-            estimate[:, 3:9])
         half = tuple(float(v) / 2 for v in estimate[0, 9:12].clamp_min(0.01))
-        return [Marker("box", centre, r_world, half)]
+        return [mdp.torso_frame_box(s, estimate[:, :3], estimate[:, 3:9], half)]
 
     def step_metrics(self, s: SimState) -> dict[str, torch.Tensor]:
         return {"hand_gap_dist": (hand_frame(s)[0] - handle_gap_point(s)).norm(dim=-1)}
