@@ -197,10 +197,13 @@ def test_each_termination_is_triggered_by_its_condition_only(make_suitcase_env):
 
     assert parts(_stub(env, 1)) == []
     assert parts(_stub(env, 1, base_quat=quat_axis_angle([0, 1, 0], math.radians(50)))) == ["fall"]
-    s = _stub(env, 1)
-    s.contact_count[feet[0]] = s.contact_count[feet[1]] = torch.tensor([0.0])
-    s.contact_count["robot_floor"] = torch.tensor([0.0])
-    assert parts(s) == ["feet_off_ground"]
+    for step in range(6):  # both feet off the floor: 0.1 s is allowed, the sixth step (0.12 s) ends it
+        s = _stub(env, 1)
+        s.contact_count[feet[0]] = s.contact_count[feet[1]] = torch.tensor([0.0])
+        s.contact_count["robot_floor"] = torch.tensor([0.0])
+        assert parts(s) == ([] if step < 5 else ["feet_off_ground"]), step
+    parts(_stub(env, 1))
+    assert task.extras["airborne_s"][0] == 0.0  # landed
     s = _stub(env, 1)
     s.qd = torch.zeros(1, 29)
     s.qd[0, 20] = 26.0
@@ -227,7 +230,7 @@ def test_each_termination_is_triggered_by_its_condition_only(make_suitcase_env):
     s = _stub(env, 1)
     s.contact_count["robot_floor"] = torch.tensor([9.0])
     assert parts(s) == ["illegal_ground_contact"]
-    # foot sliding: a foot on the floor moves 1.2 cm between two steps (0.6 m/s)
+    # foot sliding: a foot on the floor moves 1.2 cm, then 2.4 cm, between two steps (0.6, 1.2 m/s)
     lf = task.extras["feet_body"][0]
     task.extras["feet_prev_xy"][0, 0] = torch.tensor([0.0, 0.1])
     s = _stub(env, 1)
@@ -235,8 +238,12 @@ def test_each_termination_is_triggered_by_its_condition_only(make_suitcase_env):
     assert parts(s) == []
     s = _stub(env, 1)
     s.body_pos[0, lf] = torch.tensor([0.012, 0.1, 0.03])
-    assert parts(s) == ["foot_slide"]
+    assert parts(s) == []  # 0.6 m/s: under the 1 m/s limit
     assert task.extras["foot_slide_speed"][0].item() == pytest.approx(0.6, abs=1e-4)
+    s = _stub(env, 1)
+    s.body_pos[0, lf] = torch.tensor([0.036, 0.1, 0.03])
+    assert parts(s) == ["foot_slide"]  # 1.2 m/s
+    assert task.extras["foot_slide_speed"][0].item() == pytest.approx(1.2, abs=1e-4)
 
 
 def test_success_needs_the_case_held_clear_for_half_a_second_and_tipping_is_remembered(make_suitcase_env):

@@ -56,8 +56,9 @@ init:
 terminations:              # paper: falls, both feet off the ground, foot sliding, joint velocity, suitcase tilt,
                            # illegal body / table contacts
   fall: {max_tilt_deg: 45.0, min_base_height: 0.5}
-  feet_off_ground: {}              # neither foot on the floor
-  foot_slide: {max_speed: 0.5}     # m/s, a foot on the floor sliding
+  feet_off_ground: {max_s: 0.1}    # s with neither foot on the floor (a hop onto the toes is not a step)
+  foot_slide: {max_speed: 1.0}     # m/s, a foot on the floor sliding (its frame's horizontal speed between two
+                                   # steps in contact; random exploration at std 0.5 reaches 0.75 in 1 % of steps)
   joint_velocity: {max_qd: 25.0}   # rad/s, any joint
   suitcase_tilt: {}                # tilted past tip_deg
   suitcase_drop: {}                # the case's centre below the table top (pushed off)

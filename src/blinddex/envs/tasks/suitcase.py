@@ -298,9 +298,10 @@ def rew_case_upright(s: SimState) -> torch.Tensor:
 
 
 # ============================================================================ terminations
-def term_feet_off_ground(s: SimState) -> torch.Tensor:
-    """Neither foot touches the floor."""
-    return sum(s.contact_count[f] for f in s.extras["feet"]) == 0
+def term_feet_off_ground(s: SimState, max_s: float) -> torch.Tensor:
+    """Neither foot has touched the floor for more than `max_s` (s) (the standing start can leave both soles a
+    millimetre above the floor for a step or two)."""
+    return s.extras["airborne_s"] > float(max_s) + 1e-6
 
 
 def term_foot_slide(s: SimState, max_speed: float) -> torch.Tensor:
@@ -460,6 +461,7 @@ class SuitcaseTask(Task):
             "feet_prev_xy": torch.zeros(n, 2, 2),
             "feet_on_floor": torch.zeros(n, 2, dtype=torch.bool),
             "foot_slide_speed": torch.zeros(n),
+            "airborne_s": torch.zeros(n),  # s with neither foot on the floor, continuing
         }
         self._size = env.expanded("geom_size")
         self._gpos = env.expanded("geom_pos")
@@ -509,7 +511,7 @@ class SuitcaseTask(Task):
         ex["case_rest_z"][ids] = z.float()
         for key in ("object_contact", "tipped_now", "tipped", "feet_on_floor"):
             ex[key][ids] = False
-        for key in ("lift_run", "lift_time", "max_lift", "foot_slide_speed"):
+        for key in ("lift_run", "lift_time", "max_lift", "foot_slide_speed", "airborne_s"):
             ex[key][ids] = 0.0
         ex["first_touch_s"][ids] = math.nan
         ex["first_handle_s"][ids] = math.nan
@@ -541,6 +543,8 @@ class SuitcaseTask(Task):
         ex["foot_slide_speed"] = torch.where(on_floor & ex["feet_on_floor"], speed, torch.zeros_like(speed)).max(-1).values
         ex["feet_prev_xy"] = xy.clone()
         ex["feet_on_floor"] = on_floor
+        air = ~on_floor.any(-1)
+        ex["airborne_s"] = torch.where(air, ex["airborne_s"] + s.dt, torch.zeros_like(ex["airborne_s"]))
 
     # -------------------------------------------------------------------- metrics
     def estimate_marker(self, s: SimState, estimate: torch.Tensor) -> list[Marker]:
