@@ -118,12 +118,12 @@ def test_resets_place_the_case_on_the_table_inside_the_square_with_its_drawn_siz
         assert torch.allclose(env.task._size[:, g, 0].float(), size[:, 0] / 2)
         assert torch.allclose(env.task._size[:, g, 1].float(), size[:, 1] / 2)
         assert torch.allclose(env.task._mass[:, env.task.case_body].float(), env.task._mass[:, env.task.case_body].float())
-        # never overhanging the table's near edge (x = 0.20): the footprint's nearest corner
+        # never overhanging the table's near edge (x = 0.26): the footprint's nearest corner
         yaw = yaws[-1]
         reach = (size[:, 0] / 2 * yaw.cos().abs() + size[:, 1] / 2 * yaw.sin().abs())
-        assert torch.all(pos[:, 0] - reach > 0.20)
+        assert torch.all(pos[:, 0] - reach > 0.26)
     x, y, yaw, top = torch.cat(xs), torch.cat(ys), torch.cat(yaws), torch.cat(tops)
-    assert x.min() >= 0.42 and x.max() <= 0.62 and y.min() >= -0.25 and y.max() <= -0.05
+    assert x.min() >= 0.48 and x.max() <= 0.68 and y.min() >= -0.25 and y.max() <= -0.05
     assert x.max() - x.min() > 0.18 and y.max() - y.min() > 0.18
     assert yaw.abs().max() <= math.radians(45) + 1e-5 and yaw.max() > math.radians(38) and yaw.min() < -math.radians(38)
     assert top.min() >= 0.45 and top.max() <= 0.55 and top.std() > 0.02

@@ -28,10 +28,10 @@ case:                      # src/blinddex/envs/tasks/suitcase.py: the geometry; 
   friction: 0.5            # hard plastic
   # Spawn (paper: a 0.2 m x 0.2 m region and ±45° yaw): the centre ahead of the robot and in front of its right
   # arm; yaw 0 = broad faces towards the robot, the bar running left-right.
-  # The near limit: at 45° yaw the largest case reaches 0.205 m towards the robot from its centre; x >= 0.42
+  # The near limit: at 45° yaw the largest case reaches 0.205 m towards the robot from its centre; x >= 0.48
   # keeps it 1.5 cm inside the table's near edge (tested: never overhanging, never touching the robot).
   spawn:
-    x: [0.42, 0.62]
+    x: [0.48, 0.68]
     y: [-0.25, -0.05]
     yaw_deg: 45.0
 
@@ -39,7 +39,8 @@ table:                     # a mocap body: its height is state, drawn at every r
   # Heights: the standing G1's hands (elbows bent) hang at 0.6-0.75 m, 0.1-0.25 m ahead of the pelvis: a top at
   # <= 0.55 m clears them; the handle ends up at 0.75-0.9 m (the hands' height, a lean forward away).
   height: [0.45, 0.55]     # m, the top surface
-  near_edge_x: 0.20        # m ahead of the starting pelvis (the thighs reach 0.15 m)
+  near_edge_x: 0.26        # m ahead of the starting pelvis: the thighs reach 0.16 m standing; at 0.20 the
+                           # knees of a sagging robot hit the edge in 90 % of the first episodes
   thickness: 0.04          # m, a slab without legs: the knees fit under it
   depth: 0.6
   width: 1.0

@@ -43,7 +43,7 @@ HANDS = ("left_wrist_yaw_link", "right_wrist_yaw_link")
 
 @dataclass
 class CaseSpawnCfg:
-    x: List[float] = field(default_factory=lambda: [0.42, 0.62])
+    x: List[float] = field(default_factory=lambda: [0.48, 0.68])
     y: List[float] = field(default_factory=lambda: [-0.25, -0.05])
     yaw_deg: float = 45.0
 
@@ -65,7 +65,7 @@ class CaseCfg:
 @dataclass
 class TableCfg:
     height: List[float] = field(default_factory=lambda: [0.45, 0.55])  # m, the top surface above the floor
-    near_edge_x: float = 0.20     # m ahead of the robot's starting pelvis
+    near_edge_x: float = 0.26     # m ahead of the robot's starting pelvis
     thickness: float = 0.04       # m, the top slab
     depth: float = 0.6            # m, front to back
     width: float = 1.0            # m
