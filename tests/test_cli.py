@@ -173,6 +173,10 @@ def test_football_smoke_train_evaluate_and_step_record(tmp_path):
     ev = json.loads((run_dir / "eval.json").read_text())
     m = ev["metrics"]
     assert ev["task"] == "football" and ev["episodes"] == 8
+    ended = ev["ended_by_pct"]
+    assert set(ended) >= {"fall", "illegal_ball_contact", "diverged"}
+    # every ended episode has at least one reason; none is more frequent than the terminations
+    assert sum(ended.values()) >= m["termination_pct"] - 1e-2 and max(ended.values()) <= m["termination_pct"] + 1e-2
     assert 0.0 <= m["success_pct"] <= 100.0 and m["loc_err_cm"] > 0 and m["contact_time_s"] >= 0
     assert m["loc_err_cm"] == m["estimator_err_ball_pos_cm"]
     steps = np.load(run_dir / ev["steps_file"])

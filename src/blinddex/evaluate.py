@@ -213,6 +213,9 @@ def _evaluate(run_dir: Path, cfg: dict[str, Any], episodes: int, seed: int, max_
         "metrics": {k: (v if math.isfinite(v) else None)  # JSON has no NaN: a metric with no data is null
                     for k, v in task_metrics(cfg["task"]["name"], episodes_t).items()},
         "seconds": round(time.monotonic() - t0, 2),
+        # why the episodes ended: % of episodes per termination term (several can end one; the rest timed out)
+        "ended_by_pct": {k[len("ended_by/"):]: round(100.0 * float(v.mean()), 3)
+                         for k, v in episodes_t.items() if k.startswith("ended_by/")},
     }
     if per_step:
         import io
