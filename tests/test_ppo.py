@@ -164,3 +164,25 @@ def test_ppo_learns_tiny_mujoco_task():
     first, last = sum(rewards[:3]) / 3, sum(rewards[-3:]) / 3
     assert first < -0.25  # random actions: about -0.33 (mean squared distance to the target)
     assert last > -0.12, rewards
+
+
+def test_the_kl_rule_waits_for_adaptive_from_and_keeps_its_floor():
+    """Before iteration `adaptive_from` the lr stays at `lr` whatever the KL; from it on the rule acts, down to
+    `min_lr`."""
+    torch.manual_seed(0)
+    cfg = {**TINY, "schedule": "adaptive", "adaptive_from": 3, "min_lr": 1e-4, "lr": 3e-4}
+    nets = make_networks(3, 4, 2, cfg)
+    ppo = PPO(nets, cfg)
+    g = torch.Generator().manual_seed(0)
+    for it in (1, 2):
+        ppo.begin_iteration(it)
+        td = _batch(nets)
+        with torch.no_grad():  # a large mean shift since collection: KL far above the target
+            td["loc"] = td["loc"] + 3.0
+        stats = ppo.update(td, generator=g)
+        assert stats["kl"] > 2 * cfg["desired_kl"] and ppo.lr == pytest.approx(3e-4), it
+    ppo.begin_iteration(3)
+    td = _batch(nets)
+    td["loc"] = td["loc"] + 3.0
+    ppo.update(td, generator=g)
+    assert ppo.lr == pytest.approx(1e-4)  # 3e-4 / 1.5 / 1.5 ... clamped at min_lr

@@ -15,6 +15,8 @@ max_grad_norm: 1.0
 lr: 3.0e-4               # initial learning rate
 schedule: adaptive       # adaptive: RSL-RL KL rule (x/÷ 1.5 outside [kl/2, 2 kl], lr in [1e-5, 1e-2]); fixed
 desired_kl: 0.015
+adaptive_from: 1         # iteration from which the KL rule acts (before it the lr stays at `lr`); 1 = the paper
+min_lr: 1.0e-5           # the KL rule's floor (RSL-RL's)
 init_noise_std: 1.0      # learned state-independent action std
 actor_hidden: [1024, 512, 256]   # ELU
 critic_hidden: [1024, 512, 256]  # ELU; the critic reads the `critic` group (asymmetric actor-critic)

@@ -124,6 +124,8 @@ class PpoCfg:
     lr: float = 3e-4
     schedule: str = "adaptive"
     desired_kl: float = 0.015
+    adaptive_from: int = 1
+    min_lr: float = 1.0e-5
     init_noise_std: float = 1.0
     actor_hidden: List[int] = field(default_factory=lambda: [1024, 512, 256])
     critic_hidden: List[int] = field(default_factory=lambda: [1024, 512, 256])
@@ -188,8 +190,8 @@ register_schemas()
 
 # ---------------------------------------------------------------------------- values a type cannot check
 COUNTS = ("env.num_envs", "train.iterations", "train.checkpoint_every", "eval.episodes", "eval.max_envs",
-          "algo.steps_per_env", "algo.num_epochs", "algo.num_minibatches")
-NON_NEGATIVE = ("seed", "env.nthread", "train.torch_threads", "eval.seed")
+          "algo.steps_per_env", "algo.num_epochs", "algo.num_minibatches", "algo.adaptive_from")
+NON_NEGATIVE = ("seed", "env.nthread", "train.torch_threads", "eval.seed", "train.video_every")
 FRACTIONS = ("train.max_diverged_frac",)
 EVALUATE_COUNTS, EVALUATE_NON_NEGATIVE = ("episodes", "max_envs"), ("seed", "nthread")
 

@@ -154,8 +154,16 @@ class PPO(Learner):
         )
         self.params = list(nets.actor.parameters()) + list(nets.critic.parameters())
         self.optimizer = torch.optim.Adam(self.params, lr=float(cfg["lr"]))
-        self.schedule = KLAdaptiveLR(self.optimizer, target_kl=float(cfg["desired_kl"])) if cfg["schedule"] == "adaptive" else None
+        self.schedule = (KLAdaptiveLR(self.optimizer, target_kl=float(cfg["desired_kl"]),
+                                      min_lr=float(cfg.get("min_lr", 1e-5)))
+                         if cfg["schedule"] == "adaptive" else None)
+        # the KL rule acts from this iteration on; before it the lr stays at `lr` (1 = from the start, the paper)
+        self.adaptive_from = int(cfg.get("adaptive_from", 1))
+        self.iteration = 1
         self.collect_policy = nets.actor
+
+    def begin_iteration(self, iteration: int) -> None:
+        self.iteration = iteration
 
     @property
     def lr(self) -> float:
@@ -174,7 +182,7 @@ class PPO(Learner):
         count = 0
         for mb in minibatches(flat, self.cfg["num_epochs"], self.cfg["num_minibatches"], generator):
             out = self.loss(mb)
-            if self.schedule is not None:  # adapt the lr from this minibatch's KL, before its step
+            if self.schedule is not None and self.iteration >= self.adaptive_from:  # from this minibatch's KL
                 self.schedule.step(out["kl"])
             loss = out["loss_objective"] + out["loss_critic"] + out["loss_entropy"]
             self.optimizer.zero_grad(set_to_none=True)
