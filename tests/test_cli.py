@@ -235,10 +235,13 @@ def test_object_task_multirun_trains_evaluates_and_prints_its_paper_table(tmp_pa
     assert ("89.7" if task == "skateboard" else "85.1") in row  # the paper's value beside ours
 
 
-def test_training_renders_rollout_videos_and_survives_a_machine_without_opengl(tmp_path):
+def test_training_renders_rollout_videos_of_its_checkpoints(tmp_path):
     proc = run("blinddex.train", "task=football", "variant=blind_se", "scale=smoke", "logger=none",
                "train.video_every=2", "train.video_seconds=0.5", f"runs_root={tmp_path}", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-3000:]
+    log_text = (tmp_path / "football" / "blind_se" / "seed0" / "train.log").read_text()
+    if "no rollout videos for this run" in log_text and "EGL" in log_text:
+        pytest.skip("no OpenGL context here (the run warned once and trained on)")
     videos = tmp_path / "football" / "blind_se" / "seed0" / "videos"
     assert sorted(p.name for p in videos.iterdir()) == ["it00002.mp4", "it00002.png"]
     assert (videos / "it00002.mp4").stat().st_size > 1000

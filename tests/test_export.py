@@ -16,7 +16,7 @@ ort = pytest.importorskip("onnxruntime")
 RUNS = {  # one smoke run per kind of policy input: walking +IMU, -IMU, +SE; football's four variants
     ("locomotion", "imu_pe"): (), ("locomotion", "noimu_nope"): (), ("locomotion", "noimu_pe"): ("variant.se_feedback=true",),
     ("football", "privileged"): (), ("football", "blind_nose"): (), ("football", "blind_se"): (),
-    ("football", "distilled"): (),
+    ("football", "distilled"): (), ("suitcase", "blind_vs_se"): (),
 }
 
 
@@ -27,7 +27,8 @@ def exported(tmp_path_factory):
     procs = [run("blinddex.train", "-m", "task=locomotion", "variant=imu_pe,noimu_nope", *common, cwd=root),
              run("blinddex.train", "task=locomotion", "variant=noimu_pe", "variant.se_feedback=true", *common, cwd=root),
              run("blinddex.train", "-m", "task=football", "variant=privileged,blind_nose,blind_se", *common, cwd=root),
-             run("blinddex.train", "task=football", "variant=distilled", *common, cwd=root)]
+             run("blinddex.train", "task=football", "variant=distilled", *common, cwd=root),
+             run("blinddex.train", "task=suitcase", "variant=blind_vs_se", *common, cwd=root)]
     for p in procs:
         assert p.returncode == 0, p.stderr[-3000:]
     out = {}
@@ -98,7 +99,8 @@ def test_deploy_yaml_describes_the_observation_exactly(exported):
         r = meta["robot"]
         assert len(r["joint_names"]) == len(r["kp"]) == len(r["default_pose"]) == 29
         assert r["action_scale"] == 0.25 and r["control_dt"] == pytest.approx(0.02) and r["decimation"] == 4
-        assert meta["policy"]["action_dim"] == 29
+        vs = bool(cfg["variant"].get("variable_stiffness"))
+        assert meta["policy"]["action_dim"] == (58 if vs else 29) and meta["control"]["variable_stiffness"] == vs
         for f in obs["frame"]:
             assert f["definition"], f
         if cfg["variant"].get("se_feedback"):
@@ -153,7 +155,8 @@ def _quiet_cfg(run_dir):
     return cfg
 
 
-@pytest.mark.parametrize("key", [("locomotion", "imu_pe"), ("locomotion", "noimu_pe"), ("football", "blind_se")],
+@pytest.mark.parametrize("key", [("locomotion", "imu_pe"), ("locomotion", "noimu_pe"), ("football", "blind_se"),
+                                 ("suitcase", "blind_vs_se")],
                          ids=lambda k: f"{k[0]}-{k[1]}")
 def test_play_builds_the_training_observations_from_deploy_yaml_alone(exported, key):
     """On a quiet bench, the plain-MuJoCo controller (deploy.yaml + ONNX) takes the actions the training env and
@@ -168,7 +171,7 @@ def test_play_builds_the_training_observations_from_deploy_yaml_alone(exported, 
     run_dir = exported[key]
     cfg = _quiet_cfg(run_dir)
     meta = yaml.safe_load((run_dir / "export" / "deploy.yaml").read_text())
-    policy, estimator = _onnx_callables(run_dir / "export")
+    policy, estimator = _onnx_callables(run_dir / "export", meta)
     referee = make_env(cfg, num_envs=1, seed=3, nthread=1, visual=True)
     played = play_episode(referee, meta, policy, estimator)
     referee.close()

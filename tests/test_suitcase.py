@@ -117,11 +117,16 @@ def test_resets_place_the_case_on_the_table_inside_the_square_with_its_drawn_siz
         g = env.task.case_geoms["case_lower"]
         assert torch.allclose(env.task._size[:, g, 0].float(), size[:, 0] / 2)
         assert torch.allclose(env.task._size[:, g, 1].float(), size[:, 1] / 2)
-        assert torch.allclose(env.task._mass[:, env.task.case_body].float(), env.task._mass[:, env.task.case_body].float())
+        # the body's inertia is a solid box of the drawn size and mass (case axes: x thickness, y length, z height)
+        b = env.task.case_body
+        mass = env.task._mass[:, b]
+        assert torch.allclose(env.task._inertia[:, b], sc.box_inertia(mass, size[:, 1].double(), size[:, 2].double(),
+                                                                     size[:, 0].double()), rtol=1e-5)
+        assert mass.std() > 0.1
         # never overhanging the table's near edge (x = 0.26): the footprint's nearest corner
         yaw = yaws[-1]
         reach = (size[:, 0] / 2 * yaw.cos().abs() + size[:, 1] / 2 * yaw.sin().abs())
-        assert torch.all(pos[:, 0] - reach > 0.26)
+        assert torch.all(pos[:, 0] - reach > 0.26) and torch.all(pos[:, 0] + reach < 0.26 + 0.7)  # both edges
     x, y, yaw, top = torch.cat(xs), torch.cat(ys), torch.cat(yaws), torch.cat(tops)
     assert x.min() >= 0.48 and x.max() <= 0.68 and y.min() >= -0.25 and y.max() <= -0.05
     assert x.max() - x.min() > 0.18 and y.max() - y.min() > 0.18
@@ -131,8 +136,9 @@ def test_resets_place_the_case_on_the_table_inside_the_square_with_its_drawn_siz
     assert masses.min() >= 2.0 and masses.max() <= 4.0
 
 
-def test_variable_stiffness_scales_the_actuator_force_by_exactly_alpha(make_suitcase_env):
-    env = make_suitcase_env("blind_vs_nose", num_envs=3)
+@pytest.mark.parametrize("dr", [False, True], ids=["nominal", "motor_strength_randomized"])
+def test_variable_stiffness_scales_the_actuator_force_by_exactly_alpha(make_suitcase_env, dr):
+    env = make_suitcase_env("blind_vs_nose", num_envs=3, dr=dr)
     env.reset()
     assert env.action_spec.shape[-1] == 58
     nu = env.robot.nu
@@ -142,8 +148,12 @@ def test_variable_stiffness_scales_the_actuator_force_by_exactly_alpha(make_suit
     td = env.reset()
     td["action"] = action
     env.step(td)
-    kp, kd = torch.as_tensor(env.robot.kp, dtype=torch.float64), torch.as_tensor(env.robot.kd, dtype=torch.float64)
+    strength = env._strength  # (3, 29): 1 without randomization, U[0.9, 1.1] with it
+    assert torch.all(strength == 1.0) if not dr else (strength.min() >= 0.9 and strength.std() > 0.01)
+    kp = torch.as_tensor(env.robot.kp, dtype=torch.float64) * strength
+    kd = torch.as_tensor(env.robot.kd, dtype=torch.float64) * strength
     assert torch.allclose(env._gain[:, :, 0], alpha.double()[:, None] * kp)
+    assert torch.allclose(env._bias[:, :, 1], -alpha.double()[:, None] * kp)
     assert torch.allclose(env._bias[:, :, 2], -alpha.double()[:, None] * kd)
     # the force MuJoCo computes at the current state: alpha [Kp (q_des - q) - Kd qd], clamped to the effort
     env.sim.forward()
@@ -156,11 +166,20 @@ def test_variable_stiffness_scales_the_actuator_force_by_exactly_alpha(make_suit
     assert not torch.allclose(expected[0], expected[2])  # alpha mattered
     # the position part alone drives q_des (the gain logits are not targets)
     assert torch.allclose(q_des.float(), env.q_default + env.action_scale * action[:, :nu])
+    # a reset restores the row's full (randomized) gains: alpha does not leak into the next episode
+    env._reset_rows(torch.tensor([0]))
+    assert torch.allclose(env._gain[0, :, 0], torch.as_tensor(env.robot.kp, dtype=torch.float64) * env._strength[0])
 
 
 def test_fixed_stiffness_variants_keep_29_actions_and_nominal_gains(make_suitcase_env):
     env = make_suitcase_env("blind_nose", num_envs=2)
     assert env.action_spec.shape[-1] == 29 and not env.variable_stiffness
+    td = env.reset()
+    td["action"] = torch.ones(2, 29)
+    env.step(td)
+    m = env.model  # no per-env gains were made: the model's are the configured ones
+    assert env._gain is None
+    assert np.allclose(m.actuator_gainprm[:29, 0], env.robot.kp) and np.allclose(-m.actuator_biasprm[:29, 2], env.robot.kd)
 
 
 def _stub(env, n, **kw):

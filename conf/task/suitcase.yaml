@@ -29,7 +29,8 @@ case:                      # src/blinddex/envs/tasks/suitcase.py: the geometry; 
   # Spawn (paper: a 0.2 m x 0.2 m region and ±45° yaw): the centre ahead of the robot and in front of its right
   # arm; yaw 0 = broad faces towards the robot, the bar running left-right.
   # The near limit: at 45° yaw the largest case reaches 0.205 m towards the robot from its centre; x >= 0.48
-  # keeps it 1.5 cm inside the table's near edge (tested: never overhanging, never touching the robot).
+  # keeps it 1.5 cm inside the table's near edge (tested: never overhanging either edge, never touching the
+  # robot).
   spawn:
     x: [0.48, 0.68]
     y: [-0.25, -0.05]
@@ -42,7 +43,7 @@ table:                     # a mocap body: its height is state, drawn at every r
   near_edge_x: 0.26        # m ahead of the starting pelvis: the thighs reach 0.16 m standing; at 0.20 the
                            # knees of a sagging robot hit the edge in 90 % of the first episodes
   thickness: 0.04          # m, a slab without legs: the knees fit under it
-  depth: 0.6
+  depth: 0.7               # m: the far edge (0.96 m) beyond the farthest corner of a case (0.68 + 0.205 m)
   width: 1.0
   friction: 0.5
 

@@ -13,4 +13,6 @@ variable_stiffness: true
 # joint starts at half stiffness and the G1 sags and falls within 0.2 s (smoke runs: 10-step episodes); at 2
 # alpha starts at 0.88.
 stiffness_logit_init: 2.0
+# The logits are part of the action: last_action feeds all 58 outputs back, and action_rate penalizes changes of
+# the logits as of the targets.
 learner: ppo

@@ -185,17 +185,17 @@ def export_run(run_dir: Path, checkpoint: Path | None = None, out: Path | None =
     finally:
         env.close()
     dim = int(ckpt.dims["policy"])
-    out_dir.mkdir(parents=True, exist_ok=True)
-    paths = {}
+    files = {}  # everything is built before anything is written: a failure leaves the old export whole
     for name, (module, output) in modules.items():
         model = _to_onnx(module, dim, output)
         model.metadata_props.add(key="blinddex_deploy", value=json.dumps(meta))
-        path = out_dir / f"{name}.onnx"
-        atomic_write_bytes(path, model.SerializeToString())
-        paths[name] = path
-    paths["deploy"] = out_dir / "deploy.yaml"
-    atomic_write_bytes(paths["deploy"], yaml.safe_dump(meta, sort_keys=False, width=120, default_flow_style=None).encode())
-    return paths
+        files[name] = (out_dir / f"{name}.onnx", model.SerializeToString())
+    files["deploy"] = (out_dir / "deploy.yaml",
+                       yaml.safe_dump(meta, sort_keys=False, width=120, default_flow_style=None).encode())
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for path, data in files.values():
+        atomic_write_bytes(path, data)
+    return {name: path for name, (path, _) in files.items()}
 
 
 def _to_onnx(module: nn.Module, dim: int, output: str):

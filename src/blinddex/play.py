@@ -118,7 +118,7 @@ class Controller:
         data.ctrl[: self.nu] = self.default + self.scale * action[: self.nu]
 
 
-def _onnx_callables(export_dir: Path):
+def _onnx_callables(export_dir: Path, meta: dict[str, Any]):
     try:
         import onnxruntime as ort
     except ImportError:
@@ -126,8 +126,7 @@ def _onnx_callables(export_dir: Path):
     opts = ort.SessionOptions()
     opts.intra_op_num_threads = 1
     pol = ort.InferenceSession(str(export_dir / "policy.onnx"), opts)
-    est_path = export_dir / "estimator.onnx"
-    est = ort.InferenceSession(str(est_path), opts) if est_path.is_file() else None
+    est = ort.InferenceSession(str(export_dir / "estimator.onnx"), opts) if meta.get("estimator") else None
     return (lambda x: pol.run(None, {"obs": x})[0]), (est and (lambda x: est.run(None, {"obs": x})[0]))
 
 
@@ -165,7 +164,7 @@ def play_run(run_dir: Path, onnx: bool, episodes: int, seed: int, export_dir: Pa
         raise ConfigError(f"{deploy}: not found; export the run first (python -m blinddex.export run={run_dir})")
     meta = yaml.safe_load(deploy.read_text())
     if onnx:
-        policy, estimator = _onnx_callables(export_dir)
+        policy, estimator = _onnx_callables(export_dir, meta)
     else:
         policy, estimator = _torch_callables(cfg, Checkpoint.load(run_dir / "checkpoint.pt"))
     referee = make_env(cfg, num_envs=1, seed=seed, nthread=1, visual=True)
@@ -213,14 +212,13 @@ def play_episode(referee, meta, policy, estimator, frames: list | None = None) -
         referee.begin_step(torch.as_tensor(action, dtype=torch.float32)[None])
         _copy_state_back(referee, data)
         ctrl.apply(model, data, action)
-        failed = False
-        try:
-            mujoco.mj_step(model, data, nstep=ctrl.decimation)
-        except Exception:  # noqa: BLE001 -- a diverged simulation ends the episode, counted as evaluate does
-            failed = True
-        failed = failed or not np.isfinite(data.qpos).all()
+        failed = _step_physics(model, data, ctrl.decimation, referee.max_qvel)
         _copy_state(data, referee)
-        referee.sim.forward()
+        referee.sim.forward()  # body poses at the new state (training ends its steps at mjSTAGE_VEL too) ...
+        # ... and, as in training, the contact sensors and actuator forces of the last physics substep, with the
+        # torques this controller applied
+        referee._sensordata[0] = torch.from_numpy(data.sensordata)
+        referee._actuator_force[0] = torch.from_numpy(data.actuator_force)
         out = referee.finish_step(torch.tensor([failed]))
         if renderer is not None and len(frames) < 50 * 12:
             renderer.update_scene(data, camera=_camera(referee))
@@ -230,6 +228,19 @@ def play_episode(referee, meta, policy, estimator, frames: list | None = None) -
     if renderer is not None:
         renderer.close()
     return actions
+
+
+def _step_physics(model, data, nstep: int, max_qvel: float) -> bool:
+    """`nstep` physics steps; True when the simulation failed as the training env counts it: MuJoCo raised
+    or warned (it then silently resets the data to qpos0), or the state is not finite or too fast."""
+    for w in data.warning:
+        w.number = 0
+    try:
+        mujoco.mj_step(model, data, nstep=nstep)
+    except Exception:  # noqa: BLE001
+        return True
+    warned = any(w.number > 0 for w in data.warning)
+    return bool(warned or not np.isfinite(data.qpos).all() or (np.abs(data.qvel) > max_qvel).any())
 
 
 def _command(referee) -> np.ndarray | None:

@@ -239,6 +239,7 @@ class Runner:
                     self.save_checkpoint(it)
                 if video and not self._stop:
                     self._rollout_video(it, wandb_log)
+                    t_last = time.monotonic()  # the next row's collect time and fps exclude the render
                 if self._stop:
                     signum = self._stop["signum"]
                     then = ("the scheduler's handler requeues the job, which resumes from this checkpoint"
@@ -268,7 +269,7 @@ class Runner:
                "--out", str(out)]
         t0 = time.monotonic()
         try:
-            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
             ok = proc.returncode == 0 and out.with_suffix(".mp4").is_file()
             why = (proc.stderr.strip().splitlines() or ["no output"])[-1] if not ok else ""
         except (OSError, subprocess.SubprocessError) as exc:

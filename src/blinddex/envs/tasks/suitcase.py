@@ -67,7 +67,7 @@ class TableCfg:
     height: List[float] = field(default_factory=lambda: [0.45, 0.55])  # m, the top surface above the floor
     near_edge_x: float = 0.26     # m ahead of the robot's starting pelvis
     thickness: float = 0.04       # m, the top slab
-    depth: float = 0.6            # m, front to back
+    depth: float = 0.7            # m, front to back
     width: float = 1.0            # m
     friction: float = 0.5
 
