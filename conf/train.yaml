@@ -23,7 +23,18 @@ device: auto                             # the learner's device: auto | cpu | cu
 
 env:
   num_envs: 4096
-  nthread: 0                             # MuJoCo threads; 0 = all cores
+  nthread: 0                             # MuJoCo threads; 0 = all cores (env.backend=batch)
+  backend: batch                         # physics: batch = MuJoCo's C engine on a thread pool (float64);
+                                         # warp = MuJoCo Warp (float32; pip install -e '.[warp]'), on
+                                         # env.warp.device; same tasks, terms and randomization
+  warp:
+    device: cpu                          # a Warp device: cuda (cuda:0, ...) on a GPU machine; cpu runs
+                                         # Warp's CPU device (slow; for parity tests and smoke runs)
+    nconmax: 64                          # contacts per world (pooled over the worlds); a G1 lying on the
+                                         # floor has ~15 (null = MuJoCo Warp's guess: 48)
+    njmax: 320                           # constraint rows per world (a lying G1: ~80, 4 per pyramidal
+                                         # contact plus joint limits; null = MuJoCo Warp's guess: 64, too
+                                         # few: an overflowing world fails and is reset, logged)
 train:
   iterations: ${task.iterations}
   checkpoint_every: 100                  # iterations between atomic checkpoint writes (and at the end)

@@ -156,13 +156,13 @@ def test_push_changes_base_velocity(make_walking_env):
 def test_simulation_error_resets_and_counts(make_walking_env, monkeypatch):
     env = make_walking_env(num_envs=3)
     td = env.reset()
-    real_step = env.sim.step
+    real_step = env.sim.batch.step
 
     def failing_step(ids=None, nstep=1, stage=0):
         real_step(ids, nstep=nstep, stage=stage)
         raise mujoco.batch.SimulationError(np.array([1]), "mjWARN_BADQACC (test)")
 
-    monkeypatch.setattr(env.sim, "step", failing_step)
+    monkeypatch.setattr(env.sim.batch, "step", failing_step)
     td, td_next = env.step_and_maybe_reset(td.set("action", torch.zeros(3, 29)))
     # a failed simulation terminates (no bootstrapping from its state), earns nothing, and is reset
     assert td["next", "terminated"][:, 0].tolist() == [False, True, False]
@@ -187,7 +187,7 @@ def test_diverging_physics_is_caught_per_env(make_walking_env):
     assert nxt["terminated"][:, 0].tolist() == [False, False, True, False]
     for key in ("policy", "critic", "reward"):
         assert torch.isfinite(nxt[key]).all(), key
-    assert int(env._warning[:, :, 1].sum()) == 0  # counted once, then cleared
+    assert int(env.sim._warning[:, :, 1].sum()) == 0  # counted once, then cleared
     stats = env.pop_episode_stats()
     assert stats["sim_failures"] == 1 and stats["diverged"].tolist() == [1.0]
     base = env.root.qpos()

@@ -3,6 +3,12 @@
     python -m blinddex.bench                 # default settings (the README's numbers)
     python -m blinddex.bench --quick         # ~1 minute smoke version
     python -m blinddex.bench --envs 1024 --threads 2 --reps 5 --out bench.json
+    python -m blinddex.bench --backend warp --warp-device cuda     # MuJoCo Warp physics (same keys)
+    python -m blinddex.bench --backend warp --quick --paper-envs 0 # on Warp's CPU device: a functional check
+
+With `--backend warp` every blinddex figure steps MuJoCo Warp on `--warp-device` (the raw figures its bare
+`step` loop); the TorchRL MujocoEnv baseline stays MuJoCo's C engine, and `thread_scaling` is meaningless
+(MuJoCo Warp does not use `--threads`).
 
 Every number is measured in this process and run, on the walking scene, from standing states: each timed
 window starts at the standing keyframe and lasts `--window` control steps (0.5 s by default, before a robot
@@ -40,13 +46,14 @@ import torch
 ACTION_STD = 0.1  # the benchmark's random policy: a ~ N(0, 0.1^2) keeps the robot near standing
 
 
-def _bench_cfg(window: int) -> dict[str, Any]:
+def _bench_cfg(window: int, backend: str = "batch", warp_device: str = "cpu") -> dict[str, Any]:
     from blinddex.config import CONF_DIR
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = OmegaConf.to_container(compose("train", ["task=locomotion", "logger=none"]), resolve=True)
+    cfg["env"]["backend"], cfg["env"]["warp"]["device"] = backend, warp_device
     # episodes of exactly one window: the Collector's auto-reset returns every robot to standing
     cfg["task"]["episode_s"] = window * 0.02
     cfg["task"]["events"]["push"] = None
@@ -72,19 +79,20 @@ def interleaved_medians(runners: dict[str, Runner], reps: int) -> dict[str, floa
 
 
 def raw_runner(model, keyframe: int, q_default: np.ndarray, n: int, threads: int, window: int,
-               decimation: int = 4) -> Runner:
-    """Bare mujoco.batch stepping from the keyframe with constant PD targets."""
-    import mujoco.batch
+               decimation: int = 4, backend: str = "batch", warp_cfg: dict | None = None) -> Runner:
+    """Bare stepping of the backend (`mujoco.batch` or MuJoCo Warp) from the keyframe with constant PD targets."""
+    from blinddex.envs.backends import make_backend
 
-    batch = mujoco.batch.Batch(model, n, threads)
-    ctrl = batch.bind("ctrl")
+    sim = make_backend(backend, model, n, threads, warp_cfg)
+    ctrl, everyone = sim.view("ctrl"), np.arange(n)
 
     def once() -> float:
-        batch.reset(None, keyframe)
-        ctrl[:] = q_default
+        sim.reset(everyone, keyframe)
+        ctrl[:] = torch.as_tensor(q_default, dtype=torch.float64)
+        sim.forward()
         t = time.perf_counter()
         for _ in range(window):
-            batch.step(None, nstep=decimation)
+            sim.step(decimation)
         return n * window / (time.perf_counter() - t)
 
     return once
@@ -95,16 +103,17 @@ def raw_same_workload_runner(env, window: int) -> Runner:
     with the benchmark policy's random PD targets q_default + 0.25 a, a ~ N(0, ACTION_STD^2): the physics
     the Collector-driven env does, without blinddex or TorchRL around it."""
     n = env.num_envs
-    ctrl = env.sim.bind("ctrl")
-    q_default = env.q_default.double().numpy()
+    ctrl = env.sim.view("ctrl")
+    q_default = env.q_default.double()
     rng = np.random.default_rng(0)
 
     def once() -> float:
         env._reset_rows(torch.arange(n))
         t = time.perf_counter()
         for _ in range(window):
-            ctrl[:] = q_default + env.action_scale * ACTION_STD * rng.standard_normal((n, len(q_default)))
-            env.sim.step(None, nstep=env.decimation)
+            noise = torch.from_numpy(rng.standard_normal((n, len(q_default))))
+            ctrl[:] = q_default + env.action_scale * ACTION_STD * noise
+            env.sim.step(env.decimation)
         return n * window / (time.perf_counter() - t)
 
     return once
@@ -184,14 +193,15 @@ def torchrl_runner(xml_path: str, key_qpos: torch.Tensor, q_default: torch.Tenso
     return once, env.close
 
 
-def _peak_rss_gib_subprocess(n: int, threads: int, steps: int) -> float:
+def _peak_rss_gib_subprocess(n: int, threads: int, steps: int, backend: str = "batch",
+                             warp_device: str = "cpu") -> float:
     """Peak resident memory (GiB) of a fresh process that builds the env with n envs and steps it."""
     code = (
         "import resource, torch\n"
         "from blinddex.bench import _bench_cfg\n"
         "from blinddex.envs import make_env\n"
         "from tensordict import TensorDict\n"
-        f"env = make_env(_bench_cfg(25), num_envs={n}, seed=0, nthread={threads})\n"
+        f"env = make_env(_bench_cfg(25, {backend!r}, {warp_device!r}), num_envs={n}, seed=0, nthread={threads})\n"
         "td = env.reset()\n"
         f"for _ in range({steps}):\n"
         f"    td, td_next = env.step_and_maybe_reset(td.set('action', 0.1 * torch.randn({n}, 29)))\n"
@@ -412,7 +422,7 @@ def matmul_flops_per_s(precision: str, device: str = "cpu", reps: int = 20) -> f
 
 
 def training_iteration_times(n: int, precision: str, threads: int, iterations: int = 2,
-                             device: str = "cpu") -> dict[str, float]:
+                             device: str = "cpu", backend: str = "batch", warp_device: str = "cpu") -> dict[str, float]:
     """Seconds of full training iterations of the walking task (`imu_pe`, the train config's defaults: pushes,
     randomization, noise, paper networks and PPO settings) with `n` envs x 24 steps, split into collection,
     PPO update and estimator update (medians over `iterations` after one warm-up), plus the raw physics rate
@@ -432,6 +442,7 @@ def training_iteration_times(n: int, precision: str, threads: int, iterations: i
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = OmegaConf.to_container(compose("train", ["task=locomotion", "logger=none"]), resolve=True)
+    cfg["env"]["backend"], cfg["env"]["warp"]["device"] = backend, warp_device
     torch.manual_seed(0)
     env = make_env(cfg, num_envs=n, seed=0, nthread=threads)
     spec = env.observation_spec
@@ -475,6 +486,12 @@ def training_iteration_times(n: int, precision: str, threads: int, iterations: i
     return out
 
 
+def _version(dist: str) -> str:
+    from importlib.metadata import version
+
+    return version(dist)
+
+
 def run(args: argparse.Namespace) -> dict[str, Any]:
     import mujoco
     import tensordict
@@ -484,11 +501,12 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
 
     cores = os.cpu_count() or 1
     threads = args.threads or cores
-    cfg = _bench_cfg(args.window)
+    cfg = _bench_cfg(args.window, args.backend, args.warp_device)
     n, reps, w = args.envs, args.reps, args.window
     log = (lambda *a: print(*a, file=sys.stderr, flush=True)) if not args.silent else (lambda *a: None)
 
-    log(f"[bench] building: blinddex env N={n} with {threads} and 1 thread(s), raw batches, TorchRL MujocoEnv")
+    log(f"[bench] building: blinddex env N={n} ({args.backend} physics) with {threads} and 1 thread(s), raw "
+        "batches, TorchRL MujocoEnv")
     env_all, env, close_all = env_runner(cfg, n, threads, w)
     env_one, env1, close_one = env_runner(cfg, n, 1, w)
     model, info = env.model, env.robot
@@ -497,7 +515,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "env_1thread": env_one,
         "raw": raw_same_workload_runner(env, w),
         "raw_1thread": raw_same_workload_runner(env1, w),
-        "raw_const": raw_runner(model, info.keyframe, info.q_default, n, threads, w),
+        "raw_const": raw_runner(model, info.keyframe, info.q_default, n, threads, w, env.decimation,
+                                args.backend, cfg["env"]["warp"]),
     }
     with tempfile.TemporaryDirectory() as tmp:
         xml = Path(tmp) / "g1_scene.xml"
@@ -523,7 +542,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     env.close(), env1.close()
 
     log(f"[bench] peak RSS of the env with N={args.rss_envs}")
-    rss = _peak_rss_gib_subprocess(args.rss_envs, threads, steps=10)
+    rss = _peak_rss_gib_subprocess(args.rss_envs, threads, 10, args.backend, args.warp_device)
 
     frames = args.update_frames
     log(f"[bench] PPO update on {frames} frames, paper networks")
@@ -542,7 +561,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             continue
         for prec in sorted({precision, "fp32"}):
             log(f"[bench] training iterations, walking, {n_it} envs x 24 steps, {prec}")
-            iteration[f"{label}_{prec}"] = training_iteration_times(n_it, prec, threads, args.iterations, device)
+            iteration[f"{label}_{prec}"] = training_iteration_times(n_it, prec, threads, args.iterations, device,
+                                                                    args.backend, args.warp_device)
     quick, paper = iteration.get(f"quick_{precision}"), iteration.get(f"paper_{precision}")
 
     result = {
@@ -561,6 +581,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             "train_vs_raw_ceiling": round(1.0 / (1.0 + quick["update_matmul_bound_s"] * quick["raw_frames_per_s"]
                                                  / (args.quick_envs * 24)), 3)} if quick else {}),
         **({f"iteration_s_{args.paper_envs}": round(paper["iteration_s"], 2)} if paper else {}),
+        "backend": args.backend if args.backend == "batch" else f"warp ({args.warp_device})",
         "precision": precision,
         "precision_reason": why,
         "device": device,
@@ -585,6 +606,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             "update_frames": frames, "platform": platform.platform(), "python": platform.python_version(),
             "mujoco": mujoco.__version__, "torch": torch.__version__, "torchrl": torchrl.__version__,
             "tensordict": tensordict.__version__, "torch_threads": torch.get_num_threads(),
+            **({"mujoco_warp": _version("mujoco_warp"), "warp": _version("warp-lang")} if args.backend == "warp" else {}),
         },
         "mode": "quick" if args.quick else "default",
     }
@@ -612,6 +634,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--quick", action="store_true", help="small settings, about a minute (for tests)")
     parser.add_argument("--out", type=Path, default=Path("bench.json"), help="JSON file to write")
     parser.add_argument("--silent", action="store_true", help="no progress lines on stderr")
+    parser.add_argument("--backend", default="batch", choices=("batch", "warp"),
+                        help="physics of every blinddex figure: batch (mujoco.batch, default) or warp (MuJoCo Warp)")
+    parser.add_argument("--warp-device", default="cpu", help="Warp device with --backend warp (cuda, cuda:1, cpu)")
     args = parser.parse_args(argv)
     if args.quick:
         args.envs, args.reps, args.window = 32, 2, 10

@@ -33,9 +33,18 @@ register_resolvers()  # the Slurm launcher's sizing (${blinddex_gpus:...}, ...)
 
 # ---------------------------------------------------------------------------- schemas (values live in conf/)
 @dataclass
+class WarpCfg:
+    device: str = "cpu"
+    nconmax: Optional[int] = 64
+    njmax: Optional[int] = 320
+
+
+@dataclass
 class EnvCfg:
     num_envs: int = 4096
     nthread: int = 0
+    backend: str = "batch"
+    warp: WarpCfg = field(default_factory=WarpCfg)
 
 
 @dataclass
@@ -240,7 +249,10 @@ def validated(cfg: dict[str, Any]) -> dict[str, Any]:
     check_schema(cfg)
     check_ranges(cfg, COUNTS, NON_NEGATIVE, FRACTIONS)
     from blinddex.algos.precision import PRECISIONS
+    from blinddex.envs.backends import BACKENDS
 
+    if cfg["env"]["backend"] not in BACKENDS:
+        raise ConfigError(f"env.backend={cfg['env']['backend']} is not allowed: one of {', '.join(BACKENDS)}")
     if cfg["train"]["precision"] not in PRECISIONS:
         raise ConfigError(f"train.precision={cfg['train']['precision']} is not allowed: one of {', '.join(PRECISIONS)}")
     from blinddex.algos.device import resolve_device

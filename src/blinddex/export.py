@@ -170,7 +170,7 @@ def export_run(run_dir: Path, checkpoint: Path | None = None, out: Path | None =
     ckpt = Checkpoint.load(ckpt_path)
     ckpt.check_run(cfg["task"]["name"], cfg["variant"]["name"], ckpt_path)
     out_dir = Path(out) if out else run_dir / "export"
-    env = make_env(cfg, num_envs=1, seed=0, nthread=1)
+    env = make_env(cfg, num_envs=1, seed=0, nthread=1, backend="batch")
     try:
         nets = ckpt.networks(cfg["algo"])
         estimator = ckpt.estimator(cfg["estimator"]) if ckpt.estimator_state else None

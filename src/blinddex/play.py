@@ -167,7 +167,7 @@ def play_run(run_dir: Path, onnx: bool, episodes: int, seed: int, export_dir: Pa
         policy, estimator = _onnx_callables(export_dir, meta)
     else:
         policy, estimator = _torch_callables(cfg, Checkpoint.load(run_dir / "checkpoint.pt"))
-    referee = make_env(cfg, num_envs=1, seed=seed, nthread=1, visual=True)
+    referee = make_env(cfg, num_envs=1, seed=seed, nthread=1, visual=True, backend="batch")
     frames: list[np.ndarray] = []
     t0 = time.monotonic()
     collected: dict[str, list[torch.Tensor]] = {}

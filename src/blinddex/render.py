@@ -76,7 +76,7 @@ def render_episode(run: Path | None, task: str, seconds: float, frames: int, out
     from blinddex.evaluate import load_policy
 
     cfg, ckpt = _config(run, task, variant)
-    env = make_env(cfg, num_envs=1, seed=seed, nthread=1, visual=True)
+    env = make_env(cfg, num_envs=1, seed=seed, nthread=1, visual=True, backend="batch")  # one env: C MuJoCo
     policy, estimator = load_policy(cfg, ckpt, env) if ckpt is not None else (None, None)
     gen = torch.Generator().manual_seed(seed)
     td = env.reset()

@@ -336,6 +336,10 @@ class Runner:
                  self.seed, int(c["env"]["num_envs"]), self.iterations, self.dims["policy"], self.dims["critic"],
                  f"; Slurm job {job} (restart {os.environ.get('SLURM_RESTART_COUNT', '0')}) on "
                  f"{socket.gethostname()}" if job else "")
-        log.info("learner device %s (%s); physics on %s MuJoCo CPU threads, torch on %d", self.device,
-                 self.device_reason, self.nthread or "all", torch.get_num_threads())
+        if self.env.backend == "warp":
+            physics = f"MuJoCo Warp on {self.env.sim.device} (float32)"
+        else:
+            physics = f"{self.nthread or 'all'} MuJoCo CPU threads"
+        log.info("learner device %s (%s); physics on %s, torch on %d", self.device, self.device_reason, physics,
+                 torch.get_num_threads())
         log.info("network precision %s (%s)", self.precision, self.precision_reason)

@@ -14,10 +14,13 @@ def _plain(cfg: Any) -> Any:
 
 
 def make_env(cfg: Mapping[str, Any], num_envs: int, seed: int, nthread: int = 0, visual: bool = False,
-             teacher_variant: Mapping[str, Any] | None = None) -> BlindDexEnv:
-    """The environment of a composed train config (its `task`, `robot` and `variant` groups); with
-    `teacher_variant`, it also emits that variant's actor input as `teacher_policy` (DAgger)."""
+             teacher_variant: Mapping[str, Any] | None = None, backend: str | None = None) -> BlindDexEnv:
+    """The environment of a composed train config (its `task`, `robot` and `variant` groups, and `env.backend`
+    / `env.warp` unless `backend` names the physics backend); with `teacher_variant`, it also emits that variant's
+    actor input as `teacher_policy` (DAgger)."""
+    env_cfg = _plain(cfg.get("env")) or {}
     return BlindDexEnv(
         _plain(cfg["task"]), _plain(cfg["robot"]), _plain(cfg["variant"]), num_envs=num_envs, nthread=nthread,
         seed=seed, visual=visual, teacher_variant_cfg=_plain(teacher_variant),
+        backend=backend or env_cfg.get("backend", "batch"), warp_cfg=env_cfg.get("warp"),
     )

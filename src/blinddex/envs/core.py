@@ -1,4 +1,4 @@
-"""The batched G1 environment: N MuJoCo simulations on `mujoco.batch.Batch`, as one TorchRL `EnvBase`.
+"""The batched G1 environment: N MuJoCo simulations (`mujoco.batch` or MuJoCo Warp), as one TorchRL `EnvBase`.
 
 No Python loop over environments: actions, observations, rewards and resets are tensor operations over
 the whole batch (or over the rows being reset). The task module supplies term tables; this class owns the
@@ -11,11 +11,9 @@ from __future__ import annotations
 
 import inspect
 import logging
-import warnings
 from typing import Any, Callable, Mapping
 
 import mujoco
-import mujoco.batch
 import numpy as np
 import torch
 from tensordict import TensorDict, TensorDictBase
@@ -23,6 +21,7 @@ from torchrl.data import Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from blinddex.envs import math_utils as mu
+from blinddex.envs.backends import make_backend
 from blinddex.envs.groups import ObsBuffer, ObsGroup
 from blinddex.envs.registry import check_task_variant, get_task
 from blinddex.envs.state import SimState
@@ -30,13 +29,6 @@ from blinddex.errors import ConfigError
 from blinddex.robot import build_g1_spec, compile_robot
 
 log = logging.getLogger(__name__)
-_STAGE_VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
-
-def _torch_view(array: np.ndarray) -> torch.Tensor:
-    """Zero-copy torch view of a Batch array (read-only output arrays are only ever read)."""
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message="The given NumPy array is not writable")
-        return torch.from_numpy(array)
 
 
 class FreeJoint:
@@ -182,6 +174,8 @@ class BlindDexEnv(EnvBase):
         device: str = "cpu",
         visual: bool = False,
         teacher_variant_cfg: Mapping[str, Any] | None = None,
+        backend: str = "batch",
+        warp_cfg: Mapping[str, Any] | None = None,
     ):
         super().__init__(device=device, batch_size=torch.Size([num_envs]))
         self.num_envs = num_envs
@@ -191,7 +185,9 @@ class BlindDexEnv(EnvBase):
         spec = build_g1_spec(robot_cfg, visual=visual)
         task_cls.edit_spec(spec, task_cfg)
         self.model, self.robot = compile_robot(spec, robot_cfg)
-        self.sim = mujoco.batch.Batch(self.model, num_envs, nthread)
+        # the physics (`blinddex.envs.backends`): mujoco.batch (C, float64) or MuJoCo Warp (float32)
+        self.sim = make_backend(backend, self.model, num_envs, nthread, warp_cfg)
+        self.backend = self.sim.name
         self.decimation = int(robot_cfg["decimation"])
         self.action_scale = float(robot_cfg["action_scale"])
         self.max_qvel = float(robot_cfg.get("max_qvel", 1000.0))
@@ -199,15 +195,13 @@ class BlindDexEnv(EnvBase):
         self.max_episode_steps = int(round(float(task_cfg["episode_s"]) / self.dt))
         self.generator = torch.Generator().manual_seed(seed)
 
-        # live (N, ...) views of the batch state (float64) and of its outputs
-        self._qpos_np, self._qvel_np = self.sim.bind("qpos"), self.sim.bind("qvel")
-        self._qpos, self._qvel = _torch_view(self._qpos_np), _torch_view(self._qvel_np)
-        self._warning = self.sim.warning  # live (N, mjNWARNING, 2) int32: [last info, count] per warning
-        self._ctrl = _torch_view(self.sim.bind("ctrl"))
-        self._sensordata = _torch_view(self.sim.bind("sensordata"))
-        self._actuator_force = _torch_view(self.sim.bind("actuator_force"))
-        self._xpos = _torch_view(self.sim.bind("xpos"))
-        self._xquat = _torch_view(self.sim.bind("xquat"))
+        # live (N, ...) float64 views of the simulation state and of its outputs
+        self._qpos, self._qvel = self.sim.view("qpos"), self.sim.view("qvel")
+        self._ctrl = self.sim.view("ctrl")
+        self._sensordata = self.sim.view("sensordata")
+        self._actuator_force = self.sim.view("actuator_force")
+        self._xpos = self.sim.view("xpos")
+        self._xquat = self.sim.view("xquat")
         r = self.robot
         self.root = FreeJoint(self._qpos, self._qvel, r.base_qpos_adr, r.base_qvel_adr)
         self.q_default = torch.as_tensor(r.q_default, dtype=torch.float32)
@@ -315,7 +309,7 @@ class BlindDexEnv(EnvBase):
         environment's and the task's randomization)."""
         views = self.__dict__.setdefault("_expanded", {})
         if field not in views:
-            views[field] = _torch_view(self.sim.expand(field))
+            views[field] = self.sim.expand(field)
         return views[field]
 
     def _uniform(self, shape: tuple[int, ...], low: float, high: float) -> torch.Tensor:
@@ -383,7 +377,7 @@ class BlindDexEnv(EnvBase):
 
     def mocap_positions(self) -> torch.Tensor:
         """Live (N, nmocap, 3) positions of the mocap bodies (a task's static props: a table)."""
-        return _torch_view(self.sim.bind("mocap_pos"))
+        return self.sim.view("mocap_pos")
 
     def reset_passive_joints(self, ids: torch.Tensor, names: tuple[str, ...]) -> None:
         """Zero the position and velocity of the named 1-dof joints (an object's hinges) in rows `ids`."""
@@ -484,7 +478,7 @@ class BlindDexEnv(EnvBase):
     # ------------------------------------------------------------------ TorchRL interface
     def _reset_rows(self, ids: torch.Tensor) -> None:
         ids_np = ids.numpy()
-        self.sim.reset(ids_np, self.robot.keyframe, stage=int(mujoco.mjtStage.mjSTAGE_NONE))
+        self.sim.reset(ids_np, self.robot.keyframe)
         self._randomize(ids)
         self._action[ids] = 0.0
         self._prev_action[ids] = 0.0
@@ -594,27 +588,17 @@ class BlindDexEnv(EnvBase):
         A simulation fails when MuJoCo raises for it (`SimulationError`: it kept its previous state), when it
         raises any of MuJoCo's warnings during the call (a NaN, Inf or huge value (> 1e10) in qpos, qvel, qacc
         or ctrl -- MuJoCo then silently resets that simulation to the model's qpos0 -- or a full contact or
-        constraint buffer), or when its state is not finite or moves faster than `robot.max_qvel` afterwards
-        (a diverging simulation grows for a few steps before MuJoCo's 1e10 threshold: those states are
-        finite but must reach neither the rewards nor the networks). The warning counters of the failed
-        simulations are cleared, so that each failure is counted once; the message goes to MuJoCo's log
-        (`runs.mujoco_log`: the run directory's mujoco.log during training and evaluation).
+        constraint buffer; MuJoCo Warp: a contact or constraint buffer overflow), or when its state is not finite
+        or moves faster than `robot.max_qvel` afterwards (a diverging simulation grows for a few steps before
+        MuJoCo's 1e10 threshold: those states are finite but must reach neither the rewards nor the networks).
+        The backend clears the warning counters of the failed simulations, so that each failure is counted once;
+        the message goes to MuJoCo's log (`runs.mujoco_log`: the run directory's mujoco.log during training and
+        evaluation).
         """
-        failed = np.zeros(self.num_envs, dtype=bool)
-        try:
-            # mjSTAGE_VEL: body poses are computed at the new state (free: the next step starts from them)
-            self.sim.step(None, nstep=self.decimation, stage=_STAGE_VEL)
-        except mujoco.batch.SimulationError as err:  # those sims kept their state
-            failed[np.asarray(err.ids, dtype=np.int64)] = True
-            log.warning("MuJoCo failed in %d simulations (reset): %s", int(failed.sum()), err)
-        counts = self._warning[:, :, 1]
-        warned = counts.any(axis=1)
-        if warned.any():
-            failed |= warned
-            counts[warned] = 0
-        failed |= ~(np.isfinite(self._qpos_np).all(axis=1) & (np.abs(self._qvel_np) <= self.max_qvel).all(axis=1))
+        failed = torch.from_numpy(self.sim.step(self.decimation))
+        failed |= ~(torch.isfinite(self._qpos).all(dim=1) & (self._qvel.abs() <= self.max_qvel).all(dim=1))
         self.sim_errors += int(failed.sum())
-        return torch.from_numpy(failed)
+        return failed
 
     def _reward(self, s: SimState) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """Sum of weighted reward terms, times the control period (so weights are per second)."""
