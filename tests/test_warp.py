@@ -22,6 +22,8 @@ from the C backend's state, as the issue asks ("from the same states and the sam
 
 from __future__ import annotations
 
+import json
+
 import mujoco
 import numpy as np
 import pytest
@@ -29,7 +31,7 @@ import torch
 
 pytest.importorskip("mujoco_warp", reason="MuJoCo Warp is not installed (pip install -e '.[warp]')")
 
-from conftest import compose_train  # noqa: E402
+from conftest import compose_train, run  # noqa: E402
 from blinddex.envs import make_env  # noqa: E402
 from blinddex.errors import ConfigError  # noqa: E402
 
@@ -131,6 +133,8 @@ def test_warp_partial_reset_and_randomization(pair):
         model = eb.sim.get_model(3)
         dev = ew.sim.wp.to_torch(ew.sim.m.body_subtreemass)[3].double().cpu().numpy()
         np.testing.assert_allclose(dev, model.body_subtreemass, rtol=1e-5)
+        # one world's model as a MjModel (renders, play): its own randomized masses
+        np.testing.assert_allclose(ew.sim.get_model(3).body_mass, model.body_mass, rtol=1e-6)
     ob = eb.step_and_maybe_reset(tb.set("action", a))[0]["next"]
     ow = ew.step_and_maybe_reset(tw.set("action", a))[0]["next"]
     _close(eb._qpos, ew._qpos, 2e-5, f"{task} qpos one step after the partial reset")
@@ -163,3 +167,17 @@ def test_warp_refuses_a_feature_it_lacks_by_name():
         make_backend("warp", model, 2)
     with pytest.raises(ConfigError, match="valid: batch, warp"):
         make_backend("gpu", model, 2)
+
+
+def test_train_and_evaluate_football_on_warp(tmp_path):
+    """The issue's smoke run: `python -m blinddex.train task=football env.backend=warp scale=smoke` (here the
+    privileged variant, 4 envs, 4 evaluation episodes) trains, checkpoints and evaluates on MuJoCo Warp, and
+    says so in train.log."""
+    proc = run("blinddex.train", "task=football", "variant=privileged", "env.backend=warp", "scale=smoke",
+               "env.num_envs=4", "eval.episodes=4", "logger=none", f"runs_root={tmp_path}", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    run_dir = tmp_path / "football" / "privileged" / "seed0"
+    assert "physics on MuJoCo Warp on cpu (float32)" in (run_dir / "train.log").read_text()
+    result = json.loads((run_dir / "eval.json").read_text())
+    assert result["episodes"] == 4 and result["metrics"]["diverged_pct"] == 0.0
+    assert result["metrics"]["mean_episode_length"] > 0 and (run_dir / "checkpoint.pt").is_file()

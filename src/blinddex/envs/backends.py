@@ -150,7 +150,10 @@ class WarpBackend:
             if f == "mocap_pos" and model.nmocap == 0:
                 continue
             self._host[f] = self._dev(getattr(self.d, f)).to("cpu", torch.float64).clone()
-        self._all = np.arange(num_envs)
+        log.info("physics: MuJoCo Warp %s on %s, %d worlds. Differences from the C engine: float32; fixed buffers "
+                 "(nconmax %s contacts, njmax %s constraint rows per world; a world that overflows fails and is "
+                 "reset); no MuJoCo warnings (a diverging world is caught by the finite / max_qvel check); an "
+                 "unconverged solve is not reported", mjw.__version__, self.device, num_envs, nconmax, njmax)
 
     # ------------------------------------------------------------------ warp <-> torch
     def _dev(self, array) -> torch.Tensor:
