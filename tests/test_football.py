@@ -42,7 +42,7 @@ def test_ball_rolls_without_sliding_and_slows_by_rolling_friction(make_football_
     env.reset()
     r, v0 = 0.11, 1.0
     _isolate_ball(env, vel=(v0, 0, 0, 0, v0 / r, 0))  # rolling along +x: v_x = w_y r
-    env.sim.step(200)  # 1 s
+    assert not env.sim.step(200).any()  # 1 s
     env.refresh(forward=False)
     v = env.task.ball.qvel()[:, 0].float()
     w_world = fb.ball_ang_vel_w(env.state())
@@ -60,7 +60,7 @@ def test_a_sliding_ball_starts_to_roll(make_football_env):
     env.reset()
     r, v0 = 0.11, 1.5
     _isolate_ball(env, vel=(v0, 0, 0, 0, 0, 0))  # launched without spin: friction spins it up
-    env.sim.step(100)  # 0.5 s
+    assert not env.sim.step(100).any()  # 0.5 s
     env.refresh(forward=False)
     v = env.task.ball.qvel()[:, 0].float()
     w = fb.ball_ang_vel_w(env.state())[:, 1]
@@ -77,7 +77,7 @@ def test_ball_bounces(make_football_env):
     _isolate_ball(env, z=h0)
     z = []
     for _ in range(160):  # 0.8 s: the drop and the first rebound's peak
-        env.sim.step(1)
+        assert not env.sim.step(1).any()
         z.append(env.task.ball.qpos()[:, 2].clone())
     z = torch.stack(z)
     low = z.argmin(0)

@@ -4,7 +4,7 @@ Both environments are built from one config and one seed, so they draw the same 
 and pushes; only the physics differs: float32 Warp kernels against float64 C.
 
 Tolerances, per environment row and control step (4 physics steps) started from the same state (measured over
-50 steps x 4 rows of each scene with these seeds; each bound leaves ~10x room):
+50 steps x 4 rows of each scene with these seeds; each bound leaves 4-40x room):
 
 - typical (at least 95 % of the row-steps): positions 1e-5 (measured 95th percentile 7e-7: float32 rounding of
   ~1 m values over 4 steps), velocities 1e-3 (5e-5: the 10-iteration Newton solve converges to float32
@@ -111,14 +111,19 @@ def test_warp_partial_reset_and_randomization(pair):
         tw = ew.step_and_maybe_reset(tw.set("action", a))[1]
     ew._qpos.copy_(eb._qpos)
     ew._qvel.copy_(eb._qvel)
+    ew.refresh()
     kept_sensors = ew._sensordata[[0, 2]].clone()
     kept_qpos = ew._qpos[[0, 2]].clone()
+    d = ew.sim.d
+    kept_device = {f: ew.sim.wp.to_torch(getattr(d, f))[[0, 2]].clone() for f in ("qpos", "qvel", "qacc_warmstart")}
     mask = torch.tensor([False, True, False, True])[:, None]
     tb = eb.reset(tb.set("_reset", mask))
     tw = ew.reset(tw.set("_reset", mask))
     _close(eb._qpos, ew._qpos, 1e-6, f"{task} qpos after the partial reset")
     assert torch.equal(ew._qpos[[0, 2]], kept_qpos)
     assert torch.equal(ew._sensordata[[0, 2]], kept_sensors), "a partial reset must not recompute other rows"
+    for f, v in kept_device.items():  # the device state of the other worlds is untouched too (warm start included)
+        assert torch.equal(ew.sim.wp.to_torch(getattr(d, f))[[0, 2]], v), f
     _close(eb._xpos[[1, 3]], ew._xpos[[1, 3]], 1e-5, f"{task} body positions of the reset rows")
     assert set(eb._expanded) == set(ew._expanded) and eb._expanded
     for field, vb in eb._expanded.items():
@@ -133,6 +138,10 @@ def test_warp_partial_reset_and_randomization(pair):
         model = eb.sim.get_model(3)
         dev = ew.sim.wp.to_torch(ew.sim.m.body_subtreemass)[3].double().cpu().numpy()
         np.testing.assert_allclose(dev, model.body_subtreemass, rtol=1e-5)
+        for f in ("body_invweight0", "dof_invweight0", "actuator_acc0"):  # the constraint and actuator scales
+            dev = ew.sim.wp.to_torch(getattr(ew.sim.m, f))[3].double().cpu().numpy()
+            np.testing.assert_allclose(dev.reshape(getattr(model, f).shape), getattr(model, f), rtol=1e-4,
+                                       err_msg=f)
         # one world's model as a MjModel (renders, play): its own randomized masses
         np.testing.assert_allclose(ew.sim.get_model(3).body_mass, model.body_mass, rtol=1e-6)
     ob = eb.step_and_maybe_reset(tb.set("action", a))[0]["next"]
@@ -141,19 +150,38 @@ def test_warp_partial_reset_and_randomization(pair):
     _close(ob["reward"], ow["reward"], 1e-4, f"{task} reward one step after the partial reset")
 
 
-def test_warp_buffer_overflow_fails_the_world_and_resets_it():
-    """A constraint buffer too small for a standing G1 (njmax 4): every world overflows, fails, is reset to a
-    fresh start and counted, and nothing non-finite reaches the outputs (MuJoCo's full-buffer warning)."""
+def test_warp_constraint_overflow_fails_only_that_world():
+    """njmax 48 constraint rows hold a standing G1 (< 30) but not one lying on the floor (~90): only the lying
+    world overflows, fails, is reset to a fresh start and counted (MuJoCo's full-buffer warning); the standing
+    world steps on, and nothing non-finite reaches the outputs."""
     cfg = compose_train("task=locomotion", "variant=imu_pe")
-    cfg["env"]["warp"].update(njmax=4)
+    cfg["env"]["warp"].update(njmax=48)
     env = make_env(cfg, num_envs=2, seed=0, nthread=1, backend="warp")
     td = env.reset()
+    env.root.set_pose(torch.tensor([1]), pos=torch.tensor([[0.0, 0.0, 0.12]]),
+                      quat=torch.tensor([[0.7071, 0.0, 0.7071, 0.0]]))
+    env.refresh()
     td = env.step_and_maybe_reset(td.set("action", torch.zeros(2, 29)))[0]["next"]
-    assert td["terminated"].all() and env.sim_errors == 2
+    assert td["terminated"][:, 0].tolist() == [False, True] and env.sim_errors == 1
     for key in ("policy", "critic", "reward"):
         assert torch.isfinite(td[key]).all(), key
     stats = env.pop_episode_stats()
-    assert stats["sim_failures"] == 2 and stats["diverged"].tolist() == [1.0, 1.0]
+    assert stats["sim_failures"] == 1 and stats["diverged"].tolist() == [1.0]
+    assert env.root.qpos()[1, 2] > 0.5  # reset to standing
+    env.close()
+
+
+def test_warp_contact_pool_overflow_fails_every_world(caplog):
+    """The contact pool (nconmax x N) is shared: MuJoCo Warp flags every world when it overflows, so every
+    world fails, with one error line naming the setting to raise."""
+    cfg = compose_train("task=locomotion", "variant=imu_pe")
+    cfg["env"]["warp"].update(nconmax=1)
+    env = make_env(cfg, num_envs=2, seed=0, nthread=1, backend="warp")
+    td = env.reset()
+    with caplog.at_level("ERROR", logger="blinddex.envs.backends"):
+        td = env.step_and_maybe_reset(td.set("action", torch.zeros(2, 29)))[0]["next"]
+    assert td["terminated"].all() and env.sim_errors == 2
+    assert any("raise env.warp.nconmax" in r.getMessage() for r in caplog.records)
     env.close()
 
 

@@ -101,7 +101,8 @@ class BatchBackend:
 # Model fields mj_setConst derives from others: expanding an input expands its outputs, so that set_const can
 # write each simulation's own values (MuJoCo Warp writes a shared (1, ...) field from every world at once).
 _SETCONST_OUTPUTS = {
-    "body_mass": ("body_subtreemass", "body_invweight0", "dof_invweight0", "actuator_acc0"),
+    "body_mass": ("body_subtreemass", "body_invweight0", "dof_invweight0", "actuator_acc0", "cam_poscom0",
+                  "light_poscom0"),
     "body_inertia": ("body_invweight0", "dof_invweight0", "actuator_acc0"),
     "geom_size": ("geom_rbound", "geom_aabb"),
 }
@@ -110,9 +111,11 @@ _SETCONST_OUTPUTS = {
 class WarpBackend:
     """MuJoCo Warp on `device` (`cpu`, `cuda`, `cuda:1`, ...), float32 on the device, float64 host views.
 
-    `nconmax` (contacts per world, pooled over the worlds) and `njmax` (constraint rows per world) size the
-    contact and constraint buffers; None takes MuJoCo Warp's defaults. A world whose collision or constraint
-    buffer overflows fails (the analogue of MuJoCo's full-buffer warning) and is reset by the environment.
+    `nconmax` (contacts per world, pooled over the worlds: nconmax x N in all) and `njmax` (constraint rows per
+    world) size the contact and constraint buffers; None takes MuJoCo Warp's defaults. A world whose constraint
+    rows overflow fails (the analogue of MuJoCo's full-buffer warning) and is reset by the environment. The
+    contact pool is shared: when it overflows, MuJoCo Warp cannot say whose contacts were dropped and flags
+    every world, so every world fails (logged as an error: raise `env.warp.nconmax`).
     """
 
     name = "warp"
@@ -130,7 +133,6 @@ class WarpBackend:
         self.mjw, self.wp = mjw, wp
         self.model, self.num_envs = model, num_envs
         self.device = wp.get_device(device)
-        self._torch_device = torch.device("cpu" if self.device.is_cpu else f"cuda:{self.device.ordinal}")
         with wp.ScopedDevice(self.device):
             try:
                 self.m = mjw.put_model(model)
@@ -142,6 +144,7 @@ class WarpBackend:
         # about either limit); MuJoCo Warp's own per-step prints are replaced by one logged line per step
         ot = mjw.OverflowType
         self._failing = int(ot.ALL) & ~int(ot.ITERATIONS) & ~int(ot.LS_ITERATIONS)
+        self._pooled = int(ot.BROADPHASE) | int(ot.NARROWPHASE)  # the contact pool: every world is flagged
         self.m.opt.warn_overflow = 0
         self.nconmax, self.njmax = nconmax, njmax
         self._host: dict[str, torch.Tensor] = {}  # float64 host copies, by data field
@@ -160,16 +163,25 @@ class WarpBackend:
         """Zero-copy torch view of a warp array (vector dtypes become a trailing dimension)."""
         return self.wp.to_torch(array)
 
+    def _sync(self) -> None:
+        """On a GPU: order torch's copies and Warp's kernels (no-op on the CPU device)."""
+        if self.device.is_cuda:
+            self.wp.synchronize_device(self.device)
+            torch.cuda.synchronize(self.device.ordinal)
+
     def _push(self) -> None:
-        """Host state and per-simulation model fields -> device."""
+        """Host state and every per-simulation model field -> device (each call: the env may have written any,
+        e.g. +VS the gains every step, randomization at resets)."""
         for f in STATE_FIELDS:
             if f in self._host:
                 self._dev(getattr(self.d, f)).copy_(self._host[f])
         for f, host in self._model_host.items():
             self._dev(getattr(self.m, f)).copy_(host)
+        self._sync()
 
     def _pull(self, fields, ids: np.ndarray | None = None) -> None:
         """Device -> host, for rows `ids` (None: all)."""
+        self._sync()
         for f in fields:
             if f not in self._host:
                 continue
@@ -211,15 +223,23 @@ class WarpBackend:
         with self.wp.ScopedDevice(self.device):
             for _ in range(nstep):
                 self.mjw.step(self.m, self.d)
-            # the position and velocity stages at the new state (mjSTAGE_VEL): body poses current, contact
-            # sensors and actuator forces kept from the last substep (no sensor call)
+            # the position and velocity stages at the new state (mjSTAGE_VEL, as mj_step1): body poses and
+            # position / velocity sensors current; acceleration-stage outputs (contact sensors, actuator forces)
+            # kept from the last substep (sensor_pos / sensor_vel write only their own sensors)
             self.mjw.fwd_position(self.m, self.d)
+            self.mjw.sensor_pos(self.m, self.d)
             self.mjw.fwd_velocity(self.m, self.d)
+            self.mjw.sensor_vel(self.m, self.d)
         self._pull((*STATE_FIELDS, *OUTPUT_FIELDS))
-        overflow = (self.d.overflow.numpy() & self._failing) != 0
-        if overflow.any():
-            log.warning("MuJoCo Warp: contact or constraint buffer overflow in %d simulations (reset; raise "
-                        "env.warp.nconmax / env.warp.njmax)", int(overflow.sum()))
+        flags = self.d.overflow.numpy()
+        overflow = (flags & self._failing) != 0
+        if (flags & self._pooled).any():
+            log.error("MuJoCo Warp: the contact pool (env.warp.nconmax %s x %d worlds) overflowed: contacts were "
+                      "dropped, in which world is unknown, so all %d simulations fail (reset); raise "
+                      "env.warp.nconmax", self.nconmax, self.num_envs, self.num_envs)
+        elif overflow.any():
+            log.warning("MuJoCo Warp: constraint rows overflowed (env.warp.njmax %s) in %d simulations (reset; "
+                        "raise env.warp.njmax)", self.njmax, int(overflow.sum()))
         return overflow
 
     def reset(self, ids: np.ndarray, keyframe: int) -> None:
