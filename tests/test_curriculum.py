@@ -64,7 +64,9 @@ def test_push_strength_scales_the_kick_and_an_off_event_only_rearms(make_walking
 def test_the_workstation_preset_ramps_walking_pushes_and_the_paper_scale_does_not():
     ws = compose_train("task=locomotion", "scale=workstation")
     assert ws["task"]["events"]["push"]["ramp_iterations"] == [100, 300]
-    assert (ws["algo"]["schedule"], ws["algo"]["lr"], ws["algo"]["init_noise_std"]) == ("fixed", 3e-4, 0.5)
+    assert (ws["algo"]["schedule"], ws["algo"]["lr"], ws["algo"]["init_noise_std"]) == ("adaptive", 3e-4, 0.5)
+    assert (ws["algo"]["adaptive_from"], ws["algo"]["min_lr"]) == (800, 1e-4)  # fixed 3e-4 until standing
     paper = compose_train("task=locomotion", "scale=paper")
     assert paper["task"]["events"]["push"]["ramp_iterations"] is None
     assert (paper["algo"]["schedule"], paper["algo"]["init_noise_std"]) == ("adaptive", 1.0)  # the paper's PPO
+    assert (paper["algo"]["adaptive_from"], paper["algo"]["min_lr"]) == (1, 1e-5)
