@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from conftest import REPO, assert_clean_error, run
+from conftest import REPO, assert_clean_error, compose_train, run
 
 from blinddex.config import expand_ranges
 from blinddex.errors import ConfigError
@@ -165,3 +165,19 @@ def test_submitit_local_launcher_runs_a_smoke_job(tmp_path):
     assert proc.returncode == 0, proc.stderr[-3000:]
     ev = json.loads((tmp_path / "football" / "blind_nose" / "seed0" / "eval.json").read_text())
     assert ev["episodes"] == 2
+
+
+def test_a_config_from_before_a_key_was_added_still_resumes():
+    """An unfinished run whose config.yaml predates `env.backend` / `env.warp` / `algo.adaptive_from` /
+    `algo.min_lr` trained with their (then implicit) defaults: the same config today is not a difference; a
+    changed value of such a key is."""
+    from blinddex.runs import ADDED_KEYS, config_differences
+
+    new = compose_train("task=locomotion")
+    old = {k: dict(v) if isinstance(v, dict) else v for k, v in new.items()}
+    old["env"] = {k: v for k, v in new["env"].items() if k not in ("backend", "warp")}
+    old["algo"] = {k: v for k, v in new["algo"].items() if k not in ("adaptive_from", "min_lr")}
+    assert {new["env"]["backend"], new["algo"]["adaptive_from"]} == {ADDED_KEYS["env.backend"], 1}
+    assert config_differences(old, new) == []
+    warp = {**new, "env": {**new["env"], "backend": "warp"}}
+    assert config_differences(old, warp) == ["env.backend"]

@@ -258,9 +258,18 @@ def _flat(d: Any, prefix: str = "") -> dict[str, Any]:
     return out
 
 
+# config keys added after runs were already being made, with the value an older config.yaml (without them)
+# trained with: an unfinished older run resumes if the new config keeps that value
+ADDED_KEYS = {"env.backend": "batch", "env.warp.device": "cpu", "env.warp.nconmax": 64, "env.warp.njmax": 320,
+              "algo.adaptive_from": 1, "algo.min_lr": 1e-5}
+
+
 def config_differences(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
-    """Keys whose values differ between two resolved configs, ignoring `RESUME_MAY_DIFFER`."""
+    """Keys whose values differ between two resolved configs, ignoring `RESUME_MAY_DIFFER`; a key of
+    `ADDED_KEYS` missing from `old` counts as its value there."""
     a, b = _flat(old), _flat(new)
+    for k, v in ADDED_KEYS.items():
+        a.setdefault(k, v)
     keys = sorted(set(a) | set(b))
     return [k for k in keys if a.get(k) != b.get(k) and not any(k == p or k.startswith(p) for p in RESUME_MAY_DIFFER)]
 
