@@ -140,8 +140,9 @@ class WarpBackend:
                 raise ConfigError(f"env.backend=warp: this model uses a feature MuJoCo Warp does not support: {err}; "
                                   "use env.backend=batch") from None
             self.d = mjw.make_data(model, nworld=num_envs, nconmax=nconmax, njmax=njmax)
-        # a full buffer fails the world (below); an unconverged solve does not (MuJoCo's C engine does not warn
-        # about either limit); MuJoCo Warp's own per-step prints are replaced by one logged line per step
+        # a full buffer fails (below), as MuJoCo's full-buffer warnings do in C; an unconverged solve does not
+        # (the C engine does not warn about its iteration limits either); MuJoCo Warp's own per-kernel prints are
+        # replaced by one logged line per step
         ot = mjw.OverflowType
         self._failing = int(ot.ALL) & ~int(ot.ITERATIONS) & ~int(ot.LS_ITERATIONS)
         self._pooled = int(ot.BROADPHASE) | int(ot.NARROWPHASE)  # the contact pool: every world is flagged
@@ -154,8 +155,8 @@ class WarpBackend:
                 continue
             self._host[f] = self._dev(getattr(self.d, f)).to("cpu", torch.float64).clone()
         log.info("physics: MuJoCo Warp %s on %s, %d worlds. Differences from the C engine: float32; fixed buffers "
-                 "(nconmax %s contacts, njmax %s constraint rows per world; a world that overflows fails and is "
-                 "reset); no MuJoCo warnings (a diverging world is caught by the finite / max_qvel check); an "
+                 "(nconmax %s contacts, njmax %s constraint rows per world; a world whose rows overflow fails and "
+                 "is reset, a contact-pool overflow fails every world); no MuJoCo warnings (a diverging world is caught by the finite / max_qvel check); an "
                  "unconverged solve is not reported", mjw.__version__, self.device, num_envs, nconmax, njmax)
 
     # ------------------------------------------------------------------ warp <-> torch
