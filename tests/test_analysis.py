@@ -129,3 +129,47 @@ def test_notebook_runs_on_the_synthetic_root(root, capsys):
     out = capsys.readouterr().out
     assert "Blind-SE" in out and "95.0 ± 5.0" in out
     assert (root / "figures" / "football_contact_timing.png").is_file()
+
+
+def _milestone_rows():
+    # iterations 1-4; 0, 2, 1, 3 finished episodes; 1 minute (30 s + 30 s) each
+    return [{"iteration": i + 1, "frames": 1000 * (i + 1), "episodes": n, "collect_s": 30.0, "update_s": 30.0,
+             **({"episode/survived": s, "episode/length": ln, "episode/lin_vel_err": e} if n else {})}
+            for i, (n, s, ln, e) in enumerate([(0, None, None, None), (2, 0.0, 100.0, 0.8), (1, 1.0, 1000.0, 0.5),
+                                               (3, 1.0, 1000.0, 0.2)])]
+
+
+def test_rolling_survival_and_first_reaching_by_hand():
+    from blinddex.plot import first_reaching, minutes_spent, rolling_mean
+
+    rows = _milestone_rows()
+    # window 2, weighted by finished episodes: -, 0/2, (0*2 + 1*1)/3, (1*1 + 1*3)/4
+    assert rolling_mean(rows, "episode/survived", window=2) == [None, 0.0, pytest.approx(1 / 3), 1.0]
+    # window 4: the whole history, (0*2 + 1*1 + 1*3)/6 at the end
+    assert rolling_mean(rows, "episode/survived", window=4)[-1] == pytest.approx(4 / 6)
+    assert minutes_spent(rows) == [1.0, 2.0, 3.0, 4.0]
+    assert first_reaching(rows, threshold=0.3, window=2) == {"iteration": 3, "frames": 3000, "minutes": 3.0}
+    assert first_reaching(rows, threshold=0.5, window=2)["iteration"] == 4
+    missed = first_reaching(rows, threshold=0.9, window=4)  # rolling 0, 1/3, 4/6 at most
+    assert missed["iteration"] is None and missed["best"] == pytest.approx(4 / 6) and missed["best_iteration"] == 4
+
+
+def test_plot_table_cli_prints_the_curve_and_milestones(tmp_path):
+    import subprocess
+    import sys
+
+    run = tmp_path / "runs" / "locomotion" / "imu_pe" / "seed0"
+    run.mkdir(parents=True)
+    (run / "config.yaml").write_text(yaml.safe_dump({"task": {"name": "locomotion"}}))
+    (run / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in _milestone_rows()))
+    proc = subprocess.run([sys.executable, "-m", "blinddex.plot", str(run), "--table", "--every", "2",
+                           "--window", "2"], capture_output=True, text=True, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    out = proc.stdout.splitlines()
+    assert out[0] == "| iteration | frames (M) | minutes | episode length | survived (%) | lin_vel_err |"
+    # iteration 2: window 2 = iterations 1-2 (episodes only in 2); iteration 4 = iterations 3-4: (1000*1 + 1000*3)/4
+    assert out[2] == "| 2 | 0.00 | 2 | 100 | 0.0 | 0.800 |"
+    assert out[3] == "| 4 | 0.00 | 4 | 1000 | 100.0 | 0.275 |"  # (0.5*1 + 0.2*3)/4
+    assert "first reaches 50% survival: iteration 4, 0.00 M frames, 4 min" in proc.stdout
+    assert "first reaches 90% survival: iteration 4" in proc.stdout
+    assert not (run / "learning_curve.png").exists()  # --table prints instead of plotting

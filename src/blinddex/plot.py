@@ -1,6 +1,12 @@
-"""Plot a run's learning curve from metrics.jsonl into <run>/learning_curve.png.
+"""Plot a run's learning curve from metrics.jsonl into <run>/learning_curve.png, or print it as a table.
 
     python -m blinddex.plot runs/<task>/<variant>/seed0 [--out curve.png]
+    python -m blinddex.plot runs/<task>/<variant>/seed0 --table [--every 100] [--window 25]
+
+`--table` prints, every `--every` iterations, the episode-weighted rolling means (over `--window` iterations)
+of the training episodes' length, survival and the task's metrics, with the frames and the minutes spent
+(summed collection + update time of the iterations: checkpoints, evaluations and pauses are not counted),
+and the first iteration at which rolling survival reaches 50 % and 90 %.
 """
 
 from __future__ import annotations
@@ -29,6 +35,82 @@ def panels_of(cfg: dict | None) -> tuple[tuple[str, str], ...]:
 
     task = all_tasks().get(str((cfg or {}).get("task", {}).get("name")))
     return task.plot_panels if task is not None and task.plot_panels else DEFAULT_PANELS
+
+
+def rolling_mean(rows: list[dict], key: str, window: int = 25) -> list[float | None]:
+    """Per iteration: the mean of `key` over the episodes that finished in the last `window` iterations, each
+    iteration's value weighted by its number of finished episodes (`episodes`); None where none finished."""
+    out: list[float | None] = []
+    for i in range(len(rows)):
+        num = den = 0.0
+        for r in rows[max(0, i - window + 1) : i + 1]:
+            n, v = float(r.get("episodes") or 0), r.get(key)
+            if n > 0 and v is not None:
+                num, den = num + n * float(v), den + n
+        out.append(num / den if den else None)
+    return out
+
+
+def minutes_spent(rows: list[dict]) -> list[float]:
+    """Cumulative minutes of collection + update time at each iteration (no checkpoints, evaluations, pauses)."""
+    total, out = 0.0, []
+    for r in rows:
+        total += float(r.get("collect_s") or 0.0) + float(r.get("update_s") or 0.0)
+        out.append(total / 60.0)
+    return out
+
+
+def first_reaching(rows: list[dict], key: str = "episode/survived", threshold: float = 0.5,
+                   window: int = 25) -> dict:
+    """The first iteration whose rolling mean of `key` is >= `threshold`: {iteration, frames, minutes}; when none
+    is, {iteration: None, best, best_iteration}."""
+    rolled, minutes = rolling_mean(rows, key, window), minutes_spent(rows)
+    for i, v in enumerate(rolled):
+        if v is not None and v >= threshold:
+            return {"iteration": rows[i]["iteration"], "frames": rows[i]["frames"], "minutes": minutes[i]}
+    seen = [(v, i) for i, v in enumerate(rolled) if v is not None]
+    if not seen:
+        return {"iteration": None, "best": None, "best_iteration": None}
+    best, i = max(seen, key=lambda t: t[0])
+    return {"iteration": None, "best": best, "best_iteration": rows[i]["iteration"]}
+
+
+def curve_table(rows: list[dict], cfg: dict | None, every: int = 100, window: int = 25) -> str:
+    """The learning curve as a markdown table, then the 50 % / 90 % survival milestones (see module doc)."""
+    from blinddex.envs.registry import all_tasks
+
+    task = all_tasks().get(str((cfg or {}).get("task", {}).get("name")))
+    metrics = [f"episode/{m}" for m in (*(task.metric_names if task else ()), *(task.success_metrics if task else ()))]
+    cols = [("episode/length", "episode length", 1.0, "{:.0f}"), ("episode/survived", "survived (%)", 100.0, "{:.1f}")]
+    cols += [(k, k[len("episode/"):] + (" (%)" if k.endswith("success") else ""),
+              100.0 if k.endswith("success") else 1.0, "{:.3f}") for k in metrics]
+    rolled = {k: rolling_mean(rows, k, window) for k, *_ in cols}
+    minutes = minutes_spent(rows)
+    curricula = sorted({k for r in rows for k in r if k.startswith("curriculum/")})
+    head = ["iteration", "frames (M)", "minutes", *(c[1] for c in cols), *(c[len("curriculum/"):] for c in curricula)]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for i, r in enumerate(rows):
+        if r["iteration"] % every and i != len(rows) - 1:
+            continue
+        cells = [str(r["iteration"]), f"{r['frames'] / 1e6:.2f}", f"{minutes[i]:.0f}"]
+        for k, _, scale, fmt in cols:
+            v = rolled[k][i]
+            cells.append("–" if v is None else fmt.format(scale * v))
+        cells += [f"{float(r[c]):.2f}" if r.get(c) is not None else "–" for c in curricula]
+        lines.append("| " + " | ".join(cells) + " |")
+    lines.append(f"(episode-weighted rolling means over {window} iterations of the training episodes; minutes = "
+                 "summed collection + update time)")
+    for th in (0.5, 0.9):
+        hit = first_reaching(rows, "episode/survived", th, window)
+        if hit["iteration"] is not None:
+            lines.append(f"first reaches {th:.0%} survival: iteration {hit['iteration']}, "
+                         f"{hit['frames'] / 1e6:.2f} M frames, {hit['minutes']:.0f} min")
+        elif hit["best"] is not None:
+            lines.append(f"first reaches {th:.0%} survival: not reached (best {hit['best']:.1%} at iteration "
+                         f"{hit['best_iteration']})")
+        else:
+            lines.append(f"first reaches {th:.0%} survival: not reached (no episode finished)")
+    return "\n".join(lines)
 
 
 def plot_run(run_dir: Path, out: Path | None = None) -> Path:
@@ -82,10 +164,29 @@ def main(argv: list[str] | None = None) -> None:
     parser = ArgumentParser(prog="python -m blinddex.plot", description=__doc__.splitlines()[0])
     parser.add_argument("run", type=Path, help="run directory (holds metrics.jsonl)")
     parser.add_argument("--out", type=Path, default=None, help="PNG path (default <run>/learning_curve.png)")
+    parser.add_argument("--table", action="store_true",
+                        help="print the curve as a markdown table with the 50 %% / 90 %% survival milestones "
+                             "instead of plotting")
+    parser.add_argument("--every", type=int, default=100, help="--table: one row every N iterations (default 100)")
+    parser.add_argument("--window", type=int, default=25,
+                        help="--table: iterations in each rolling mean (default 25)")
     args = parser.parse_args(key_value_args(argv, ('run',)))
     if not (args.run / "metrics.jsonl").is_file():
         print(f"error: {args.run} has no metrics.jsonl", file=sys.stderr)
         sys.exit(2)
+    if args.table:
+        if args.every < 1 or args.window < 1:
+            print("error: --every and --window must be >= 1", file=sys.stderr)
+            sys.exit(2)
+        import yaml
+
+        rows = read_metrics(args.run / "metrics.jsonl")
+        if not rows:
+            raise BlindDexError(f"{args.run}/metrics.jsonl holds no iterations yet")
+        cfg_path = args.run / "config.yaml"
+        cfg = yaml.safe_load(cfg_path.read_text()) if cfg_path.is_file() else None
+        print(curve_table(rows, cfg, args.every, args.window))
+        return
     print(f"learning curve: {plot_run(args.run, args.out)}")
 
 
