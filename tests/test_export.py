@@ -23,7 +23,7 @@ RUNS = {  # one smoke run per kind of policy input: walking +IMU, -IMU, +SE; foo
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory):
     root = tmp_path_factory.mktemp("export_runs")
-    common = ("seed=0", "scale=smoke", "logger=none", f"runs_root={root}")
+    common = ("seed=0", "scale=smoke", "logger=none", "eval.enabled=false", f"runs_root={root}")
     procs = [run("blinddex.train", "-m", "task=locomotion", "variant=imu_pe,noimu_nope", *common, cwd=root),
              run("blinddex.train", "task=locomotion", "variant=noimu_pe", "variant.se_feedback=true", *common, cwd=root),
              run("blinddex.train", "-m", "task=football", "variant=privileged,blind_nose,blind_se", *common, cwd=root),
@@ -31,11 +31,16 @@ def exported(tmp_path_factory):
              run("blinddex.train", "task=suitcase", "variant=blind_vs_se", *common, cwd=root)]
     for p in procs:
         assert p.returncode == 0, p.stderr[-3000:]
+    from blinddex.export import export_run
+
     out = {}
-    for task, variant in RUNS:
+    for i, (task, variant) in enumerate(RUNS):
         run_dir = root / task / variant / "seed0"
-        proc = run("blinddex.export", f"run={run_dir}", cwd=root)
-        assert proc.returncode == 0, proc.stderr[-3000:]
+        if i == 0:  # the command line once; the others in this process (the same function, no start-up)
+            proc = run("blinddex.export", f"run={run_dir}", cwd=root)
+            assert proc.returncode == 0, proc.stderr[-3000:]
+        else:
+            export_run(run_dir)
         out[(task, variant)] = run_dir
     return out
 

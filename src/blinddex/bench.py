@@ -525,7 +525,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         xml.write_text(spec.to_xml())
         key_qpos = torch.as_tensor(model.key_qpos[info.keyframe], dtype=torch.float32)
         probe, closers = {}, {}
-        for workers in sorted({1, cores}):
+        for workers in sorted({1} if args.quick else {1, cores}):  # quick: no worker processes to start
             if n % workers == 0:
                 once, closers[workers] = torchrl_runner(str(xml), key_qpos, env.q_default.clone(), n, w, workers)
                 probe[workers] = interleaved_medians({"t": once}, 1)["t"]
@@ -631,7 +631,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--quick-envs", type=int, default=256, help="envs of the quick-scale iteration (0: skip)")
     parser.add_argument("--paper-envs", type=int, default=4096, help="envs of the paper-scale iteration (0: skip)")
     parser.add_argument("--iterations", type=int, default=2, help="timed training iterations per setting")
-    parser.add_argument("--quick", action="store_true", help="small settings, about a minute (for tests)")
+    parser.add_argument("--quick", action="store_true",
+                        help="small settings, about a minute (for tests; the TorchRL baseline in one process only)")
     parser.add_argument("--out", type=Path, default=Path("bench.json"), help="JSON file to write")
     parser.add_argument("--silent", action="store_true", help="no progress lines on stderr")
     parser.add_argument("--backend", default="batch", choices=("batch", "warp"),
@@ -640,7 +641,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     if args.quick:
         args.envs, args.reps, args.window = 32, 2, 10
-        args.rss_envs, args.update_frames = 256, 64 * 24
+        args.rss_envs, args.update_frames = 256, 16 * 24
         args.quick_envs, args.paper_envs, args.iterations = 16, 0, 1
     result = run(args)
     text = json.dumps(result, indent=2)

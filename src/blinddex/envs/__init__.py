@@ -2,11 +2,22 @@
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 from omegaconf import DictConfig, OmegaConf
 
-from blinddex.envs.core import BlindDexEnv
+if TYPE_CHECKING:
+    from blinddex.envs.core import BlindDexEnv
+
+
+def __getattr__(name: str) -> Any:
+    # `BlindDexEnv` (torchrl, tensordict) is imported on first use: the task registry, the config schema and the
+    # command lines that only read configs or run directories (tables, plot, sweep) start without it
+    if name == "BlindDexEnv":
+        from blinddex.envs.core import BlindDexEnv
+
+        return BlindDexEnv
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def _plain(cfg: Any) -> Any:
@@ -18,6 +29,8 @@ def make_env(cfg: Mapping[str, Any], num_envs: int, seed: int, nthread: int = 0,
     """The environment of a composed train config (its `task`, `robot` and `variant` groups, and `env.backend`
     / `env.warp` unless `backend` names the physics backend); with `teacher_variant`, it also emits that variant's
     actor input as `teacher_policy` (DAgger)."""
+    from blinddex.envs.core import BlindDexEnv
+
     env_cfg = _plain(cfg.get("env")) or {}
     return BlindDexEnv(
         _plain(cfg["task"]), _plain(cfg["robot"]), _plain(cfg["variant"]), num_envs=num_envs, nthread=nthread,
