@@ -181,3 +181,24 @@ def test_a_config_from_before_a_key_was_added_still_resumes():
     assert config_differences(old, new) == []
     warp = {**new, "env": {**new["env"], "backend": "warp"}}
     assert config_differences(old, warp) == ["env.backend"]
+
+
+def test_progress_eta_follows_the_recent_pace(monkeypatch):
+    """The ETA is the remaining iterations x the mean of the last `window` iteration times: a run that was slow
+    (or paused) early is not predicted at its old pace."""
+    import io
+
+    from blinddex import runs
+
+    clock = [100.0]
+    monkeypatch.setattr(runs.time, "monotonic", lambda: clock[0])
+    progress = runs.Progress(total=100, stream=io.StringIO(), first=11, window=4)  # a run resumed at iteration 11
+    clock[0] += 60.0  # a slow first iteration (start-up, a pause): 60 s
+    assert progress.line(11, 1.0, {}).endswith("ETA 1h29m")  # 89 iterations left at 60 s (only one seen)
+    for it in range(12, 16):  # then 2 s each
+        clock[0] += 2.0
+        text = progress.line(it, 1.0, {})
+    # iterations 12-15 are the window: 2 s each, 85 left -> 170 s (the all-time mean would give 68 s x 85 / 5)
+    assert text.endswith("elapsed 1m08s | ETA 2m50s"), text
+    clock[0] += 10.0  # one 10 s iteration: window 13-16 = (2 + 2 + 2 + 10) / 4 = 4 s, 84 left
+    assert progress.line(16, 1.0, {}).endswith("ETA 5m36s")

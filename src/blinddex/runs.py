@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import collections
 import errno
 import fcntl
 import json
@@ -441,17 +442,25 @@ class RunLog:
 
 
 class Progress:
-    """One console line per iteration: iteration, frames/s, key metrics, elapsed and ETA."""
+    """One console line per iteration: iteration, frames/s, key metrics, elapsed and ETA.
 
-    def __init__(self, total: int, stream=sys.stdout, first: int = 1, echo: "RunLog | None" = None):
+    The ETA is the remaining iterations times the mean duration of the last `window` iterations (of all of them
+    before that many have run), so that it follows the current pace: a paused process, a machine shared for a
+    while, or slow first iterations do not bias it for the rest of the run."""
+
+    def __init__(self, total: int, stream=sys.stdout, first: int = 1, echo: "RunLog | None" = None,
+                 window: int = 50):
         self.total, self.first = total, first  # `first` > 1 when a run resumes
         self.start = time.monotonic()
         self.stream = stream
         self.echo = echo  # also written to the run's train.log
+        self._ends = collections.deque([self.start], maxlen=window + 1)  # end times of the last iterations
 
     def line(self, it: int, fps: float, fields: Mapping[str, Any]) -> str:
-        elapsed = time.monotonic() - self.start
-        eta = elapsed / max(it - self.first + 1, 1) * (self.total - it)
+        now = time.monotonic()
+        elapsed = now - self.start
+        self._ends.append(now)
+        eta = (now - self._ends[0]) / (len(self._ends) - 1) * (self.total - it)
         parts = [f"it {it:>{len(str(self.total))}}/{self.total}", f"{fps:,.0f} fps"]
         for key, value in fields.items():
             if value is None:
