@@ -109,6 +109,11 @@ class Task:
         self.num_envs = env.num_envs
         self.extras: dict[str, Any] = {}
 
+    def _uniform(self, k: int, bounds) -> torch.Tensor:
+        """k float64 draws from U[bounds[0], bounds[1]] on the environment's generator (its reset randomness)."""
+        lo, hi = float(bounds[0]), float(bounds[1])
+        return lo + (hi - lo) * torch.rand(k, generator=self.env.generator, dtype=torch.float64)
+
     @classmethod
     def edit_spec(cls, spec: mujoco.MjSpec, cfg: Mapping[str, Any]) -> None:
         """Add the task's objects and sensors to the robot's spec (default: nothing)."""

@@ -288,10 +288,6 @@ class FootballTask(Task):
         self._solref = env.expanded("geom_solref")
 
     # -------------------------------------------------------------------- events
-    def _uniform(self, k: int, bounds) -> torch.Tensor:
-        lo, hi = float(bounds[0]), float(bounds[1])
-        return lo + (hi - lo) * torch.rand(k, generator=self.env.generator, dtype=torch.float64)
-
     def randomize(self, ids: torch.Tensor) -> None:
         """Per-env ball physics: mass (inertia follows, a shell), sliding and rolling friction, bounciness."""
         b, k = self.cfg["ball"], len(ids)

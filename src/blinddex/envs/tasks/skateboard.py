@@ -464,10 +464,6 @@ class SkateboardTask(Task):
         self._nominal_mass = torch.as_tensor(m.body_mass[self.board_bodies]).clone()
         self._nominal_inertia = torch.as_tensor(m.body_inertia[self.board_bodies]).clone()
 
-    def _uniform(self, k: int, bounds) -> torch.Tensor:
-        lo, hi = float(bounds[0]), float(bounds[1])
-        return lo + (hi - lo) * torch.rand(k, generator=self.env.generator, dtype=torch.float64)
-
     def randomize(self, ids: torch.Tensor) -> None:
         """Per-env board physics: one mass scale for all its parts (inertias follow), deck friction, bushings."""
         r, k = self.cfg["board"]["randomize"], len(ids)

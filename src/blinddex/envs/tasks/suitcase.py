@@ -469,10 +469,6 @@ class SuitcaseTask(Task):
         self._inertia = env.expanded("body_inertia")
         self._friction = env.expanded("geom_friction")
 
-    def _uniform(self, k: int, bounds) -> torch.Tensor:
-        lo, hi = float(bounds[0]), float(bounds[1])
-        return lo + (hi - lo) * torch.rand(k, generator=self.env.generator, dtype=torch.float64)
-
     def randomize(self, ids: torch.Tensor) -> None:
         """Per-env case: size (geoms resized and moved), mass and the inertia of a solid box of that size; the
         case and table keep their friction under the robot's friction randomization."""
