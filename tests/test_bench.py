@@ -30,7 +30,9 @@ def test_bench_quick_reports_all_figures(tmp_path):
     # the whole training iteration (quick mode: 16 envs): its parts add up, and train_vs_raw is their quotient
     assert res["precision"] in ("fp32", "bf16") and res["device"] == "cpu"
     it = res["iteration"][f"quick_{res['precision']}"]
-    assert abs(it["iteration_s"] - (it["collect_s"] + it["ppo_update_s"] + it["estimator_update_s"])) < 3e-3
+    # (each figure is rounded to 4 significant digits: the sum agrees to ~1e-3 of its size)
+    parts = it["collect_s"] + it["ppo_update_s"] + it["estimator_update_s"]
+    assert abs(it["iteration_s"] - parts) < 2e-3 * it["iteration_s"]
     assert abs(res["train_vs_raw"] - it["train_frames_per_s"] / it["raw_frames_per_s"]) < 2e-3
     assert "quick_fp32" in res["iteration"]  # fp32 is always measured beside the chosen precision
     # the matmul lower bound of the update, and the ceiling it puts on train_vs_raw, from the reported figures

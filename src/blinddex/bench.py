@@ -46,7 +46,8 @@ import torch
 ACTION_STD = 0.1  # the benchmark's random policy: a ~ N(0, 0.1^2) keeps the robot near standing
 
 
-def _bench_cfg(window: int, backend: str = "batch", warp_device: str = "cpu") -> dict[str, Any]:
+def _walking_cfg(backend: str = "batch", warp_device: str = "cpu") -> dict[str, Any]:
+    """The composed walking train config (paper scale), with the physics backend of the benchmark."""
     from blinddex.config import CONF_DIR
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
@@ -54,6 +55,11 @@ def _bench_cfg(window: int, backend: str = "batch", warp_device: str = "cpu") ->
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = OmegaConf.to_container(compose("train", ["task=locomotion", "logger=none"]), resolve=True)
     cfg["env"]["backend"], cfg["env"]["warp"]["device"] = backend, warp_device
+    return cfg
+
+
+def _bench_cfg(window: int, backend: str = "batch", warp_device: str = "cpu") -> dict[str, Any]:
+    cfg = _walking_cfg(backend, warp_device)
     # episodes of exactly one window: the Collector's auto-reset returns every robot to standing
     cfg["task"]["episode_s"] = window * 0.02
     cfg["task"]["events"]["push"] = None
@@ -435,14 +441,9 @@ def training_iteration_times(n: int, precision: str, threads: int, iterations: i
     from blinddex.algos.policy import acting_policy
     from blinddex.algos.ppo import PPO, make_networks
     from blinddex.algos.precision import apply_precision
-    from blinddex.config import CONF_DIR
     from blinddex.envs import make_env
-    from hydra import compose, initialize_config_dir
-    from omegaconf import OmegaConf
 
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = OmegaConf.to_container(compose("train", ["task=locomotion", "logger=none"]), resolve=True)
-    cfg["env"]["backend"], cfg["env"]["warp"]["device"] = backend, warp_device
+    cfg = _walking_cfg(backend, warp_device)
     torch.manual_seed(0)
     env = make_env(cfg, num_envs=n, seed=0, nthread=threads)
     spec = env.observation_spec
