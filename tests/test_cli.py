@@ -271,3 +271,29 @@ def test_a_failed_rollout_render_is_one_warning_and_training_goes_on(tmp_path, m
     assert log_text.count("warning: no rollout videos for this run (render failed: error: could not render") == 1
     assert len(calls) == 1  # tried once, then off for the run
     assert (tmp_path / "run" / "eval.json").is_file()
+
+
+def test_evaluation_reports_progress(smoke_runs, tmp_path):
+    """Two rounds of 4 envs, 2 s episodes (at most 101 control steps), a line every 10 steps: each names its
+    round, a step that is a multiple of 10, the finished episodes (never fewer than the line before, never all: a
+    round ends when every env has finished), the env steps/s and an ETA; eval.json is written where asked."""
+    import re
+
+    from blinddex.evaluate import evaluate_run
+
+    root, _ = smoke_runs
+    lines: list[str] = []
+    result = evaluate_run(root / "locomotion" / "imu_pe" / "seed0", episodes=8, seed=3, max_envs=4,
+                          out=tmp_path / "eval.json", say=lines.append, progress_every=10)
+    assert result["episodes"] == 8 and (tmp_path / "eval.json").is_file()
+    pattern = (r"evaluation round (\d)/2 \| step (\d+)/101 \| finished (\d)/4 \| [\d,]+ env steps/s \| "
+               r"elapsed \d+m\d\ds \| ETA (\d+)m(\d\d)s")
+    parsed = []
+    for line in lines:
+        m = re.fullmatch(pattern, line)
+        assert m, line
+        parsed.append(tuple(int(g) for g in m.groups()))
+    assert {p[0] for p in parsed} <= {1, 2} and parsed and parsed[0][0] == 1, lines
+    for (r0, s0, f0, *_), (r1, s1, f1, *_) in zip(parsed, parsed[1:]):
+        assert (r1, s1) > (r0, s0) and (r1 != r0 or f1 >= f0), lines
+    assert all(p[1] % 10 == 0 and p[2] < 4 for p in parsed), lines  # a round stops once all 4 have finished

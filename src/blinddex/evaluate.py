@@ -14,7 +14,7 @@ import math
 import sys
 import time
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 import numpy as np
 import torch
@@ -55,14 +55,16 @@ def task_metrics(task: str, episodes: Mapping[str, torch.Tensor]) -> dict[str, f
 
 
 @torch.no_grad()
-def run_episodes(env, actor, episodes: int, estimator=None, record_steps: bool = False
+def run_episodes(env, actor, episodes: int, estimator=None, record_steps: bool = False,
+                 progress: Callable[[int, int], None] | None = None, progress_every: int = 100,
                  ) -> tuple[dict[str, torch.Tensor], dict[str, np.ndarray] | None]:
     """Run `actor` deterministically until every environment of `env` has finished one episode.
 
     Returns per-episode tensors (return, length, survived, task metrics) of the first `episodes` envs; with
     an `estimator`, also `estimator_err` (the episode's mean over steps of the squared estimation error,
     averaged over the standardized target dimensions) and `est_err/<group>` (the episode's mean Euclidean
-    error of each target group, in its units).
+    error of each target group, in its units). `progress(step, finished)` is called every `progress_every`
+    control steps with the number of environments that have finished their episode.
 
     With `record_steps` and an estimator, also a per-step record of those episodes (see `STEP_RECORD`): the
     time in the episode, the time relative to the robot's first touch of the task's object, and each group's
@@ -79,7 +81,9 @@ def run_episodes(env, actor, episodes: int, estimator=None, record_steps: bool =
     env.pop_episode_stats()
     td = env.reset()
     with set_exploration_type(ExplorationType.DETERMINISTIC):
-        for _ in range(env.max_episode_steps + 1):
+        for step in range(env.max_episode_steps + 1):
+            if progress is not None and step and step % progress_every == 0:
+                progress(step, int(counted.sum()))
             if estimator is not None:
                 active = ~counted
                 policy, target = td["policy"], td["estimator_target"]
@@ -166,19 +170,25 @@ def evaluate_run(
     nthread: int = 0,
     checkpoint: Path | None = None,
     out: Path | None = None,
+    say: Callable[[str], None] | None = None,
+    progress_every: int = 100,
 ) -> dict[str, Any]:
     """Evaluate the run's checkpoint and write eval.json (and, for tasks with an object, eval_steps.npz beside
-    it: see `STEP_RECORD`); returns eval.json's content."""
+    it: see `STEP_RECORD`); returns eval.json's content. `say` receives a progress line every `progress_every`
+    control steps (round, step, finished episodes, env steps/s, elapsed, ETA)."""
     run_dir = Path(run_dir)
     cfg = read_run_config(run_dir)
     out_path = Path(out) if out else run_dir / "eval.json"
     # writing into the run directory: hold its lock (training holds it already; another process is refused)
     with run_lock(run_dir) if out_path.resolve().parent == run_dir.resolve() else contextlib.nullcontext():
-        return _evaluate(run_dir, cfg, episodes, seed, max_envs, nthread, checkpoint, out_path)
+        return _evaluate(run_dir, cfg, episodes, seed, max_envs, nthread, checkpoint, out_path, say, progress_every)
 
 
 def _evaluate(run_dir: Path, cfg: dict[str, Any], episodes: int, seed: int, max_envs: int, nthread: int,
-              checkpoint: Path | None, out_path: Path) -> dict[str, Any]:
+              checkpoint: Path | None, out_path: Path, say: Callable[[str], None] | None = None,
+              progress_every: int = 100) -> dict[str, Any]:
+    from blinddex.runs import format_duration
+
     ckpt_path = checkpoint or run_dir / "checkpoint.pt"
     ckpt = Checkpoint.load(ckpt_path)
     ckpt.check_run(cfg["task"]["name"], cfg["variant"]["name"], ckpt_path)
@@ -194,7 +204,22 @@ def _evaluate(run_dir: Path, cfg: dict[str, Any], episodes: int, seed: int, max_
             raise CheckpointError(f"checkpoint observation layout ({dims['policy']} policy dims) does not match "
                                   f"the environment ({env.observation_spec['policy'].shape[-1]})")
         policy, estimator = load_policy(cfg, ckpt, env)
-        res, steps = run_episodes(env, policy, k, estimator, record_steps=env.task.object_contact_key is not None)
+        report = None
+        if say is not None:
+            horizon = env.max_episode_steps + 1  # the most steps a round takes
+
+            round_t0 = time.monotonic()
+
+            def report(step: int, finished: int, r=r, k=k, horizon=horizon, round_t0=round_t0) -> None:
+                # ETA from the steps still to run (every round can last the full horizon), at the pace so far
+                now = time.monotonic()
+                done = r * horizon + step
+                eta = (now - t0) / done * (rounds * horizon - done)
+                rate = k * step / max(now - round_t0, 1e-9)  # env steps/s in this round
+                say(f"evaluation round {r + 1}/{rounds} | step {step}/{horizon} | finished {finished}/{k} | "
+                    f"{rate:,.0f} env steps/s | elapsed {format_duration(now - t0)} | ETA {format_duration(eta)}")
+        res, steps = run_episodes(env, policy, k, estimator, record_steps=env.task.object_contact_key is not None,
+                                  progress=report, progress_every=progress_every)
         for key, v in res.items():
             per_ep.setdefault(key, []).append(v)
         if steps is not None:
@@ -240,6 +265,7 @@ def _main(cfg) -> None:
         result = evaluate_run(
             Path(cfg.run), int(cfg.episodes), int(cfg.seed), int(cfg.max_envs), int(cfg.nthread),
             Path(cfg.checkpoint) if cfg.checkpoint else None, Path(cfg.out) if cfg.out else None,
+            say=lambda line: print(line, file=sys.stderr, flush=True),
         )
     print(f"evaluated {result['episodes']} episodes in {result['seconds']} s -> {out}")
     print("  " + format_metrics(result["metrics"]))

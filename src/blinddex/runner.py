@@ -310,7 +310,7 @@ class Runner:
         ev = self.cfg["eval"]
         if ev["enabled"]:
             result = evaluate_run(self.run_dir, int(ev["episodes"]), int(ev["seed"]), int(ev["max_envs"]),
-                                  self.nthread)
+                                  self.nthread, say=self.runlog.say)
             self.runlog.say(f"evaluation ({result['episodes']} episodes): " + format_metrics(result["metrics"]))
         self.runlog.say(f"results in {self.run_dir}: metrics.jsonl, checkpoint.pt"
                         + (", eval.json" if ev["enabled"] else ""))
