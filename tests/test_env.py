@@ -217,6 +217,12 @@ def test_rendering_model_keeps_meshes_and_layout():
     assert (vis_model.nq, vis_model.nv, vis_model.nu) == (train_model.nq, train_model.nv, train_model.nu) == (36, 35, 29)
     assert vis_model.body_mass.sum() == pytest.approx(train_model.body_mass.sum())
     assert train_model.body_mass.sum() == pytest.approx(33.34, abs=0.05)
+    # the rendered floor carries a checker (to show translation) and nothing else of it differs
+    floor = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor") for m in (train_model, vis_model)]
+    assert train_model.geom_matid[floor[0]] == -1 and vis_model.ntex == train_model.ntex + 1
+    assert vis_model.mat_texid[vis_model.geom_matid[floor[1]], mujoco.mjtTextureRole.mjTEXROLE_RGB] >= 0
+    for field in ("geom_friction", "geom_size", "geom_contype", "geom_conaffinity", "geom_solref", "geom_solimp"):
+        assert (getattr(train_model, field)[floor[0]] == getattr(vis_model, field)[floor[1]]).all(), field
 
 
 def _task_variant_grid():

@@ -132,7 +132,7 @@ def build_g1_spec(cfg: Mapping[str, Any], visual: bool = False) -> mujoco.MjSpec
                 geom.contype, geom.conaffinity = 2, 1  # robot collides with the floor (contype 1), not itself
 
     world = spec.worldbody
-    world.add_geom(
+    floor = world.add_geom(
         name="floor",
         type=mujoco.mjtGeom.mjGEOM_PLANE,
         size=[0, 0, 0.05],
@@ -143,6 +143,15 @@ def build_g1_spec(cfg: Mapping[str, Any], visual: bool = False) -> mujoco.MjSpec
     )
     if visual:
         world.add_light(pos=[0, 0, 4], dir=[0, 0, -1], diffuse=[0.8, 0.8, 0.8], castshadow=True)
+        # a 1 m checker on the rendered floor, so that a video shows the robot's translation under the tracking
+        # camera (appearance only: textures and materials do not enter the dynamics)
+        spec.add_texture(name="floor_grid", type=mujoco.mjtTexture.mjTEXTURE_2D,
+                         builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER, width=256, height=256,
+                         rgb1=[0.33, 0.38, 0.43], rgb2=[0.42, 0.47, 0.52], mark=mujoco.mjtMark.mjMARK_EDGE,
+                         markrgb=[0.75, 0.75, 0.75])
+        grid = spec.add_material(name="floor_grid", texrepeat=[1, 1], texuniform=True)
+        grid.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "floor_grid"
+        floor.material, floor.rgba = "floor_grid", [1.0, 1.0, 1.0, 1.0]
 
     hinges = [j for j in spec.joints if j.type == mujoco.mjtJoint.mjJNT_HINGE]
     for joint in hinges:
