@@ -595,8 +595,9 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             "torchrl_mujocoenv_steps_per_s": round(rate[f"torchrl_{best_workers}"], 1),
             "torchrl_mujocoenv_workers": best_workers,
             "torchrl_mujocoenv_probe": {str(k): round(v, 1) for k, v in probe.items()},
-            "ppo_update_s": round(t_ours, 3),
-            "ppo_update_plain_torch_s": round(t_plain, 3),
+            "ppo_update_s": round(t_ours, 6),  # 6 decimals: the quick update takes ~0.3 s, and 3 would
+            # leave its quotient (ppo_update_vs_torch, 3 decimals) off by up to ~4e-3
+            "ppo_update_plain_torch_s": round(t_plain, 6),
         },
         "targets": {"collector_vs_raw": ">= 0.85", "vs_torchrl_mujocoenv": ">= 3",
                     "thread_scaling": f">= {0.85 * cores:.2f} (0.85 x cores)", "rss_gib_4096": "<= 4",
