@@ -143,6 +143,8 @@ def learning_curves(root: Path, task: str, out: Path) -> Path | None:
             ax.fill_between(its, mean - std, mean + std, color=line.get_color(), alpha=0.2)
         ax.set_title(key, fontsize=9)
         ax.set_xlabel("iteration")
+        if key.startswith("estimator/"):
+            ax.set_yscale("log")  # the first iterations' error (~20x the trained one) would flatten a linear axis
     if axes[0][0].get_legend_handles_labels()[0]:
         axes[0][0].legend(fontsize=7)
     fig.suptitle(f"{task}: learning curves (mean ± std over seeds)", fontsize=10)
