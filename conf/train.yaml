@@ -1,4 +1,4 @@
-# python -m blinddex.train task=locomotion variant=imu_pe seed=0 [scale=quick|smoke] [key=value ...]
+# python -m blinddex.train task=locomotion variant=imu_pe seed=0 [scale=workstation|quick|smoke] [key=value ...]
 defaults:
   - train_schema
   - task: locomotion

@@ -1,5 +1,5 @@
 # @package _global_
-# CPU-sized run for a 2-core machine (the README's main job): ~8 minutes of training with the paper's
+# CPU-sized smoke of the full pipeline on a 2-core machine: ~8 minutes of training with the paper's
 # networks and PPO settings; far from convergence (the paper trains 5000 iterations x 4096 envs).
 env:
   num_envs: 256
