@@ -173,3 +173,52 @@ def test_plot_table_cli_prints_the_curve_and_milestones(tmp_path):
     assert "first reaches 50% survival: iteration 4, 0.00 M frames, 4 min" in proc.stdout
     assert "first reaches 90% survival: iteration 4" in proc.stdout
     assert not (run / "learning_curve.png").exists()  # --table prints instead of plotting
+
+
+def test_run_labels_name_what_differs():
+    from blinddex.plot import run_labels
+
+    base = {"seed": 0, "runs_root": "a", "train": {"iterations": 3000, "video_every": 500},
+            "algo": {"adaptive_from": 800, "lr": 3e-4}, "variant": {"name": "imu_pe", "label": "+IMU+PE"}}
+    ab = {**base, "runs_root": "b", "train": {"iterations": 1701, "video_every": 0},
+          "algo": {"adaptive_from": 400, "lr": 3e-4}, "env": {"backend": "mujoco"}}  # env: a key only one has
+    assert run_labels([base, ab], ["r1", "r2"]) == ["algo.adaptive_from=800", "algo.adaptive_from=400"]
+    other = {**base, "variant": {"name": "noimu_nope", "label": "-IMU-PE"}, "seed": 1}
+    assert run_labels([base, other], ["r1", "r2"]) == ["seed=0, variant.name=imu_pe", "seed=1, variant.name=noimu_nope"]
+    assert run_labels([base, {**base, "runs_root": "c"}], ["r1", "r2"]) == ["r1", "r2"]  # only bookkeeping differs
+    assert run_labels([base, None], ["r1", "r2"]) == ["r1", "r2"]
+    assert run_labels([base, ab, dict(ab)], ["r1", "r2", "r3"]) == [
+        "r1: algo.adaptive_from=800", "r2: algo.adaptive_from=400", "r3: algo.adaptive_from=400"]
+
+
+def test_plot_compares_several_runs(tmp_path):
+    """Two runs on the CLI: one figure (nothing written into the runs), and --table prints each run's table
+    under its label, with its own milestones."""
+    import subprocess
+    import sys
+
+    runs = []
+    for name, delay in (("a", 0), ("b", 1)):
+        run = tmp_path / name
+        run.mkdir()
+        (run / "config.yaml").write_text(yaml.safe_dump({"task": {"name": "locomotion"},
+                                                         "algo": {"adaptive_from": 400 * (delay + 1)}}))
+        rows = _milestone_rows()
+        if delay:  # the same curve one iteration later
+            rows = [{**rows[0], "iteration": 1}] + [{**r, "iteration": r["iteration"] + 1,
+                                                     "frames": r["frames"] + 1000} for r in rows]
+        (run / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+        runs.append(str(run))
+    proc = subprocess.run([sys.executable, "-m", "blinddex.plot", *runs, "--out", str(tmp_path / "ab.png")],
+                          capture_output=True, text=True, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "ab.png").stat().st_size > 10_000
+    assert not any((tmp_path / n / "learning_curve.png").exists() for n in "ab")
+    proc = subprocess.run([sys.executable, "-m", "blinddex.plot", *runs, "--table", "--every", "2", "--window", "2"],
+                          capture_output=True, text=True, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    a, b = proc.stdout.split("## algo.adaptive_from=400")[1].split("## algo.adaptive_from=800")
+    assert "first reaches 50% survival: iteration 4," in a and "first reaches 50% survival: iteration 5," in b
+    proc = subprocess.run([sys.executable, "-m", "blinddex.plot", runs[0], str(tmp_path / "nope")],
+                          capture_output=True, text=True, cwd=tmp_path)
+    assert proc.returncode == 2 and "no metrics.jsonl in" in proc.stderr and "nope" in proc.stderr

@@ -2,17 +2,23 @@
 
     python -m blinddex.plot runs/<task>/<variant>/seed0 [--out curve.png]
     python -m blinddex.plot runs/<task>/<variant>/seed0 --table [--every 100] [--window 25]
+    python -m blinddex.plot RUN_A RUN_B [...] --out ab.png     # several runs: one comparison figure
 
 `--table` prints, every `--every` iterations, the episode-weighted rolling means (over `--window` iterations)
 of the training episodes' length, survival and the task's metrics, with the frames and the minutes spent
 (summed collection + update time of the iterations: checkpoints, evaluations and pauses are not counted),
 and the first iteration at which rolling survival reaches 50 % and 90 %.
+
+With several runs (an A/B of a recipe change, seeds side by side), one figure overlays their rolling means
+against frames, each run labelled by the config values in which it differs from the others (`algo.adaptive_from=400`)
+and its 50 % / 90 % survival milestones; `--table` prints each run's table under its label.
 """
 
 from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import Any
 
 from blinddex.runs import read_metrics
 from blinddex.config import ArgumentParser, key_value_args
@@ -113,13 +119,102 @@ def curve_table(rows: list[dict], cfg: dict | None, every: int = 100, window: in
     return "\n".join(lines)
 
 
-def plot_run(run_dir: Path, out: Path | None = None) -> Path:
-    """Write the learning-curve PNG of one run; returns its path."""
+def _flat(d: Any, prefix: str = "") -> dict[str, Any]:
+    if not isinstance(d, dict):
+        return {prefix: d}
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        out.update(_flat(v, f"{prefix}.{k}" if prefix else str(k)))
+    return out
+
+
+# config keys that differ between runs without changing what they learn (a prefix ending in "." covers a group)
+_LABEL_IGNORED = ("runs_root", "run_dir", "force", "device", "device_resolved", "logger.", "eval.", "env.nthread",
+                  "train.iterations", "train.checkpoint_every", "train.torch_threads", "train.video_every",
+                  "train.video_seconds", "train.precision_resolved")
+
+
+def _ignored(key: str) -> bool:
+    return any(key.startswith(p) if p.endswith(".") else key == p for p in _LABEL_IGNORED)
+
+
+def run_labels(cfgs: list[dict | None], names: list[str]) -> list[str]:
+    """A label per run: the config values (dotted keys) in which it differs from the other runs, e.g.
+    "algo.adaptive_from=400". Left out: bookkeeping keys (paths, logging, threads, evaluation, the planned
+    iterations), keys that some configs lack (written before the key existed), and a task's or variant's other
+    keys where its name differs. Where nothing else differs, or a run has no config.yaml, the run's name."""
+    flats = [_flat(c) if c else None for c in cfgs]
+    if len(flats) < 2 or any(f is None for f in flats):
+        return list(names)
+    common = set.intersection(*(set(f) for f in flats))
+    differ = [k for k in sorted(common) if not _ignored(k) and len({repr(f[k]) for f in flats}) > 1]
+    for group in ("task", "variant"):
+        if f"{group}.name" in differ:
+            differ = [k for k in differ if not k.startswith(group + ".") or k == f"{group}.name"]
+    labels = [", ".join(f"{k}={f[k]}" for k in differ) or name for f, name in zip(flats, names)]
+    return labels if len(set(labels)) == len(labels) else [f"{n}: {lab}" for n, lab in zip(names, labels)]
+
+
+def compare_keys(cfg: dict | None) -> list[tuple[str, str, float]]:
+    """(metrics key, panel title, scale) of a comparison: episode length, survival, the task's metrics."""
+    from blinddex.envs.registry import all_tasks
+
+    task = all_tasks().get(str((cfg or {}).get("task", {}).get("name")))
+    keys = [("episode/length", "episode length (steps)", 1.0), ("episode/survived", "survived (%)", 100.0)]
+    for m in (*(task.metric_names if task else ()), *(task.success_metrics if task else ())):
+        keys.append((f"episode/{m}", m + (" (%)" if m.endswith("success") else ""),
+                     100.0 if m.endswith("success") else 1.0))
+    return keys
+
+
+def compare_runs(run_dirs: list[Path], out: Path, window: int = 25) -> Path:
+    """One figure overlaying several runs: the episode-weighted rolling means (`window` iterations) of
+    `compare_keys` and the learning rate and KL, against frames; the legend names each run by `run_labels` and
+    its first 50 % / 90 % rolling survival. Returns `out`."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    runs = [_load_run(r) for r in run_dirs]
+    labels = run_labels([c for _, c in runs], [str(r) for r in run_dirs])
+    keys = compare_keys(runs[0][1]) + [("lr_mean", "learning rate", 1.0), ("kl", "KL per update", 1.0)]
+    cols = (len(keys) + 1) // 2
+    fig, axes = plt.subplots(2, cols, figsize=(4.6 * cols, 6.8), constrained_layout=True, squeeze=False)
+    for (rows, _), label in zip(runs, labels):
+        frames = [r["frames"] / 1e6 for r in rows]
+        marks = []
+        for th in (0.5, 0.9):
+            hit = first_reaching(rows, "episode/survived", th, window)
+            marks.append(f"it {hit['iteration']}" if hit["iteration"] is not None else "–")
+        color = None
+        for ax, (key, title, scale) in zip(axes.flat, keys):
+            if key.startswith("episode/"):
+                vals = rolling_mean(rows, key, window)
+            else:
+                vals = [r.get(key) for r in rows]
+            pts = [(x, scale * v) for x, v in zip(frames, vals) if v is not None]
+            if pts:
+                line, = ax.plot(*zip(*pts), lw=1.3, color=color,
+                                label=f"{label}  (50 % / 90 %: {marks[0]} / {marks[1]})")
+                color = line.get_color()
+            ax.set_title(title + (f" (rolling {window} its)" if key.startswith("episode/") else ""), fontsize=10)
+            ax.set_xlabel("frames (M)")
+            ax.grid(alpha=0.3)
+            if key in ("lr_mean", "kl"):
+                ax.set_yscale("log")
+    for ax in axes.flat[len(keys):]:
+        ax.axis("off")
+    axes.flat[0].legend(fontsize=7)
+    fig.suptitle(f"{len(runs)} runs compared", fontsize=10)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def _load_run(run_dir: Path) -> tuple[list[dict], dict | None]:
+    """A run's metrics rows and its config (None without config.yaml); one clear error if it has no rows."""
     import yaml
 
     path = run_dir / "metrics.jsonl"
@@ -129,9 +224,19 @@ def plot_run(run_dir: Path, out: Path | None = None) -> Path:
         raise BlindDexError(f"cannot plot {run_dir}: {path} is missing or unreadable ({exc})") from None
     if not rows:
         raise BlindDexError(f"cannot plot {run_dir}: {path} holds no iterations yet")
-    its = [r["iteration"] for r in rows]
     cfg_path = run_dir / "config.yaml"
-    cfg = yaml.safe_load(cfg_path.read_text()) if cfg_path.is_file() else None
+    return rows, (yaml.safe_load(cfg_path.read_text()) if cfg_path.is_file() else None)
+
+
+def plot_run(run_dir: Path, out: Path | None = None) -> Path:
+    """Write the learning-curve PNG of one run; returns its path."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows, cfg = _load_run(run_dir)
+    its = [r["iteration"] for r in rows]
     panels = panels_of(cfg)
     if any(r.get("dagger/action_err") is not None for r in rows):  # a DAgger student: its imitation error
         panels = tuple(p if p[0] != "lr_mean" else ("dagger/action_err", "student-teacher action MSE")
@@ -162,8 +267,10 @@ def plot_run(run_dir: Path, out: Path | None = None) -> Path:
 @exit_on_user_error
 def main(argv: list[str] | None = None) -> None:
     parser = ArgumentParser(prog="python -m blinddex.plot", description=__doc__.splitlines()[0])
-    parser.add_argument("run", type=Path, help="run directory (holds metrics.jsonl)")
-    parser.add_argument("--out", type=Path, default=None, help="PNG path (default <run>/learning_curve.png)")
+    parser.add_argument("run", type=Path, nargs="+",
+                        help="run directory (holds metrics.jsonl); several: one comparison figure")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="PNG path (default <run>/learning_curve.png; with several runs ./compare.png)")
     parser.add_argument("--table", action="store_true",
                         help="print the curve as a markdown table with the 50 %% / 90 %% survival milestones "
                              "instead of plotting")
@@ -171,23 +278,25 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--window", type=int, default=25,
                         help="--table: iterations in each rolling mean (default 25)")
     args = parser.parse_args(key_value_args(argv, ('run',)))
-    if not (args.run / "metrics.jsonl").is_file():
-        print(f"error: {args.run} has no metrics.jsonl", file=sys.stderr)
+    missing = [str(r) for r in args.run if not (r / "metrics.jsonl").is_file()]
+    if missing:
+        print(f"error: no metrics.jsonl in {', '.join(missing)}", file=sys.stderr)
+        sys.exit(2)
+    if args.every < 1 or args.window < 1:
+        print("error: --every and --window must be >= 1", file=sys.stderr)
         sys.exit(2)
     if args.table:
-        if args.every < 1 or args.window < 1:
-            print("error: --every and --window must be >= 1", file=sys.stderr)
-            sys.exit(2)
-        import yaml
-
-        rows = read_metrics(args.run / "metrics.jsonl")
-        if not rows:
-            raise BlindDexError(f"{args.run}/metrics.jsonl holds no iterations yet")
-        cfg_path = args.run / "config.yaml"
-        cfg = yaml.safe_load(cfg_path.read_text()) if cfg_path.is_file() else None
-        print(curve_table(rows, cfg, args.every, args.window))
+        runs = [_load_run(r) for r in args.run]
+        labels = run_labels([c for _, c in runs], [str(r) for r in args.run])
+        for (rows, cfg), label in zip(runs, labels):
+            if len(runs) > 1:
+                print(f"\n## {label}\n")
+            print(curve_table(rows, cfg, args.every, args.window))
         return
-    print(f"learning curve: {plot_run(args.run, args.out)}")
+    if len(args.run) > 1:
+        print(f"comparison: {compare_runs(args.run, args.out or Path('compare.png'), args.window)}")
+        return
+    print(f"learning curve: {plot_run(args.run[0], args.out)}")
 
 
 if __name__ == "__main__":
