@@ -219,6 +219,32 @@ def test_plot_compares_several_runs(tmp_path):
     assert proc.returncode == 0, proc.stderr
     a, b = proc.stdout.split("## algo.adaptive_from=400")[1].split("## algo.adaptive_from=800")
     assert "first reaches 50% survival: iteration 4," in a and "first reaches 50% survival: iteration 5," in b
-    proc = subprocess.run([sys.executable, "-m", "blinddex.plot", runs[0], str(tmp_path / "nope")],
-                          capture_output=True, text=True, cwd=tmp_path)
-    assert proc.returncode == 2 and "no metrics.jsonl in" in proc.stderr and "nope" in proc.stderr
+    for bad, says in (((runs[0], str(tmp_path / "nope")), "no metrics.jsonl in"),
+                      ((runs[0], runs[0] + "/"), "given more than once"),
+                      ((*runs, "--out", str(tmp_path / "ab.txt")), "must be a file ending in .png")):
+        proc = subprocess.run([sys.executable, "-m", "blinddex.plot", *bad], capture_output=True, text=True,
+                              cwd=tmp_path)
+        assert proc.returncode == 2 and says in proc.stderr and proc.stderr.count("\n") == 1, proc.stderr
+
+
+def test_compare_loads_a_cut_run_and_every_tasks_metrics(tmp_path, capsys):
+    """A writer killed mid-line leaves a cut last line: the run still loads, without it (a cut line elsewhere is
+    an error naming it); a comparison's panels are the union of its runs' tasks' metrics."""
+    from blinddex.errors import BlindDexError
+    from blinddex.plot import _load_run, compare_keys
+
+    run = tmp_path / "cut"
+    run.mkdir()
+    good = "".join(json.dumps(r) + "\n" for r in _milestone_rows())
+    (run / "metrics.jsonl").write_text(good + '{"iteration": 5, "fra')
+    rows, cfg = _load_run(run)
+    assert [r["iteration"] for r in rows] == [1, 2, 3, 4] and cfg is None
+    assert "skipping its cut last line 5" in capsys.readouterr().err
+    (run / "metrics.jsonl").write_text('{"iteration": 1, "fra\n' + good)
+    with pytest.raises(BlindDexError, match="line 1 of .*metrics.jsonl is not JSON"):
+        _load_run(run)
+    loco = [k for k, *_ in compare_keys({"task": {"name": "locomotion"}})]
+    ball = [k for k, *_ in compare_keys({"task": {"name": "football"}})]
+    assert loco[:2] == ball[:2] == ["episode/length", "episode/survived"] and "episode/lin_vel_err" in loco
+    assert "episode/success" in ball and "episode/success" not in loco
+    assert [k for k, *_ in compare_keys({"task": None})] == ["episode/length", "episode/survived"]

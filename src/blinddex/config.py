@@ -531,13 +531,13 @@ def non_negative_int(text: str) -> int:
 def key_value_args(argv: list[str] | None, positional: tuple[str, ...] = ()) -> list[str]:
     """Let the argparse entry points take the Hydra ones' style too: `key=value` becomes `--key value`
     (underscores as dashes; `key=true` a bare `--key` switch), or just `value` for a positional argument called
-    `key` (`plot run=R`)."""
+    `key` (`plot run=R`). An argument that names an existing path (a Hydra sweep directory `seed=1`) stays as it is."""
     import sys
 
     out = []
     for arg in sys.argv[1:] if argv is None else argv:
         key, sep, value = arg.partition("=")
-        if sep and not arg.startswith("-") and key.isidentifier():
+        if sep and not arg.startswith("-") and key.isidentifier() and not Path(arg).exists():  # a dir `seed=1`
             flag = f"--{key.replace('_', '-')}"
             out += [value] if key in positional else [flag] if value.lower() == "true" else [flag, value]
         else:

@@ -24,6 +24,8 @@ from blinddex.runs import read_metrics
 from blinddex.config import ArgumentParser, key_value_args
 from blinddex.errors import BlindDexError, exit_on_user_error
 
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
+
 # panels of a run whose config names no known task (the task's own `plot_panels` otherwise)
 DEFAULT_PANELS = (
     ("mean_reward", "mean reward per step"),
@@ -39,7 +41,7 @@ def panels_of(cfg: dict | None) -> tuple[tuple[str, str], ...]:
     """The learning-curve panels of a run: its task's, or the defaults."""
     from blinddex.envs.registry import all_tasks
 
-    task = all_tasks().get(str((cfg or {}).get("task", {}).get("name")))
+    task = all_tasks().get(str(((cfg or {}).get("task") or {}).get("name")))
     return task.plot_panels if task is not None and task.plot_panels else DEFAULT_PANELS
 
 
@@ -85,11 +87,11 @@ def curve_table(rows: list[dict], cfg: dict | None, every: int = 100, window: in
     """The learning curve as a markdown table, then the 50 % / 90 % survival milestones (see module doc)."""
     from blinddex.envs.registry import all_tasks
 
-    task = all_tasks().get(str((cfg or {}).get("task", {}).get("name")))
+    task = all_tasks().get(str(((cfg or {}).get("task") or {}).get("name")))
     metrics = [f"episode/{m}" for m in (*(task.metric_names if task else ()), *(task.success_metrics if task else ()))]
     cols = [("episode/length", "episode length", 1.0, "{:.0f}"), ("episode/survived", "survived (%)", 100.0, "{:.1f}")]
     cols += [(k, k[len("episode/"):] + (" (%)" if k.endswith("success") else ""),
-              100.0 if k.endswith("success") else 1.0, "{:.3f}") for k in metrics]
+              100.0 if k.endswith("success") else 1.0, "{:.1f}" if k.endswith("success") else "{:.3f}") for k in metrics]
     rolled = {k: rolling_mean(rows, k, window) for k, *_ in cols}
     minutes = minutes_spent(rows)
     curricula = sorted({k for r in rows for k in r if k.startswith("curriculum/")})
@@ -159,7 +161,7 @@ def compare_keys(cfg: dict | None) -> list[tuple[str, str, float]]:
     """(metrics key, panel title, scale) of a comparison: episode length, survival, the task's metrics."""
     from blinddex.envs.registry import all_tasks
 
-    task = all_tasks().get(str((cfg or {}).get("task", {}).get("name")))
+    task = all_tasks().get(str(((cfg or {}).get("task") or {}).get("name")))
     keys = [("episode/length", "episode length (steps)", 1.0), ("episode/survived", "survived (%)", 100.0)]
     for m in (*(task.metric_names if task else ()), *(task.success_metrics if task else ())):
         keys.append((f"episode/{m}", m + (" (%)" if m.endswith("success") else ""),
@@ -168,45 +170,53 @@ def compare_keys(cfg: dict | None) -> list[tuple[str, str, float]]:
 
 
 def compare_runs(run_dirs: list[Path], out: Path, window: int = 25) -> Path:
-    """One figure overlaying several runs: the episode-weighted rolling means (`window` iterations) of
-    `compare_keys` and the learning rate and KL, against frames; the legend names each run by `run_labels` and
-    its first 50 % / 90 % rolling survival. Returns `out`."""
+    """One figure overlaying several runs: the episode-weighted rolling means (`window` iterations) of every
+    run's `compare_keys` and the learning rate and KL, against frames. Run i is drawn in colour Ci in every panel;
+    the legend below the panels names each run by `run_labels` and its first 50 % / 90 % rolling survival.
+    Returns `out`."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
 
     runs = [_load_run(r) for r in run_dirs]
     labels = run_labels([c for _, c in runs], [str(r) for r in run_dirs])
-    keys = compare_keys(runs[0][1]) + [("lr_mean", "learning rate", 1.0), ("kl", "KL per update", 1.0)]
+    keys: list[tuple[str, str, float]] = []
+    for _, cfg in runs:  # the union over the runs, in first-seen order (runs of different tasks)
+        keys += [k for k in compare_keys(cfg) if k not in keys]
+    keys += [("lr_mean", "learning rate", 1.0), ("kl", "KL per update", 1.0)]
     cols = (len(keys) + 1) // 2
-    fig, axes = plt.subplots(2, cols, figsize=(4.6 * cols, 6.8), constrained_layout=True, squeeze=False)
-    for (rows, _), label in zip(runs, labels):
+    fig, axes = plt.subplots(2, cols, figsize=(4.6 * cols, 7.0 + 0.22 * len(runs)), squeeze=False)
+    handles = []
+    for i, ((rows, _), label) in enumerate(zip(runs, labels)):
+        color = f"C{i % 10}"
         frames = [r["frames"] / 1e6 for r in rows]
-        marks = []
-        for th in (0.5, 0.9):
-            hit = first_reaching(rows, "episode/survived", th, window)
-            marks.append(f"it {hit['iteration']}" if hit["iteration"] is not None else "–")
-        color = None
-        for ax, (key, title, scale) in zip(axes.flat, keys):
-            if key.startswith("episode/"):
-                vals = rolling_mean(rows, key, window)
-            else:
-                vals = [r.get(key) for r in rows]
+        if any(r.get("episodes") for r in rows):
+            marks = []
+            for th in (0.5, 0.9):
+                hit = first_reaching(rows, "episode/survived", th, window)
+                marks.append(f"it {hit['iteration']}" if hit["iteration"] is not None else "–")
+            note = f"rolling survival 50 % / 90 % first at {marks[0]} / {marks[1]}"
+        else:
+            note = "no finished episodes"
+        handles.append(Line2D([], [], color=color, lw=1.5, label=f"{label}  ({note})"))
+        for ax, (key, _, scale) in zip(axes.flat, keys):
+            vals = rolling_mean(rows, key, window) if key.startswith("episode/") else [r.get(key) for r in rows]
             pts = [(x, scale * v) for x, v in zip(frames, vals) if v is not None]
             if pts:
-                line, = ax.plot(*zip(*pts), lw=1.3, color=color,
-                                label=f"{label}  (50 % / 90 %: {marks[0]} / {marks[1]})")
-                color = line.get_color()
-            ax.set_title(title + (f" (rolling {window} its)" if key.startswith("episode/") else ""), fontsize=10)
-            ax.set_xlabel("frames (M)")
-            ax.grid(alpha=0.3)
-            if key in ("lr_mean", "kl"):
-                ax.set_yscale("log")
+                ax.plot(*zip(*pts), lw=1.3, color=color)
+    for ax, (key, title, _) in zip(axes.flat, keys):
+        ax.set_title(title + (f" (rolling {window} its)" if key.startswith("episode/") else ""), fontsize=10)
+        ax.set_xlabel("frames (M)")
+        ax.grid(alpha=0.3)
+        if key in ("lr_mean", "kl") and ax.lines:
+            ax.set_yscale("log")
     for ax in axes.flat[len(keys):]:
         ax.axis("off")
-    axes.flat[0].legend(fontsize=7)
     fig.suptitle(f"{len(runs)} runs compared", fontsize=10)
+    fig.legend(handles=handles, loc="lower center", fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.03 * len(runs) + 0.01, 1, 1))
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)
     plt.close(fig)
@@ -214,18 +224,35 @@ def compare_runs(run_dirs: list[Path], out: Path, window: int = 25) -> Path:
 
 
 def _load_run(run_dir: Path) -> tuple[list[dict], dict | None]:
-    """A run's metrics rows and its config (None without config.yaml); one clear error if it has no rows."""
+    """A run's metrics rows and its config (None without config.yaml); one clear error if it has no rows. A
+    cut last line (a writer killed mid-line) is skipped, as resume does; a bad line elsewhere is named."""
+    import json
+
     import yaml
 
     path = run_dir / "metrics.jsonl"
     try:
-        rows = read_metrics(path)
-    except (OSError, ValueError) as exc:
-        raise BlindDexError(f"cannot plot {run_dir}: {path} is missing or unreadable ({exc})") from None
+        lines = path.read_text().splitlines()
+    except OSError as exc:
+        raise BlindDexError(f"cannot plot {run_dir}: {path} is unreadable ({exc})") from None
+    rows = []
+    numbered = [(n, line) for n, line in enumerate(lines, 1) if line.strip()]
+    for k, (n, line) in enumerate(numbered):
+        try:
+            rows.append(json.loads(line))
+        except ValueError as exc:
+            if k == len(numbered) - 1:
+                print(f"warning: {path}: skipping its cut last line {n}", file=sys.stderr)
+                continue
+            raise BlindDexError(f"cannot plot {run_dir}: line {n} of {path} is not JSON ({exc})") from None
     if not rows:
         raise BlindDexError(f"cannot plot {run_dir}: {path} holds no iterations yet")
     cfg_path = run_dir / "config.yaml"
-    return rows, (yaml.safe_load(cfg_path.read_text()) if cfg_path.is_file() else None)
+    try:
+        cfg = yaml.safe_load(cfg_path.read_text()) if cfg_path.is_file() else None
+    except yaml.YAMLError as exc:
+        raise BlindDexError(f"cannot plot {run_dir}: {cfg_path} is not valid YAML ({' '.join(str(exc).split())})") from None
+    return rows, (cfg if isinstance(cfg, dict) else None)
 
 
 def plot_run(run_dir: Path, out: Path | None = None) -> Path:
@@ -259,6 +286,7 @@ def plot_run(run_dir: Path, out: Path | None = None) -> Path:
     label = ((cfg or {}).get("variant") or {}).get("label")
     fig.suptitle(f"{run_dir}{f'  [{label}]' if label else ''}  ({rows[-1]['frames']:,} frames)", fontsize=10)
     out = out or run_dir / "learning_curve.png"
+    out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)
     plt.close(fig)
     return out
@@ -276,14 +304,21 @@ def main(argv: list[str] | None = None) -> None:
                              "instead of plotting")
     parser.add_argument("--every", type=int, default=100, help="--table: one row every N iterations (default 100)")
     parser.add_argument("--window", type=int, default=25,
-                        help="--table: iterations in each rolling mean (default 25)")
+                        help="iterations in each rolling mean of --table and of a comparison (default 25)")
     args = parser.parse_args(key_value_args(argv, ('run',)))
     missing = [str(r) for r in args.run if not (r / "metrics.jsonl").is_file()]
     if missing:
-        print(f"error: no metrics.jsonl in {', '.join(missing)}", file=sys.stderr)
+        print(f"error: no metrics.jsonl in {', '.join(missing)} (not a run directory)", file=sys.stderr)
+        sys.exit(2)
+    twice = sorted({str(r) for r in args.run if sum(q.resolve() == r.resolve() for q in args.run) > 1})
+    if twice:
+        print(f"error: run {', '.join(twice)} given more than once", file=sys.stderr)
         sys.exit(2)
     if args.every < 1 or args.window < 1:
         print("error: --every and --window must be >= 1", file=sys.stderr)
+        sys.exit(2)
+    if args.out is not None and not args.table and (args.out.is_dir() or args.out.suffix.lower() not in FIGURE_SUFFIXES):
+        print(f"error: --out {args.out} must be a file ending in {' / '.join(FIGURE_SUFFIXES)}", file=sys.stderr)
         sys.exit(2)
     if args.table:
         runs = [_load_run(r) for r in args.run]
