@@ -18,9 +18,8 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Any
 
-from blinddex.runs import read_metrics
+from blinddex.runs import _flat, read_metrics
 from blinddex.config import ArgumentParser, key_value_args
 from blinddex.errors import BlindDexError, exit_on_user_error
 
@@ -119,15 +118,6 @@ def curve_table(rows: list[dict], cfg: dict | None, every: int = 100, window: in
         else:
             lines.append(f"first reaches {th:.0%} survival: not reached (no episode finished)")
     return "\n".join(lines)
-
-
-def _flat(d: Any, prefix: str = "") -> dict[str, Any]:
-    if not isinstance(d, dict):
-        return {prefix: d}
-    out: dict[str, Any] = {}
-    for k, v in d.items():
-        out.update(_flat(v, f"{prefix}.{k}" if prefix else str(k)))
-    return out
 
 
 # config keys that differ between runs without changing what they learn (a prefix ending in "." covers a group)
