@@ -19,7 +19,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from blinddex.runs import _flat, read_metrics
+from blinddex.runs import _flat
 from blinddex.config import ArgumentParser, key_value_args
 from blinddex.errors import BlindDexError, exit_on_user_error
 
