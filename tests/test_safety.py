@@ -277,3 +277,19 @@ def test_atomic_write_leaves_no_temp_file_on_failure(tmp_path, monkeypatch):
     with pytest.raises(OSError, match="disk full"):
         runs.atomic_write_bytes(tmp_path / "checkpoint.pt", b"x" * 100)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_output_piped_into_a_reader_that_stops_early_ends_quietly():
+    # `python -m blinddex.plot RUN --table | head`: the entry-point guard turns the broken pipe into exit 1
+    code = ("from blinddex.errors import exit_on_user_error\n"
+            "@exit_on_user_error\n"
+            "def main():\n"
+            "    for i in range(200000):\n"
+            "        print('row', i)\n"
+            "main()\n")
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert proc.stdout.readline() == b"row 0\n"
+    proc.stdout.close()  # the reader stops, as `head -1` does
+    stderr = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) == 1
+    assert "Traceback" not in stderr and "BrokenPipe" not in stderr, stderr

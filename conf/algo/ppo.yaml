@@ -1,4 +1,5 @@
-# PPO with the paper's hyper-parameters (Methods) and RSL-RL semantics (REFERENCE.md §1, §5).
+# PPO with the paper's hyper-parameters (Methods) and RSL-RL semantics (src/blinddex/algos/ppo.py says
+# what is TorchRL's and what is added).
 defaults:
   - /schema/algo/ppo@_here_
   - _self_

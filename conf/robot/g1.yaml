@@ -32,7 +32,8 @@ max_qvel: 1000.0      # a simulation with any |qvel| above this (rad/s, m/s) has
 # wins; every one of the 29 joints must match). Sources:
 #  - kp/kd of the legs: Unitree's legged-gym G1 configuration (unitree_rl_gym: hip 100/2, knee 150/4,
 #    ankle 40/2), the usual pairing with a 0.25 action scale. mjlab's armature-derived gains are about 2.5x
-#    softer; with them a fixed PD target cannot hold the robot up (REFERENCE.md §2), see conf/robot/g1_soft.yaml.
+#    softer; with them a fixed PD target cannot hold the robot up (it
+#    collapses in < 2 s), see conf/robot/g1_soft.yaml.
 #  - kp/kd of waist and arms: not published for the 0.25-scale setting; chosen here so that the default pose
 #    holds against gravity with < 0.05 rad sag (waist 150/4 carries the 15 kg upper body; arms 40/1, wrists
 #    20/0.5 and 10/0.25 keep the arms' natural frequency near the legs').

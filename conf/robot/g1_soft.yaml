@@ -1,6 +1,6 @@
 # @package robot
 # The G1 with mjlab 1.6.0's armature-derived gains (omega = 2*pi*10 Hz, zeta = 2: Kp = I*omega^2,
-# Kd = 2*zeta*I*omega; REFERENCE.md §2). About 2.5x softer than conf/robot/g1.yaml: a fixed PD target cannot
+# Kd = 2*zeta*I*omega, as mjlab's G1 asset computes them). About 2.5x softer than conf/robot/g1.yaml: a fixed PD target cannot
 # hold the robot up with them (it collapses in < 2 s), only a policy can. Use: robot=g1_soft.
 defaults:
   - /schema/robot/robot@_here_

@@ -16,7 +16,7 @@ support_foot: left_ankle_roll_link   # the foot that must stay planted
 torso_body: torso_link               # the frame of the ball's position (estimator target, privileged state)
 sole_offset: [0.04, 0.0, -0.034]     # centre of the sole in the ankle-roll link's frame (from the foot capsules)
 
-ball:                      # FIFA size 5 (REFERENCE.md §6), one per environment, resampled at every reset
+ball:                      # FIFA size 5 (r 0.11 m, 410-450 g), one per environment, resampled at every reset
   radius: 0.11             # m
   mass: [0.41, 0.45]       # kg, uniform; inertia follows as a thin shell, 2/3 m r^2
   friction: [0.5, 0.8]     # sliding friction, uniform (public football configs use 0.5-0.8)

@@ -17,7 +17,7 @@ success_lift_m: 0.03
 success_hold_s: 0.5
 tip_deg: 30.0              # tilted past this from upright = tipped (tipping_pct; the suitcase_tilt termination)
 
-case:                      # src/blinddex/envs/tasks/suitcase.py: the geometry; REFERENCE.md §6: the ranges
+case:                      # src/blinddex/envs/tasks/suitcase.py: the geometry; the ranges: typical drill cases
   length: [0.38, 0.45]     # m along the handle's bar, uniform per environment at every reset
   height: [0.30, 0.35]     # m
   thickness: [0.10, 0.13]  # m, front to back: the case is slender and tips easily towards or away from the robot

@@ -1,8 +1,13 @@
-"""User-facing errors: entry points print their message as one line on stderr and exit with status 2."""
+"""User-facing errors: entry points print their message as one line on stderr and exit with status 2.
+
+Output piped into a reader that stops early (`python -m blinddex.plot RUN --table | head`) ends the program
+quietly, with status 1 and no traceback, as a shell tool does.
+"""
 
 from __future__ import annotations
 
 import functools
+import os
 import sys
 from typing import Callable, TypeVar
 
@@ -22,7 +27,8 @@ class CheckpointError(BlindDexError):
 
 
 def exit_on_user_error(fn: F) -> F:
-    """The one guard of every entry point: a BlindDexError becomes `error: <message>` on stderr, exit status 2."""
+    """The one guard of every entry point: a BlindDexError becomes `error: <message>` on stderr, exit status 2;
+    a closed stdout (BrokenPipeError) exits quietly with status 1."""
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
@@ -31,5 +37,10 @@ def exit_on_user_error(fn: F) -> F:
         except BlindDexError as exc:
             print(f"error: {exc}", file=sys.stderr)
             sys.exit(2)
+        except BrokenPipeError:
+            # the reader of stdout has gone: point stdout at /dev/null so that the interpreter's final flush
+            # cannot raise a second time, and stop
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            sys.exit(1)
 
     return wrapper  # type: ignore[return-value]

@@ -1,6 +1,6 @@
 """IMU-free walking with push recovery: velocity-command tracking on flat ground, random impulse pushes.
 
-Terms follow the G1 velocity-task practice of Isaac Lab / mjlab (REFERENCE.md §6); every weight and range
+Terms follow the G1 velocity-task practice of Isaac Lab / mjlab; every weight and range
 lives in conf/task/locomotion.yaml.
 """
 

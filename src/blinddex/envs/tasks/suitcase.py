@@ -50,7 +50,7 @@ class CaseSpawnCfg:
 
 @dataclass
 class CaseCfg:
-    # a slender hard drill case (REFERENCE.md §6: typical 0.38-0.45 x 0.30-0.35 x 0.10-0.13 m, 2-4 kg)
+    # a slender hard drill case (no public asset; typical drill cases 0.38-0.45 x 0.30-0.35 x 0.10-0.13 m, 2-4 kg)
     length: List[float] = field(default_factory=lambda: [0.38, 0.45])     # m, along the bar
     height: List[float] = field(default_factory=lambda: [0.30, 0.35])     # m
     thickness: List[float] = field(default_factory=lambda: [0.10, 0.13])  # m, front to back
