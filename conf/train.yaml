@@ -8,6 +8,7 @@ defaults:
   - logger: wandb_offline
   - _self_
   - scale: paper          # after _self_: a scale overrides env / train / eval sizes set below
+  - optional scale_task: ${scale}_${task}   # a scale's settings for one task (conf/scale_task/<scale>_<task>.yaml)
   - override hydra/job_logging: stdout
 
 seed: 0

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The README's main job (about 20 min on a 2-core machine): set up, train a walking policy with the CPU
-# workstation recipe (scale=workstation: fixed lr 3e-4, initial std 0.5, pushes ramped in over iterations
-# 100-300) for its first 400 iterations (2.5 M frames), evaluate it on 512 episodes with pushes, plot its
-# learning curve and render a 6 s video of it under pushes.
+# workstation recipe (scale=workstation: fixed lr 3e-4, initial std 0.5, linear tracking weighted 2.0, pushes
+# ramped in over iterations 100-300) for its first 400 iterations (2.5 M frames), evaluate it on 512 episodes
+# with pushes, plot its learning curve and render a 6 s video of it under pushes.
 #   scripts/main_job.sh [seed=1] [any train override]      RUNS=<dir> sets the runs root (default runs)
 set -euo pipefail
 cd "$(dirname "$0")/.."

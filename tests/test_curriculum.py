@@ -70,3 +70,13 @@ def test_the_workstation_preset_ramps_walking_pushes_and_the_paper_scale_does_no
     assert paper["task"]["events"]["push"]["ramp_iterations"] is None
     assert (paper["algo"]["schedule"], paper["algo"]["init_noise_std"]) == ("adaptive", 1.0)  # the paper's PPO
     assert (paper["algo"]["adaptive_from"], paper["algo"]["min_lr"]) == (1, 1e-5)
+
+
+def test_a_scale_specializes_one_task_and_the_command_line_still_wins():
+    # conf/scale_task/workstation_locomotion.yaml: linear tracking 2.0 for walking at the workstation preset only
+    weight = lambda *o: compose_train(*o)["task"]["rewards"]["track_lin_vel_xy"]["weight"]  # noqa: E731
+    assert weight("task=locomotion", "scale=workstation") == 2.0
+    assert weight("task=locomotion", "scale=paper") == weight("task=locomotion", "scale=quick") == 1.0
+    assert weight("task=locomotion", "scale=workstation", "task.rewards.track_lin_vel_xy.weight=1.5") == 1.5
+    football = compose_train("task=football", "scale=workstation")["task"]["rewards"]
+    assert "track_lin_vel_xy" not in football and football["foot_above_ball"]["weight"] == 5.0

@@ -12,6 +12,8 @@
 # - an initial action std of 0.5 instead of 1.0 (1.0 x 0.25 rad makes the feet hop; most early episodes end
 #   within a second);
 # - pushes ramped in over iterations 100-300 (off before), so that standing is learned before recovery.
+# Walking only (conf/scale_task/workstation_locomotion.yaml): linear-velocity tracking weighted 2.0 (mjlab's G1
+# value) instead of 1.0: imu_pe evaluated 97.9 % / 0.208 m/s at 1701 iterations against 82.6 % / 0.532.
 env:
   num_envs: 256
 train:

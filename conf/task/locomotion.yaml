@@ -1,6 +1,7 @@
 # IMU-free walking with push recovery (paper: "IMU-Free Walking and Push Recovery").
 # The paper does not publish its reward weights; these follow the G1 velocity tasks of Isaac Lab / mjlab
-# (REFERENCE.md §6). Rewards are summed as weight * term * dt (dt = 0.02 s), so weights are "per second".
+# (scale=workstation raises linear tracking to mjlab's 2.0: conf/scale_task/).
+# Rewards are summed as weight * term * dt (dt = 0.02 s), so weights are "per second".
 defaults:
   - /schema/task/locomotion@_here_
   - _self_
