@@ -194,6 +194,39 @@ def test_diverging_physics_is_caught_per_env(make_walking_env):
     assert torch.isfinite(base).all() and (base[:, 2] > 0.5).all()  # every robot standing at a fresh start
 
 
+def test_staggered_episode_ends_spread_the_time_outs_and_leave_the_cut_episodes_out(make_walking_env):
+    # what a resumed run does: each env's first episode times out after 1..T steps, drawn per env; the cut
+    # episodes are not reported, the full ones after them are, and tasks still see the true step count
+    env = make_walking_env(num_envs=32, noise=False, push=False, episode_s=0.4)  # T = 20 steps, all stand
+    T = env.max_episode_steps
+    assert T == 20
+    env.stagger_episode_ends()
+    td = env.reset()
+    first_end = torch.full((32,), -1)
+    reported = []
+    for t in range(1, 2 * T + 1):
+        td, td_next = env.step_and_maybe_reset(td.set("action", torch.zeros(32, 29)))
+        assert not td["next", "terminated"].any()  # nobody falls in 0.4 s: every end is a time-out
+        ended = td["next", "truncated"][:, 0] & (first_end < 0)
+        first_end[ended] = t
+        stats = env.pop_episode_stats()
+        reported += stats.get("length", torch.zeros(0)).tolist()
+        td = td_next
+    assert (first_end >= 1).all() and (first_end <= T).all()
+    assert len(set(first_end.tolist())) >= 8  # spread over the episode length, not all at step T
+    # every reported episode is a full one: the second episode of each env (those that started by step T)
+    assert reported and set(reported) == {float(T)}
+    assert len(reported) == int((first_end + T <= 2 * T).sum()) == 32
+    # a fresh env (and every evaluation) does not stagger: all 32 time out together at step T
+    env2 = make_walking_env(num_envs=32, noise=False, push=False, episode_s=0.4)
+    td = env2.reset()
+    for t in range(1, T + 1):
+        td, td_next = env2.step_and_maybe_reset(td.set("action", torch.zeros(32, 29)))
+        assert bool(td["next", "truncated"].all()) == (t == T)
+        td = td_next
+    assert env2.pop_episode_stats()["length"].tolist() == [float(T)] * 32
+
+
 def test_fall_terminates(make_walking_env):
     env = make_walking_env(num_envs=2, noise=False, push=False, episode_s=10.0)
     td = env.reset()

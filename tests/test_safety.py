@@ -238,6 +238,7 @@ def test_resume_records_changed_keys_and_never_shortens_a_run(tmp_path):
     proc = run(*base, "train.iterations=4", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert not (run_dir / ".checkpoint.pt.tmp4242").exists()  # stale temp files go on the next start
+    assert "staggered time-outs" in proc.stdout  # the envs restart together (test_env: what staggering does)
     cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
     assert cfg["train"]["iterations"] == 4
     assert cfg["history"] == [{"iteration": 2, "changed": {"train.iterations": [2, 4]}}]

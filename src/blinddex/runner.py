@@ -172,7 +172,8 @@ class Runner:
         return mode
 
     def resume(self) -> None:
-        """Restore networks, optimizers, normalizers and random states; cut metrics.jsonl back to the checkpoint."""
+        """Restore networks, optimizers, normalizers and random states; cut metrics.jsonl back to the checkpoint;
+        stagger the envs' first time-outs (their cut episodes stay out of the statistics)."""
         path = self.run_dir / "checkpoint.pt"
         if path.exists():
             ckpt = Checkpoint.load(path)
@@ -186,6 +187,9 @@ class Runner:
             self.env.generator.set_state(ckpt.rng["env"])
             self.update_gen.set_state(ckpt.rng["update"])
             self.start_it, self.frames = ckpt.iteration, ckpt.frames
+            # the envs restart together: spread their first time-outs, or a policy that survives would time out
+            # in bursts, every episode length, for hundreds of iterations (`stagger_episode_ends`)
+            self.env.stagger_episode_ends()
         kept = truncate_metrics(self.run_dir / "metrics.jsonl", self.start_it)
         if self.start_it > self.iterations:  # the run is longer than asked: it stays as it is
             self.runlog.say(f"the checkpoint of {self.run_dir} is at iteration {self.start_it}, past train.iterations="
@@ -193,7 +197,8 @@ class Runner:
             self.iterations = self.start_it
             self.cfg = {**self.cfg, "train": {**self.cfg["train"], "iterations": self.start_it}}
         else:
-            self.runlog.say(f"resuming {self.run_dir} from iteration {self.start_it} (metrics.jsonl keeps {kept} rows)")
+            self.runlog.say(f"resuming {self.run_dir} from iteration {self.start_it} (metrics.jsonl keeps {kept} rows; "
+                            "the envs' first episodes get staggered time-outs and are left out of the statistics)")
         write_config(self.run_dir, resumed_config(read_run_config(self.run_dir), self.cfg, self.start_it))
 
     def iterate(self) -> None:

@@ -225,6 +225,10 @@ class BlindDexEnv(EnvBase):
         self._prev_action = torch.zeros(n, self.action_dim)
         self._qd_prev = torch.zeros(n, nu)
         self._step_count = torch.zeros(n, dtype=torch.long)
+        # the step at which each env's current episode times out: max_episode_steps, except for the first episodes
+        # after `stagger_episode_ends` (a resumed run), cut short at random so that the time-outs do not come at once
+        self._step_limit = torch.full((n,), self.max_episode_steps, dtype=torch.long)
+        self._stagger_pending = False
         self._state: SimState | None = None
         self.sim_errors = 0  # failed (diverged) simulations, reset (cumulative; see _step_physics)
 
@@ -397,6 +401,18 @@ class BlindDexEnv(EnvBase):
         """World positions (k, nbody, 3) of the body frames of rows `ids`, as last computed (float32)."""
         return self._xpos[ids].float()
 
+    def stagger_episode_ends(self) -> None:
+        """Spread the next episodes' time-outs over one episode length (a resumed training run calls this).
+
+        Every env starts its episode at the same step after a reset of all of them. A fresh policy falls soon and
+        at varied times, which scatters the episodes' phases; a good policy resumed from a checkpoint survives, and
+        its envs would time out together, every episode length, for hundreds of iterations: bursts of finished
+        episodes that bias rolling statistics and correlate the batches. At the next reset, each env's first
+        episode is given a time-out drawn uniformly from 1..max_episode_steps (a truncation, bootstrapped as
+        always); those first, cut episodes are left out of the episode statistics (`pop_episode_stats`).
+        Evaluation never staggers."""
+        self._stagger_pending = True
+
     @property
     def step_count(self) -> torch.Tensor:
         """(N,) control steps since each episode started (read-only)."""
@@ -483,6 +499,7 @@ class BlindDexEnv(EnvBase):
         self._action[ids] = 0.0
         self._prev_action[ids] = 0.0
         self._step_count[ids] = 0
+        self._step_limit[ids] = self.max_episode_steps
         self._state = None
         self.task.reset(ids)
         for event in self._events:
@@ -500,6 +517,11 @@ class BlindDexEnv(EnvBase):
             ids = torch.arange(self.num_envs)
         if len(ids):
             self._reset_rows(ids)
+            if self._stagger_pending:
+                self._step_limit[ids] = torch.randint(1, self.max_episode_steps + 1, (len(ids),),
+                                                      generator=self.generator)
+                self._episode.cut[ids] = True
+                self._stagger_pending = False
             self._push_history(ids)
             if self.se_feedback:
                 self._se_prev[ids] = self.se_initial
@@ -548,7 +570,7 @@ class BlindDexEnv(EnvBase):
         if failed.any():  # a diverged simulation earns nothing for the step it diverged in
             reward = reward.masked_fill(failed, 0.0)
             parts = {k: v.masked_fill(failed, 0.0) for k, v in parts.items()}
-        truncated = (self._step_count >= self.max_episode_steps) & ~failed
+        truncated = (self._step_count >= self._step_limit) & ~failed
         self._push_history()
         out = self._observations()
         done = terminated | truncated
@@ -630,7 +652,8 @@ class BlindDexEnv(EnvBase):
 
 
 class _EpisodeStats:
-    """Per-env running sums of reward, reward terms and step metrics; finished episodes are collected."""
+    """Per-env running sums of reward, reward terms and step metrics; finished episodes are collected, except
+    those marked `cut` (cut short by `stagger_episode_ends`: their length and outcome are not the task's)."""
 
     def __init__(self, n: int, metric_names: tuple[str, ...], reward_names: tuple[str, ...]):
         self.n = n
@@ -641,6 +664,7 @@ class _EpisodeStats:
         self._finished: list[dict[str, torch.Tensor]] = []
         self.sim_failures = 0
         self.failed_envs = torch.zeros(n, dtype=torch.bool)  # envs with a failure since the last pop
+        self.cut = torch.zeros(n, dtype=torch.bool)  # the env's current episode is left out when it ends
 
     def update(self, reward, parts, metrics, terminated, done, failed, at_end=None) -> None:
         """One control step. `metrics` are per-step (averaged over the episode); `at_end` holds
@@ -655,16 +679,19 @@ class _EpisodeStats:
         self.failed_envs |= failed
         if done.any():
             rows = done.nonzero().squeeze(-1)
-            ep = {
-                "return": self.ret[rows].clone(),
-                "length": self.length[rows].clone(),
-                "survived": (~terminated[rows]).float(),
-                "diverged": failed[rows].float(),
-                **{k: (v[rows] / self.length[rows]).clone() for k, v in self.metric_sum.items()},
-                **{f"reward/{k}": v[rows].clone() for k, v in self.term_sum.items()},
-                **(at_end or {}),
-            }
-            self._finished.append(ep)
+            keep = ~self.cut[rows]  # in rows' order, as at_end
+            kept = rows[keep]
+            if len(kept):
+                self._finished.append({
+                    "return": self.ret[kept].clone(),
+                    "length": self.length[kept].clone(),
+                    "survived": (~terminated[kept]).float(),
+                    "diverged": failed[kept].float(),
+                    **{k: (v[kept] / self.length[kept]).clone() for k, v in self.metric_sum.items()},
+                    **{f"reward/{k}": v[kept].clone() for k, v in self.term_sum.items()},
+                    **{k: v[keep] for k, v in (at_end or {}).items()},
+                })
+            self.cut[rows] = False
             self.ret[rows] = 0.0
             self.length[rows] = 0.0
             for v in (*self.metric_sum.values(), *self.term_sum.values()):
