@@ -216,7 +216,7 @@ def test_staggered_episode_ends_spread_the_time_outs_and_leave_the_cut_episodes_
     assert len(set(first_end.tolist())) >= 8  # spread over the episode length, not all at step T
     # every reported episode is a full one: the second episode of each env (those that started by step T)
     assert reported and set(reported) == {float(T)}
-    assert len(reported) == int((first_end + T <= 2 * T).sum()) == 32
+    assert len(reported) == 32
     # a fresh env (and every evaluation) does not stagger: all 32 time out together at step T
     env2 = make_walking_env(num_envs=32, noise=False, push=False, episode_s=0.4)
     td = env2.reset()
@@ -225,6 +225,23 @@ def test_staggered_episode_ends_spread_the_time_outs_and_leave_the_cut_episodes_
         assert bool(td["next", "truncated"].all()) == (t == T)
         td = td_next
     assert env2.pop_episode_stats()["length"].tolist() == [float(T)] * 32
+
+
+def test_cut_and_full_episodes_ending_in_the_same_step_keep_their_own_values():
+    from blinddex.envs.core import _EpisodeStats
+
+    stats = _EpisodeStats(4, ("lin_vel_err",), ("alive",))
+    stats.cut[[0, 2]] = True
+    zeros, ones = torch.zeros(4), torch.ones(4)
+    done = torch.tensor([True, True, True, False])
+    terminated = torch.tensor([False, True, False, False])
+    stats.update(ones * torch.tensor([1.0, 2.0, 3.0, 4.0]), {"alive": ones}, {"lin_vel_err": ones * 0.5},
+                 terminated, done, zeros.bool(), at_end={"success": torch.tensor([10.0, 20.0, 30.0])})
+    out = stats.pop()
+    # only row 1 (full, fell) is reported, with its own return and at-end value; the cut flags are spent
+    assert out["return"].tolist() == [2.0] and out["survived"].tolist() == [0.0]
+    assert out["success"].tolist() == [20.0] and out["length"].tolist() == [1.0]
+    assert not stats.cut.any()
 
 
 def test_fall_terminates(make_walking_env):

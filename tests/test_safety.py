@@ -238,7 +238,8 @@ def test_resume_records_changed_keys_and_never_shortens_a_run(tmp_path):
     proc = run(*base, "train.iterations=4", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert not (run_dir / ".checkpoint.pt.tmp4242").exists()  # stale temp files go on the next start
-    assert "staggered time-outs" in proc.stdout  # the envs restart together (test_env: what staggering does)
+    # the envs restart together: every one gets a staggered first time-out (test_env: what staggering does)
+    assert "8 of 8 envs start with a staggered time-out" in proc.stdout, proc.stdout[-2000:]
     cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
     assert cfg["train"]["iterations"] == 4
     assert cfg["history"] == [{"iteration": 2, "changed": {"train.iterations": [2, 4]}}]
@@ -280,17 +281,41 @@ def test_atomic_write_leaves_no_temp_file_on_failure(tmp_path, monkeypatch):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_output_piped_into_a_reader_that_stops_early_ends_quietly():
-    # `python -m blinddex.plot RUN --table | head`: the entry-point guard turns the broken pipe into exit 1
-    code = ("from blinddex.errors import exit_on_user_error\n"
-            "@exit_on_user_error\n"
-            "def main():\n"
-            "    for i in range(200000):\n"
-            "        print('row', i)\n"
-            "main()\n")
-    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+_PIPED = """
+import subprocess, sys, time
+from blinddex.errors import exit_on_user_error
+@exit_on_user_error
+def main(mode):
+    if mode == "rows":
+        for i in range(200000):
+            print("row", i)
+    elif mode == "buffered":  # the last output is still in the buffer when main returns
+        print("row 0")
+        sys.stdout.flush()
+        time.sleep(0.5)
+        print("x" * 100)
+    else:  # a broken pipe that is not stdout's: a child that exits without reading
+        child = subprocess.Popen(["true"], stdin=subprocess.PIPE)
+        child.wait()
+        print("row 0", flush=True)
+        child.stdin.write(b"y" * 200000)
+        child.stdin.flush()
+main(sys.argv[1])
+"""
+
+
+@pytest.mark.parametrize("mode, quiet", [("rows", True), ("buffered", True), ("child", False)])
+def test_output_piped_into_a_reader_that_stops_early_ends_quietly(mode, quiet):
+    # `python -m blinddex.plot RUN --table | head -1`: the entry-point guard turns stdout's broken pipe into exit 1;
+    # any other broken pipe keeps its traceback
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}  # block-buffered, as in a shell pipe
+    proc = subprocess.Popen([sys.executable, "-c", _PIPED, mode], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            env=env)
     assert proc.stdout.readline() == b"row 0\n"
-    proc.stdout.close()  # the reader stops, as `head -1` does
+    if quiet:
+        proc.stdout.close()  # the reader stops, as `head -1` does
+    else:
+        proc.stdout.read()  # stdout's reader stays to the end: the child's pipe is the one that breaks
     stderr = proc.stderr.read().decode()
     assert proc.wait(timeout=60) == 1
-    assert "Traceback" not in stderr and "BrokenPipe" not in stderr, stderr
+    assert ("Traceback" not in stderr and "BrokenPipe" not in stderr) == quiet, stderr

@@ -188,7 +188,8 @@ class Runner:
             self.update_gen.set_state(ckpt.rng["update"])
             self.start_it, self.frames = ckpt.iteration, ckpt.frames
             # the envs restart together: spread their first time-outs, or a policy that survives would time out
-            # in bursts, every episode length, for hundreds of iterations (`stagger_episode_ends`)
+            # in bursts, every episode length, for hundreds of iterations (`stagger_episode_ends`); the
+            # collector's first reset applies it
             self.env.stagger_episode_ends()
         kept = truncate_metrics(self.run_dir / "metrics.jsonl", self.start_it)
         if self.start_it > self.iterations:  # the run is longer than asked: it stays as it is
@@ -197,8 +198,7 @@ class Runner:
             self.iterations = self.start_it
             self.cfg = {**self.cfg, "train": {**self.cfg["train"], "iterations": self.start_it}}
         else:
-            self.runlog.say(f"resuming {self.run_dir} from iteration {self.start_it} (metrics.jsonl keeps {kept} rows; "
-                            "the envs' first episodes get staggered time-outs and are left out of the statistics)")
+            self.runlog.say(f"resuming {self.run_dir} from iteration {self.start_it} (metrics.jsonl keeps {kept} rows)")
         write_config(self.run_dir, resumed_config(read_run_config(self.run_dir), self.cfg, self.start_it))
 
     def iterate(self) -> None:
@@ -218,6 +218,9 @@ class Runner:
         policy = acting_policy(env, self.learner.collect_policy, self.estimator.estimator)
         collector = Collector(env, policy, frames_per_batch=n * steps, total_frames=n * steps * remaining,
                               auto_register_policy_transforms=False, **collector_devices(self.device))
+        if env.cut_episodes:  # a resumed run (the collector has reset the envs)
+            self.runlog.say(f"{env.cut_episodes} of {n} envs start with a staggered time-out (first episodes left "
+                            "out of the statistics)")
         previous = self._install_signal_handlers()
         t_last = time.monotonic()
         try:

@@ -409,9 +409,15 @@ class BlindDexEnv(EnvBase):
         its envs would time out together, every episode length, for hundreds of iterations: bursts of finished
         episodes that bias rolling statistics and correlate the batches. At the next reset, each env's first
         episode is given a time-out drawn uniformly from 1..max_episode_steps (a truncation, bootstrapped as
-        always); those first, cut episodes are left out of the episode statistics (`pop_episode_stats`).
-        Evaluation never staggers."""
+        always); those first, cut episodes are left out of the episode statistics (`pop_episode_stats`). For the
+        first episode length after that reset the statistics can hold only falls (no full episode can time out yet);
+        from then on they are unbiased. Evaluation never staggers."""
         self._stagger_pending = True
+
+    @property
+    def cut_episodes(self) -> int:
+        """How many envs' current episodes are cut short by `stagger_episode_ends` (left out of the statistics)."""
+        return int(self._episode.cut.sum())
 
     @property
     def step_count(self) -> torch.Tensor:
