@@ -56,6 +56,9 @@ curriculum:                              # training-only schedules (evaluation a
   push_ramp_iterations: null             # [start, full]: pushes off before iteration `start`, their strength
                                          # rising linearly to the task's at `full` (tasks with a push event);
                                          # null = full pushes from the first iteration (mjlab, the paper's setting)
+  spawn_ramp_iterations: null            # [start, full]: objects placed at the task's `spawn.first` point before
+                                         # iteration `start`, the spawn region growing linearly around it to the
+                                         # full region at `full` (football); null = the full region throughout
 estimator:                               # proprioceptive state estimator (paper), trained beside every policy
   hidden: [256, 256, 256, 128]           # ELU MLP on exactly the actor's input
   input_eps: 1.0e-2                      # input standardization (x - mean) / (std + eps), as the actor's

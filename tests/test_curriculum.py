@@ -80,3 +80,58 @@ def test_a_scale_specializes_one_task_and_the_command_line_still_wins():
     assert weight("task=locomotion", "scale=workstation", "task.rewards.track_lin_vel_xy.weight=1.5") == 1.5
     football = compose_train("task=football", "scale=workstation")["task"]["rewards"]
     assert "track_lin_vel_xy" not in football and football["foot_above_ball"]["weight"] == 5.0
+
+
+def _football_env(*overrides: str, num_envs: int = 64):
+    from blinddex.envs import make_env
+
+    cfg = compose_train("task=football", "variant=privileged", *overrides)
+    cfg["task"]["noise"], cfg["task"]["domain_randomization"] = {}, {}
+    return make_env(cfg, num_envs=num_envs, seed=0, nthread=1)
+
+
+def test_football_spawn_curriculum_grows_the_rectangle_from_its_first_point():
+    env = _football_env("curriculum.spawn_ramp_iterations=[10,20]")
+    try:
+        spawn = env.task_cfg["ball"]["spawn"]
+        assert spawn["ramp_iterations"] == [10, 20] and spawn["first"] == [0.27, -0.12]
+        (x0, x1), (y0, y1) = spawn["x"], spawn["y"]
+
+        def placed(iteration):
+            env.set_training_iteration(iteration)
+            env.reset()
+            return env.task.extras["ball_spawn_xy"].double()
+
+        xy = placed(1)  # before the ramp: every ball at the first point
+        assert env.curriculum() == {"curriculum/ball_spawn": 0.0}
+        assert torch.allclose(xy, torch.tensor([0.27, -0.12], dtype=torch.float64).expand_as(xy), atol=1e-6)
+
+        xy = placed(15)  # 6/11 of the way: the rectangle scaled by 6/11 toward (0.27, -0.12)
+        c = 6 / 11
+        assert env.curriculum()["curriculum/ball_spawn"] == pytest.approx(c)
+        lo = torch.tensor([0.27 + c * (x0 - 0.27), -0.12 + c * (y0 + 0.12)], dtype=torch.float64)
+        hi = torch.tensor([0.27 + c * (x1 - 0.27), -0.12 + c * (y1 + 0.12)], dtype=torch.float64)
+        assert bool(((xy >= lo - 1e-6) & (xy <= hi + 1e-6)).all())
+        assert (xy.max(0).values - xy.min(0).values > 0.6 * (hi - lo)).all()  # spread over it, not a point
+
+        for it in (20, None):  # at `full`, and outside training (evaluation): the paper's full rectangle
+            xy = placed(it)
+            assert bool(((xy[:, 0] >= x0 - 1e-6) & (xy[:, 0] <= x1 + 1e-6)).all())
+            assert bool(((xy[:, 1] >= y0 - 1e-6) & (xy[:, 1] <= y1 + 1e-6)).all())
+            assert (xy[:, 0] > 0.27 + c * (x1 - 0.27)).any() and (xy[:, 1] < -0.12 + c * (y0 + 0.12)).any()
+    finally:
+        env.close()
+
+
+def test_football_spawn_curriculum_is_off_by_default_and_checks_its_point():
+    env = _football_env(num_envs=2)
+    try:
+        env.set_training_iteration(1)
+        assert env.task_cfg["ball"]["spawn"]["ramp_iterations"] is None and env.curriculum() == {}
+        assert env.task.spawn_bounds() == ((0.27, 0.57), (-0.32, 0.08))
+    finally:
+        env.close()
+    with pytest.raises(ConfigError, match="task.ball.spawn.first must be an"):
+        _football_env("curriculum.spawn_ramp_iterations=[10,20]", "task.ball.spawn.first=[0.1,-0.12]", num_envs=2)
+    with pytest.raises(ConfigError, match="task.ball.spawn.ramp_iterations must be"):
+        _football_env("curriculum.spawn_ramp_iterations=[20,10]", num_envs=2)

@@ -36,6 +36,11 @@ ball:                      # FIFA size 5 (r 0.11 m, 410-450 g), one per environm
   spawn:
     x: [0.27, 0.57]        # m ahead of the pelvis: 0.13-0.43 m ahead of the right toe
     y: [-0.32, 0.08]       # m: from 0.20 m right of the right foot to 0.20 m left of it (in front of the left foot)
+    # Training curriculum (conf/train.yaml `curriculum.spawn_ramp_iterations`, null = off): before `start` every
+    # ball is placed at `first`, the rectangle's nearest point on the right foot's line (0.13 m ahead of the toe);
+    # the rectangle then grows around it, linearly, to the full one at `full`. Evaluation always uses the full one.
+    first: [0.27, -0.12]
+    ramp_iterations: ${curriculum.spawn_ramp_iterations}
 
 init:                      # the robot starts standing in the default pose
   joint_pos_noise: 0.05    # rad, uniform around q_default

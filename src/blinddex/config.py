@@ -61,6 +61,7 @@ class TrainLoopCfg:
 @dataclass
 class CurriculumCfg:
     push_ramp_iterations: Optional[List[int]] = None
+    spawn_ramp_iterations: Optional[List[int]] = None
 
 
 @dataclass

@@ -85,6 +85,24 @@ class FreeJoint:
             self._qvel[r, v + 3 : v + 6] += torch.as_tensor(ang).double()
 
 
+def parse_ramp(ramp, where: str) -> tuple[int, int] | None:
+    """A curriculum's `[start, full]` (None: no curriculum); anything else is one clear ConfigError."""
+    if ramp is None:
+        return None
+    if len(ramp) != 2 or not 0 <= int(ramp[0]) <= int(ramp[1]):
+        raise ConfigError(f"{where} must be [start, full] with 0 <= start <= full, got {list(ramp)}")
+    return int(ramp[0]), int(ramp[1])
+
+
+def ramp_scale(ramp: tuple[int, int] | None, iteration: int | None) -> float:
+    """A curriculum's strength at training iteration `iteration`: 0 before `start`, rising linearly to 1 at
+    `full`; 1 without a curriculum or outside training (`iteration` None: evaluation, rendering)."""
+    if ramp is None or iteration is None:
+        return 1.0
+    start, full = ramp
+    return 1.0 if iteration >= full else (0.0 if iteration < start else (iteration - start + 1) / (full - start + 1))
+
+
 class _IntervalEvent:
     """An event term run on the rows whose countdown (in control steps) reaches 0; re-armed from U[lo, hi] s.
 
@@ -100,12 +118,7 @@ class _IntervalEvent:
         if not 0.0 < lo <= hi:
             raise ConfigError(f"events.{name}.interval_s must be [lo, hi] with 0 < lo <= hi, got {list(interval_s)}")
         params = dict(params)
-        ramp = params.pop("ramp_iterations", None)
-        if ramp is not None:
-            if len(ramp) != 2 or not 0 <= int(ramp[0]) <= int(ramp[1]):
-                raise ConfigError(f"events.{name}.ramp_iterations must be [start, full] with 0 <= start <= full, "
-                                  f"got {list(ramp)}")
-            ramp = (int(ramp[0]), int(ramp[1]))
+        ramp = parse_ramp(params.pop("ramp_iterations", None), f"events.{name}.ramp_iterations")
         self.name, self.fn, self.lo, self.hi, self.params, self.dt = name, fn, lo, hi, params, dt
         self.ramp = ramp
         self.scale = 1.0
@@ -114,12 +127,7 @@ class _IntervalEvent:
 
     def set_iteration(self, iteration: int | None) -> None:
         """The strength for training iteration `iteration` (None: not training, full strength)."""
-        if self.ramp is None or iteration is None:
-            self.scale = 1.0
-        else:
-            start, full = self.ramp
-            self.scale = 1.0 if iteration >= full else (0.0 if iteration < start else
-                                                        (iteration - start + 1) / (full - start + 1))
+        self.scale = ramp_scale(self.ramp, iteration)
 
     def arm(self, ids: torch.Tensor, generator: torch.Generator) -> None:
         if self.lo == self.hi:
@@ -644,13 +652,16 @@ class BlindDexEnv(EnvBase):
 
     # ------------------------------------------------------------------ logging
     def set_training_iteration(self, iteration: int | None) -> None:
-        """The training iteration the next steps belong to, for the events' curricula (None: full strength)."""
+        """The training iteration the next steps belong to, for the events' and the task's curricula (None: full
+        strength)."""
         for event in self._events:
             event.set_iteration(iteration)
+        self.task.set_training_iteration(iteration)
 
     def curriculum(self) -> dict[str, float]:
-        """`curriculum/<event>`: the current strength of each event that has a curriculum."""
-        return {f"curriculum/{e.name}": e.scale for e in self._events if e.ramp is not None}
+        """`curriculum/<name>`: the current strength of each event and task schedule that has a curriculum."""
+        return {**{f"curriculum/{e.name}": e.scale for e in self._events if e.ramp is not None},
+                **{f"curriculum/{k}": v for k, v in self.task.curriculum().items()}}
 
     def pop_episode_stats(self) -> dict[str, Any]:
         """Statistics of the episodes finished since the last call (see `_EpisodeStats.pop`)."""

@@ -125,6 +125,14 @@ class Task:
         """Write the initial state of simulations `ids` through the env's state API; resample task state."""
         raise NotImplementedError
 
+    def set_training_iteration(self, iteration: int | None) -> None:
+        """The training iteration the next resets belong to, for the task's own curricula (None: not training,
+        the task at full difficulty). Default: the task has none."""
+
+    def curriculum(self) -> dict[str, float]:
+        """The current strength of each of the task's curricula, by name (logged as `curriculum/<name>`)."""
+        return {}
+
     def after_reset(self, ids: torch.Tensor) -> None:
         """Read derived quantities (body poses) of the reset rows once their state has been forwarded."""
 

@@ -13,15 +13,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import List
+from typing import Any, List, Optional
 
 import mujoco
 import torch
 
 from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
+from blinddex.envs.core import parse_ramp, ramp_scale
 from blinddex.envs.state import SimState
 from blinddex.envs.task import Marker, Task, TaskCfg
+from blinddex.errors import ConfigError
 from blinddex.robot import add_contact_sensor
 
 BALL_BODY, BALL_GEOM, BALL_JOINT = "ball", "ball", "ball_joint"
@@ -31,6 +33,8 @@ BALL_BODY, BALL_GEOM, BALL_JOINT = "ball", "ball", "ball_joint"
 class SpawnCfg:
     x: List[float] = field(default_factory=lambda: [0.3, 0.3])
     y: List[float] = field(default_factory=lambda: [0.0, 0.0])
+    first: Optional[List[float]] = None  # (x, y) inside the rectangle: where a spawn curriculum starts
+    ramp_iterations: Any = None  # [start, full] or null (the full rectangle from the start); Any: an interpolation
 
 
 @dataclass
@@ -286,6 +290,33 @@ class FootballTask(Task):
         self._inertia = env.expanded("body_inertia")
         self._friction = env.expanded("geom_friction")
         self._solref = env.expanded("geom_solref")
+        spawn = cfg["ball"]["spawn"]
+        self._spawn_ramp = parse_ramp(spawn.get("ramp_iterations"), "task.ball.spawn.ramp_iterations")
+        self._spawn_scale = 1.0
+        if self._spawn_ramp is not None:
+            first = spawn.get("first")
+            if first is None or len(first) != 2 or not all(
+                    float(lo) <= float(v) <= float(hi) for v, (lo, hi) in zip(first, (spawn["x"], spawn["y"]))):
+                raise ConfigError(f"task.ball.spawn.first must be an (x, y) inside the spawn rectangle x {list(spawn['x'])}"
+                                  f" y {list(spawn['y'])} when a spawn curriculum is set, got {first}")
+
+    # -------------------------------------------------------------------- curriculum
+    def set_training_iteration(self, iteration: int | None) -> None:
+        """Spawn curriculum (`ball.spawn.ramp_iterations`): the rectangle, shrunk toward `ball.spawn.first` by
+        the ramp's strength (a point before `start`), grows linearly to its full size at `full`."""
+        self._spawn_scale = ramp_scale(self._spawn_ramp, iteration)
+
+    def curriculum(self) -> dict[str, float]:
+        return {} if self._spawn_ramp is None else {"ball_spawn": self._spawn_scale}
+
+    def spawn_bounds(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        """The x and y ranges balls are placed in now: the configured rectangle scaled toward `first` by the
+        curriculum's strength (the full rectangle without a curriculum or outside training)."""
+        spawn, c = self.cfg["ball"]["spawn"], self._spawn_scale
+        if self._spawn_ramp is None or c >= 1.0:
+            return tuple(map(float, spawn["x"])), tuple(map(float, spawn["y"]))
+        return tuple(tuple(float(f) + c * (float(b) - float(f)) for b in bounds)
+                     for f, bounds in zip(spawn["first"], (spawn["x"], spawn["y"])))
 
     # -------------------------------------------------------------------- events
     def randomize(self, ids: torch.Tensor) -> None:
@@ -302,12 +333,13 @@ class FootballTask(Task):
         self._solref[ids, self.ball_geom, 1] = self._uniform(k, b["dampratio"])
 
     def reset(self, ids: torch.Tensor) -> None:
-        """Robot standing (heading +x, small joint noise), ball at rest inside the spawn rectangle."""
+        """Robot standing (heading +x, small joint noise), ball at rest inside the spawn rectangle (as the
+        curriculum has grown it, during training)."""
         env, init = self.env, self.cfg["init"]
         k = len(ids)
         mdp.reset_joints_and_base_velocity(env, ids, init["joint_pos_noise"], init["base_vel_noise"])
-        spawn = self.cfg["ball"]["spawn"]
-        xy = torch.stack([self._uniform(k, spawn["x"]), self._uniform(k, spawn["y"])], dim=-1)
+        bx, by = self.spawn_bounds()
+        xy = torch.stack([self._uniform(k, bx), self._uniform(k, by)], dim=-1)
         z = torch.full((k, 1), float(self.cfg["ball"]["radius"]), dtype=torch.float64)
         self.ball.set_pose(ids, pos=torch.cat([xy, z], -1), quat=torch.tensor([1.0, 0.0, 0.0, 0.0]))
         self.ball.set_velocity(ids, lin=torch.zeros(3), ang=torch.zeros(3))
