@@ -26,7 +26,7 @@ def test_ramp_is_off_then_linear_then_full_and_full_outside_training():
 
 
 def test_malformed_ramp_is_one_clear_error():
-    for bad in ([300, 100], [5], [-1, 3]):
+    for bad in ([300, 100], [5], [-1, 3], 5, "abc"):
         with pytest.raises(ConfigError, match="events.push.ramp_iterations must be"):
             _IntervalEvent("push", mdp.event_push, [1.0, 1.0], {"max_vel_xy": 0.5, "ramp_iterations": bad}, 2, 0.02)
 

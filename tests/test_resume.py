@@ -183,6 +183,27 @@ def test_a_config_from_before_a_key_was_added_still_resumes():
     assert config_differences(old, warp) == ["env.backend"]
 
 
+def test_a_football_config_from_before_the_spawn_curriculum_still_resumes():
+    """Football's `task.ball.spawn.first` / `ramp_iterations` and `curriculum.spawn_ramp_iterations` came later:
+    an older football config.yaml without them is the same config; the task default applies to football only."""
+    import copy
+
+    from blinddex.runs import config_differences
+
+    new = compose_train("task=football")
+    old = copy.deepcopy(new)
+    for key in ("first", "ramp_iterations"):
+        del old["task"]["ball"]["spawn"][key]
+    del old["curriculum"]["spawn_ramp_iterations"]
+    assert config_differences(old, new) == []
+    moved = copy.deepcopy(new)
+    moved["task"]["ball"]["spawn"]["first"] = [0.3, -0.12]
+    assert config_differences(old, moved) == ["task.ball.spawn.first"]
+    walking = compose_train("task=locomotion")
+    assert config_differences(copy.deepcopy(walking), walking) == []
+    assert "task.ball.spawn.first" in config_differences(walking, new)  # another task is still another config
+
+
 def test_progress_eta_follows_the_recent_pace(monkeypatch):
     """The ETA is the remaining iterations x the mean of the last `window` iteration times: a run that was slow
     (or paused) early is not predicted at its old pace."""

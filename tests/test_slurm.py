@@ -162,9 +162,9 @@ def test_two_stage_sweep_submits_everything_and_exits(tmp_path):
 def test_usr2_requeues_and_resumes_with_contiguous_metrics(tmp_path):
     root = tmp_path / "runs"
     proc = _py("blinddex.train", "-m", "hydra/launcher=slurm", "hydra.launcher.wait=false", "task=locomotion",
-               "train.iterations=80", "train.checkpoint_every=1000", f"runs_root={root}", *SMOKE, cwd=tmp_path)
+               "train.iterations=300", "train.checkpoint_every=1000", f"runs_root={root}", *SMOKE, cwd=tmp_path)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
-    (job,) = _job_ids(proc.stdout).values()  # signalled at row 20: 60 iterations (tens of seconds) to spare
+    (job,) = _job_ids(proc.stdout).values()
     run_dir = root / "locomotion" / "imu_pe" / "seed0"
     metrics = run_dir / "metrics.jsonl"
     t0 = time.monotonic()
@@ -175,7 +175,7 @@ def test_usr2_requeues_and_resumes_with_contiguous_metrics(tmp_path):
     states = _wait_jobs([job])
     assert states[job]["state"] == "COMPLETED", states
     rows = [json.loads(line)["iteration"] for line in metrics.read_text().splitlines()]
-    assert rows == list(range(1, 81))  # requeued, resumed from its checkpoint, nothing lost or repeated
+    assert rows == list(range(1, 301))  # requeued, resumed from its checkpoint, nothing lost or repeated
     log = (run_dir / "train.log").read_text()
     assert "signal 12: checkpointed iteration" in log and "requeues the job" in log
     assert "resuming" in log and "restart 1" in log and "evaluation (4 episodes)" in log

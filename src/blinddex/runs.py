@@ -263,13 +263,16 @@ def _flat(d: Any, prefix: str = "") -> dict[str, Any]:
 # trained with: an unfinished older run resumes if the new config keeps that value
 ADDED_KEYS = {"env.backend": "batch", "env.warp.device": "cpu", "env.warp.nconmax": 64, "env.warp.njmax": 320,
               "algo.adaptive_from": 1, "algo.min_lr": 1e-5}
+# the same for keys added to one task's config: defaulted only in an older config of that task (`task.name`);
+# football's `first` is read only with a spawn curriculum (null in every earlier run)
+ADDED_TASK_KEYS = {"football": {"task.ball.spawn.first": [0.27, -0.12]}}
 
 
 def config_differences(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
     """Keys whose values differ between two resolved configs, ignoring `RESUME_MAY_DIFFER`; a key of
-    `ADDED_KEYS` missing from `old` counts as its value there."""
+    `ADDED_KEYS` (or of `ADDED_TASK_KEYS` for old's task) missing from `old` counts as its value there."""
     a, b = _flat(old), _flat(new)
-    for k, v in ADDED_KEYS.items():
+    for k, v in {**ADDED_KEYS, **ADDED_TASK_KEYS.get(a.get("task.name"), {})}.items():
         a.setdefault(k, v)
     keys = sorted(set(a) | set(b))
     return [k for k in keys if a.get(k) != b.get(k) and not any(k == p or k.startswith(p) for p in RESUME_MAY_DIFFER)]

@@ -89,9 +89,14 @@ def parse_ramp(ramp, where: str) -> tuple[int, int] | None:
     """A curriculum's `[start, full]` (None: no curriculum); anything else is one clear ConfigError."""
     if ramp is None:
         return None
-    if len(ramp) != 2 or not 0 <= int(ramp[0]) <= int(ramp[1]):
-        raise ConfigError(f"{where} must be [start, full] with 0 <= start <= full, got {list(ramp)}")
-    return int(ramp[0]), int(ramp[1])
+    try:
+        start, full = (int(x) for x in ramp)
+        ok = 0 <= start <= full
+    except (TypeError, ValueError):  # not a pair of integers (a number, a string, three values)
+        ok = False
+    if not ok:
+        raise ConfigError(f"{where} must be [start, full] with 0 <= start <= full, got {ramp!r}")
+    return start, full
 
 
 def ramp_scale(ramp: tuple[int, int] | None, iteration: int | None) -> float:
