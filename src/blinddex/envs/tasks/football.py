@@ -292,19 +292,26 @@ class FootballTask(Task):
         self._solref = env.expanded("geom_solref")
         spawn = cfg["ball"]["spawn"]
         self._spawn_ramp = parse_ramp(spawn.get("ramp_iterations"), "task.ball.spawn.ramp_iterations")
-        self._spawn_scale = 1.0
         if self._spawn_ramp is not None:
             first = spawn.get("first")
             if first is None or len(first) != 2 or not all(
                     float(lo) <= float(v) <= float(hi) for v, (lo, hi) in zip(first, (spawn["x"], spawn["y"]))):
                 raise ConfigError(f"task.ball.spawn.first must be an (x, y) inside the spawn rectangle x {list(spawn['x'])}"
                                   f" y {list(spawn['y'])} when a spawn curriculum is set, got {first}")
+        self.set_training_iteration(None)  # the full rectangle until training sets an iteration
 
     # -------------------------------------------------------------------- curriculum
     def set_training_iteration(self, iteration: int | None) -> None:
         """Spawn curriculum (`ball.spawn.ramp_iterations`): the rectangle, shrunk toward `ball.spawn.first` by
-        the ramp's strength (a point before `start`), grows linearly to its full size at `full`."""
-        self._spawn_scale = ramp_scale(self._spawn_ramp, iteration)
+        the ramp's strength (a point before `start`), grows linearly to its full size at `full`. The bounds are
+        computed here, once per iteration, not at every reset."""
+        self._spawn_scale = c = ramp_scale(self._spawn_ramp, iteration)
+        spawn = self.cfg["ball"]["spawn"]
+        if c >= 1.0:  # exactly the configured floats (no rounding through the scaling)
+            self._spawn_bounds = tuple(map(float, spawn["x"])), tuple(map(float, spawn["y"]))
+        else:
+            self._spawn_bounds = tuple(tuple(float(f) + c * (float(b) - float(f)) for b in bounds)
+                                       for f, bounds in zip(spawn["first"], (spawn["x"], spawn["y"])))
 
     def curriculum(self) -> dict[str, float]:
         return {} if self._spawn_ramp is None else {"ball_spawn": self._spawn_scale}
@@ -312,11 +319,7 @@ class FootballTask(Task):
     def spawn_bounds(self) -> tuple[tuple[float, float], tuple[float, float]]:
         """The x and y ranges balls are placed in now: the configured rectangle scaled toward `first` by the
         curriculum's strength (the full rectangle without a curriculum or outside training)."""
-        spawn, c = self.cfg["ball"]["spawn"], self._spawn_scale
-        if self._spawn_ramp is None or c >= 1.0:
-            return tuple(map(float, spawn["x"])), tuple(map(float, spawn["y"]))
-        return tuple(tuple(float(f) + c * (float(b) - float(f)) for b in bounds)
-                     for f, bounds in zip(spawn["first"], (spawn["x"], spawn["y"])))
+        return self._spawn_bounds
 
     # -------------------------------------------------------------------- events
     def randomize(self, ids: torch.Tensor) -> None:
