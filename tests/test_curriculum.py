@@ -7,12 +7,12 @@ import torch
 from conftest import compose_train
 
 from blinddex.envs import mdp
-from blinddex.envs.core import _IntervalEvent
+from blinddex.envs.events import IntervalEvent
 from blinddex.errors import ConfigError
 
 
 def test_ramp_is_off_then_linear_then_full_and_full_outside_training():
-    ev = _IntervalEvent("push", mdp.event_push, [1.0, 1.0], {"max_vel_xy": 0.5, "ramp_iterations": [100, 300]},
+    ev = IntervalEvent("push", mdp.event_push, [1.0, 1.0], {"max_vel_xy": 0.5, "ramp_iterations": [100, 300]},
                         n=2, dt=0.02)
     got = {}
     for it in (1, 99, 100, 200, 299, 300, 5000, None):
@@ -28,7 +28,7 @@ def test_ramp_is_off_then_linear_then_full_and_full_outside_training():
 def test_malformed_ramp_is_one_clear_error():
     for bad in ([300, 100], [5], [-1, 3], 5, "abc"):
         with pytest.raises(ConfigError, match="events.push.ramp_iterations must be"):
-            _IntervalEvent("push", mdp.event_push, [1.0, 1.0], {"max_vel_xy": 0.5, "ramp_iterations": bad}, 2, 0.02)
+            IntervalEvent("push", mdp.event_push, [1.0, 1.0], {"max_vel_xy": 0.5, "ramp_iterations": bad}, 2, 0.02)
 
 
 def test_push_strength_scales_the_kick_and_an_off_event_only_rearms(make_walking_env):

@@ -125,20 +125,20 @@ def test_noise_only_on_policy(make_walking_env):
 
 def test_domain_randomization_ranges(make_walking_env):
     env = make_walking_env(num_envs=16)
-    mass = env._body_mass[:, 1:] / env._nominal_mass[1:]
+    mass = env.dr.body_mass[:, 1:] / env.dr.nominal_mass[1:]
     assert mass.min() >= 0.9 - 1e-9 and mass.max() <= 1.1 + 1e-9 and mass.std() > 0.01
     # a link scaled in mass keeps its shape: each principal inertia scales by the same factor (issue 16)
-    inertia = env._body_inertia[:, 1:] / env._nominal_inertia[1:]
+    inertia = env.dr.body_inertia[:, 1:] / env.dr.nominal_inertia[1:]
     assert torch.allclose(inertia, mass[..., None].expand_as(inertia), rtol=1e-12)
     got = env.sim.get_model(3)  # and the simulation itself uses them
-    assert got.body_inertia[5] == pytest.approx((env._nominal_inertia[5] * mass[3, 4]).numpy(), rel=1e-12)
-    fr = env._geom_friction[:, :, 0]
+    assert got.body_inertia[5] == pytest.approx((env.dr.nominal_inertia[5] * mass[3, 4]).numpy(), rel=1e-12)
+    fr = env.dr.geom_friction[:, :, 0]
     assert fr.min() >= 0.4 and fr.max() <= 1.2
     assert torch.all(fr == fr[:, :1])  # one coefficient per environment
     assert fr[:, 0].std() > 0.05
-    kp = env._gain[:, :, 0] / env._nominal_gain
+    kp = env.dr.gain[:, :, 0] / env.dr.nominal_gain
     assert kp.min() >= 0.9 - 1e-9 and kp.max() <= 1.1 + 1e-9 and kp.std() > 0.01
-    assert torch.allclose(-env._bias[:, :, 1], env._gain[:, :, 0])  # position servo stays consistent
+    assert torch.allclose(-env.dr.bias[:, :, 1], env.dr.gain[:, :, 0])  # position servo stays consistent
 
 
 def test_push_changes_base_velocity(make_walking_env):
@@ -228,9 +228,9 @@ def test_staggered_episode_ends_spread_the_time_outs_and_leave_the_cut_episodes_
 
 
 def test_cut_and_full_episodes_ending_in_the_same_step_keep_their_own_values():
-    from blinddex.envs.core import _EpisodeStats
+    from blinddex.envs.episodes import EpisodeStats
 
-    stats = _EpisodeStats(4, ("lin_vel_err",), ("alive",))
+    stats = EpisodeStats(4, ("lin_vel_err",), ("alive",))
     stats.cut[[0, 2]] = True
     zeros, ones = torch.zeros(4), torch.ones(4)
     done = torch.tensor([True, True, True, False])

@@ -33,7 +33,7 @@ def test_ball_model_is_a_size5_shell(make_football_env):
     assert fr[:, 0].min() >= 0.5 and fr[:, 0].max() <= 0.8 and fr[:, 0].std() > 0.01  # its own, not the floor's
     assert fr[:, 2].min() >= 0.001 and fr[:, 2].max() <= 0.005
     # the robot model is unchanged by the ball (33.34 kg G1)
-    robot_mass = env._body_mass[:, 1 : t.ball_body].sum(-1) if t.ball_body > 1 else None
+    robot_mass = env.dr.body_mass[:, 1 : t.ball_body].sum(-1) if t.ball_body > 1 else None
     assert robot_mass is not None and robot_mass.mean() == pytest.approx(33.34, rel=0.05)
 
 

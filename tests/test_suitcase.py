@@ -148,13 +148,13 @@ def test_variable_stiffness_scales_the_actuator_force_by_exactly_alpha(make_suit
     td = env.reset()
     td["action"] = action
     env.step(td)
-    strength = env._strength  # (3, 29): 1 without randomization, U[0.9, 1.1] with it
+    strength = env.dr.strength  # (3, 29): 1 without randomization, U[0.9, 1.1] with it
     assert torch.all(strength == 1.0) if not dr else (strength.min() >= 0.9 and strength.std() > 0.01)
     kp = torch.as_tensor(env.robot.kp, dtype=torch.float64) * strength
     kd = torch.as_tensor(env.robot.kd, dtype=torch.float64) * strength
-    assert torch.allclose(env._gain[:, :, 0], alpha.double()[:, None] * kp)
-    assert torch.allclose(env._bias[:, :, 1], -alpha.double()[:, None] * kp)
-    assert torch.allclose(env._bias[:, :, 2], -alpha.double()[:, None] * kd)
+    assert torch.allclose(env.dr.gain[:, :, 0], alpha.double()[:, None] * kp)
+    assert torch.allclose(env.dr.bias[:, :, 1], -alpha.double()[:, None] * kp)
+    assert torch.allclose(env.dr.bias[:, :, 2], -alpha.double()[:, None] * kd)
     # the force MuJoCo computes at the current state: alpha [Kp (q_des - q) - Kd qd], clamped to the effort
     env.sim.forward()
     q = env._qpos[:, env._qpos_idx]
@@ -168,7 +168,7 @@ def test_variable_stiffness_scales_the_actuator_force_by_exactly_alpha(make_suit
     assert torch.allclose(q_des.float(), env.q_default + env.action_scale * action[:, :nu])
     # a reset restores the row's full (randomized) gains: alpha does not leak into the next episode
     env._reset_rows(torch.tensor([0]))
-    assert torch.allclose(env._gain[0, :, 0], torch.as_tensor(env.robot.kp, dtype=torch.float64) * env._strength[0])
+    assert torch.allclose(env.dr.gain[0, :, 0], torch.as_tensor(env.robot.kp, dtype=torch.float64) * env.dr.strength[0])
 
 
 def test_fixed_stiffness_variants_keep_29_actions_and_nominal_gains(make_suitcase_env):
@@ -178,7 +178,7 @@ def test_fixed_stiffness_variants_keep_29_actions_and_nominal_gains(make_suitcas
     td["action"] = torch.ones(2, 29)
     env.step(td)
     m = env.model  # no per-env gains were made: the model's are the configured ones
-    assert env._gain is None
+    assert env.dr.gain is None
     assert np.allclose(m.actuator_gainprm[:29, 0], env.robot.kp) and np.allclose(-m.actuator_biasprm[:29, 2], env.robot.kd)
 
 

@@ -30,10 +30,13 @@ def make_env(cfg: Mapping[str, Any], num_envs: int, seed: int, nthread: int = 0,
     / `env.warp` unless `backend` names the physics backend); with `teacher_variant`, it also emits that variant's
     actor input as `teacher_policy` (DAgger)."""
     from blinddex.envs.core import BlindDexEnv
+    from blinddex.envs.registry import check_task_variant, get_task
 
+    task_cfg, variant_cfg = _plain(cfg["task"]), _plain(cfg["variant"])
+    check_task_variant(task_cfg["name"], variant_cfg["name"])
     env_cfg = _plain(cfg.get("env")) or {}
     return BlindDexEnv(
-        _plain(cfg["task"]), _plain(cfg["robot"]), _plain(cfg["variant"]), num_envs=num_envs, nthread=nthread,
+        get_task(task_cfg["name"]), task_cfg, _plain(cfg["robot"]), variant_cfg, num_envs=num_envs, nthread=nthread,
         seed=seed, visual=visual, teacher_variant_cfg=_plain(teacher_variant),
         backend=backend or env_cfg.get("backend", "batch"), warp_cfg=env_cfg.get("warp"),
     )

@@ -1,17 +1,17 @@
 """The batched G1 environment: N MuJoCo simulations (`mujoco.batch` or MuJoCo Warp), as one TorchRL `EnvBase`.
 
 No Python loop over environments: actions, observations, rewards and resets are tensor operations over
-the whole batch (or over the rows being reset). The task module supplies term tables; this class owns the
-simulation, the observation groups (`groups.ObsGroup`), domain randomization, the interval events, the
-terminations and the episode bookkeeping. Tasks write simulation state only through the small state API below
+the whole batch (or over the rows being reset). The task class (passed in by `blinddex.envs.make_env`) supplies
+term tables; this class owns the simulation, the observation groups (`groups.ObsGroup`), the terminations and
+the step; one module each holds what it delegates: domain randomization (`randomization`), the interval
+events and ramps (`events`), the term tables (`terms`), the episode statistics (`episodes`). Tasks write simulation state only through the small state API below
 (`root`, `free_joint`, `set_joint_positions`, `body_positions`, `step_count`).
 """
 
 from __future__ import annotations
 
-import inspect
 import logging
-from typing import Any, Callable, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 import mujoco
 import numpy as np
@@ -22,148 +22,20 @@ from torchrl.envs import EnvBase
 
 from blinddex.envs import math_utils as mu
 from blinddex.envs.backends import make_backend
+from blinddex.envs.episodes import EpisodeStats
+from blinddex.envs.events import IntervalEvent
+from blinddex.envs.free_joint import FreeJoint
 from blinddex.envs.groups import ObsBuffer, ObsGroup
-from blinddex.envs.registry import check_task_variant, get_task
+from blinddex.envs.randomization import DomainRandomization
 from blinddex.envs.state import SimState
+from blinddex.envs.terms import term_table
 from blinddex.errors import ConfigError
 from blinddex.robot import build_g1_spec, compile_robot
 
+if TYPE_CHECKING:
+    from blinddex.envs.task import Task
+
 log = logging.getLogger(__name__)
-
-
-class FreeJoint:
-    """Read and write access to one free joint's rows of the batch state (the robot's base, an object).
-
-    `ids` selects rows (None: all); positions are world (m), `quat` (w, x, y, z); `lin` is the world linear
-    velocity and `ang` the angular velocity in the body frame (MuJoCo's free-joint convention).
-    """
-
-    def __init__(self, qpos: torch.Tensor, qvel: torch.Tensor, qpos_adr: int, qvel_adr: int):
-        self._qpos, self._qvel = qpos, qvel
-        self.qpos_adr, self.qvel_adr = qpos_adr, qvel_adr
-
-    @staticmethod
-    def _rows(ids):
-        return slice(None) if ids is None else ids
-
-    def qpos(self) -> torch.Tensor:
-        """(N, 7) position and orientation (float64 copy)."""
-        return self._qpos[:, self.qpos_adr : self.qpos_adr + 7].clone()
-
-    def qvel(self) -> torch.Tensor:
-        """(N, 6) linear (world) and angular (body) velocity (float64 copy)."""
-        return self._qvel[:, self.qvel_adr : self.qvel_adr + 6].clone()
-
-    def set_pose(self, ids=None, pos=None, quat=None) -> None:
-        a, r = self.qpos_adr, self._rows(ids)
-        if pos is not None:
-            self._qpos[r, a : a + 3] = torch.as_tensor(pos).double()
-        if quat is not None:
-            self._qpos[r, a + 3 : a + 7] = torch.as_tensor(quat).double()
-
-    def translate(self, ids=None, delta=None) -> None:
-        """Move by `delta` (world, (k, 2) horizontal or (k, 3))."""
-        delta = torch.as_tensor(delta).double()
-        a, r = self.qpos_adr, self._rows(ids)
-        self._qpos[r, a : a + delta.shape[-1]] += delta
-
-    def set_velocity(self, ids=None, lin=None, ang=None) -> None:
-        v, r = self.qvel_adr, self._rows(ids)
-        if lin is not None:
-            self._qvel[r, v : v + 3] = torch.as_tensor(lin).double()
-        if ang is not None:
-            self._qvel[r, v + 3 : v + 6] = torch.as_tensor(ang).double()
-
-    def add_velocity(self, ids=None, lin=None, ang=None, lin_xy=None) -> None:
-        """Add to the velocity: `lin` (3), `lin_xy` (its horizontal part only), `ang` (3)."""
-        v, r = self.qvel_adr, self._rows(ids)
-        if lin is not None:
-            self._qvel[r, v : v + 3] += torch.as_tensor(lin).double()
-        if lin_xy is not None:
-            self._qvel[r, v : v + 2] += torch.as_tensor(lin_xy).double()
-        if ang is not None:
-            self._qvel[r, v + 3 : v + 6] += torch.as_tensor(ang).double()
-
-
-def parse_ramp(ramp, where: str) -> tuple[int, int] | None:
-    """A curriculum's `[start, full]` (None: no curriculum); anything else is one clear ConfigError."""
-    if ramp is None:
-        return None
-    try:
-        start, full = (int(x) for x in ramp)
-        ok = 0 <= start <= full
-    except (TypeError, ValueError):  # not a pair of integers (a number, a string, three values)
-        ok = False
-    if not ok:
-        raise ConfigError(f"{where} must be [start, full] with 0 <= start <= full, got {ramp!r}")
-    return start, full
-
-
-def ramp_scale(ramp: tuple[int, int] | None, iteration: int | None) -> float:
-    """A curriculum's strength at training iteration `iteration`: 0 before `start`, rising linearly to 1 at
-    `full`; 1 without a curriculum or outside training (`iteration` None: evaluation, rendering)."""
-    if ramp is None or iteration is None:
-        return 1.0
-    start, full = ramp
-    return 1.0 if iteration >= full else (0.0 if iteration < start else (iteration - start + 1) / (full - start + 1))
-
-
-class _IntervalEvent:
-    """An event term run on the rows whose countdown (in control steps) reaches 0; re-armed from U[lo, hi] s.
-
-    The countdown is ceil(T / dt) steps for an interval T drawn at reset and after each firing (an interval
-    with lo == hi draws nothing).
-
-    Curriculum (`ramp_iterations: [start, full]`, optional): during training the event is off before iteration
-    `start` and its strength (`scale`, for terms that take one: the push's velocity) rises linearly to 1 at
-    `full`. Outside training (evaluation, rendering: no iteration set) every event is at full strength."""
-
-    def __init__(self, name: str, fn: Callable[..., None], interval_s, params: Mapping[str, Any], n: int, dt: float):
-        lo, hi = (float(x) for x in interval_s)
-        if not 0.0 < lo <= hi:
-            raise ConfigError(f"events.{name}.interval_s must be [lo, hi] with 0 < lo <= hi, got {list(interval_s)}")
-        params = dict(params)
-        ramp = parse_ramp(params.pop("ramp_iterations", None), f"events.{name}.ramp_iterations")
-        self.name, self.fn, self.lo, self.hi, self.params, self.dt = name, fn, lo, hi, params, dt
-        self.ramp = ramp
-        self.scale = 1.0
-        self.takes_scale = "scale" in inspect.signature(fn).parameters
-        self.remaining = torch.zeros(n, dtype=torch.long)
-
-    def set_iteration(self, iteration: int | None) -> None:
-        """The strength for training iteration `iteration` (None: not training, full strength)."""
-        self.scale = ramp_scale(self.ramp, iteration)
-
-    def arm(self, ids: torch.Tensor, generator: torch.Generator) -> None:
-        if self.lo == self.hi:
-            seconds = torch.full((len(ids),), self.lo, dtype=torch.float64)
-        else:
-            seconds = (self.lo + (self.hi - self.lo) * torch.rand(len(ids), generator=generator)).double()
-        self.remaining[ids] = torch.ceil(seconds / self.dt - 1e-6).long().clamp_min(1)
-
-    def tick(self, env: "BlindDexEnv") -> None:
-        self.remaining -= 1
-        due = (self.remaining <= 0).nonzero().squeeze(-1)
-        if len(due):
-            if self.scale > 0.0:
-                self.fn(env, due, **self.params, **({"scale": self.scale} if self.takes_scale else {}))
-            self.arm(due, env.generator)
-
-
-def _term_table(kind: str, terms: Mapping[str, Callable], cfg: Mapping[str, Any] | None, task: str,
-                ) -> list[tuple[str, Callable, dict[str, Any]]]:
-    """(name, term, entry) for every term with a non-null yaml entry; an entry without a term, or a term without
-    an entry, is an error naming it."""
-    cfg = dict(cfg or {})
-    unknown = [k for k in cfg if k not in terms]
-    if unknown:
-        raise ConfigError(f"task.{kind} has no term called {', '.join(map(repr, unknown))} (task {task!r} defines: "
-                          f"{', '.join(terms) or 'none'})")
-    missing = [k for k in terms if k not in cfg]
-    if missing:
-        raise ConfigError(f"task {task!r}: every {kind[:-1]} term needs an entry in task.{kind} "
-                          f"(null switches it off); missing: {', '.join(missing)}")
-    return [(k, fn, dict(cfg[k])) for k, fn in terms.items() if cfg[k] is not None]
 
 
 class BlindDexEnv(EnvBase):
@@ -178,6 +50,7 @@ class BlindDexEnv(EnvBase):
 
     def __init__(
         self,
+        task_cls: type[Task],
         task_cfg: Mapping[str, Any],
         robot_cfg: Mapping[str, Any],
         variant_cfg: Mapping[str, Any],
@@ -193,8 +66,6 @@ class BlindDexEnv(EnvBase):
         super().__init__(device=device, batch_size=torch.Size([num_envs]))
         self.num_envs = num_envs
         self.task_cfg, self.robot_cfg, self.variant_cfg = task_cfg, robot_cfg, variant_cfg
-        task_cls = get_task(task_cfg["name"])
-        check_task_variant(task_cls.name, variant_cfg["name"])
         spec = build_g1_spec(robot_cfg, visual=visual)
         task_cls.edit_spec(spec, task_cfg)
         self.model, self.robot = compile_robot(spec, robot_cfg)
@@ -223,7 +94,9 @@ class BlindDexEnv(EnvBase):
         hinge_range = self.model.jnt_range[self._hinge_ids()]
         self.joint_lower = torch.as_tensor(hinge_range[:, 0], dtype=torch.float32)
         self.joint_upper = torch.as_tensor(hinge_range[:, 1], dtype=torch.float32)
-        self._init_domain_randomization()
+        # the robot's randomized physics (the task's own is drawn by the task)
+        self.dr = DomainRandomization(task_cfg.get("domain_randomization"), self.model, num_envs, self.expanded,
+                                      self.generator)
 
         n, nu = num_envs, r.nu
         # +VS (variable stiffness): the action is [position targets (nu), gain logits (nu)]; each control step
@@ -231,9 +104,8 @@ class BlindDexEnv(EnvBase):
         # - Kd qd]), on top of the motor-strength randomization, through per-simulation actuator parameters
         self.variable_stiffness = bool(variant_cfg.get("variable_stiffness", False))
         self.action_dim = 2 * nu if self.variable_stiffness else nu
-        if self.variable_stiffness and self._gain is None:
-            self._gain = self.expanded("actuator_gainprm")
-            self._bias = self.expanded("actuator_biasprm")
+        if self.variable_stiffness:
+            self.dr.use_gains()
         self._action = torch.zeros(n, self.action_dim)
         self._prev_action = torch.zeros(n, self.action_dim)
         self._qd_prev = torch.zeros(n, nu)
@@ -248,14 +120,14 @@ class BlindDexEnv(EnvBase):
         self.task = task_cls(self, task_cfg)
         name = task_cls.name
         self._rewards = [(k, fn, float(e.pop("weight")), e)
-                         for k, fn, e in _term_table("rewards", task_cls.reward_terms, task_cfg.get("rewards"), name)]
+                         for k, fn, e in term_table("rewards", task_cls.reward_terms, task_cfg.get("rewards"), name)]
         self._rewards = [r for r in self._rewards if r[2] != 0.0]
-        self._terminations = _term_table("terminations", task_cls.termination_terms, task_cfg.get("terminations"), name)
-        self._events = [_IntervalEvent(k, fn, e.pop("interval_s"), e, n, self.dt)
-                        for k, fn, e in _term_table("events", task_cls.event_terms, task_cfg.get("events"), name)]
+        self._terminations = term_table("terminations", task_cls.termination_terms, task_cfg.get("terminations"), name)
+        self._events = [IntervalEvent(k, fn, e.pop("interval_s"), e, n, self.dt)
+                        for k, fn, e in term_table("events", task_cls.event_terms, task_cfg.get("events"), name)]
         self._last_parts: dict[str, torch.Tensor] = {}
         self.noise = {k: float(v) for k, v in (task_cfg.get("noise") or {}).items()}
-        self._episode = _EpisodeStats(n, task_cls.metric_names, tuple(task_cls.reward_terms))
+        self._episode = EpisodeStats(n, task_cls.metric_names, tuple(task_cls.reward_terms))
 
         # +SE: the estimator's previous estimate z_hat(t-1) is appended to the actor's (and so the estimator's)
         # input and to the critic's. The policy passes its estimate with the action as `estimate`; a new episode
@@ -304,23 +176,6 @@ class BlindDexEnv(EnvBase):
     def _hinge_ids(self) -> np.ndarray:
         return np.array([mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in self.robot.joint_names])
 
-    def _init_domain_randomization(self) -> None:
-        dr = self.task_cfg.get("domain_randomization") or {}
-        self._dr = dr
-        self._nominal_mass = torch.as_tensor(self.model.body_mass.copy())
-        self._nominal_inertia = torch.as_tensor(self.model.body_inertia.copy())
-        self._nominal_gain = torch.as_tensor(self.model.actuator_gainprm[:, 0].copy())
-        self._nominal_bias = torch.as_tensor(self.model.actuator_biasprm[:, :3].copy())
-        self._body_mass = self.expanded("body_mass") if dr.get("mass_scale") else None
-        self._body_inertia = self.expanded("body_inertia") if dr.get("mass_scale") else None
-        self._geom_friction = self.expanded("geom_friction") if dr.get("friction") else None
-        self._strength = torch.ones(self.num_envs, self.model.nu, dtype=torch.float64)  # motor strength per env
-        if dr.get("motor_strength"):
-            self._gain = self.expanded("actuator_gainprm")
-            self._bias = self.expanded("actuator_biasprm")
-        else:
-            self._gain = self._bias = None
-
     def expanded(self, field: str) -> torch.Tensor:
         """Live (N, ...) per-simulation view of a model field, made per-simulation on first use (shared by the
         environment's and the task's randomization)."""
@@ -329,31 +184,12 @@ class BlindDexEnv(EnvBase):
             views[field] = self.sim.expand(field)
         return views[field]
 
-    def _uniform(self, shape: tuple[int, ...], low: float, high: float) -> torch.Tensor:
-        return low + (high - low) * torch.rand(shape, generator=self.generator, dtype=torch.float64)
-
     def _randomize(self, ids: torch.Tensor) -> None:
-        """Resample per-simulation physics (link masses with their inertias, friction, motor strength) for rows
-        `ids`."""
-        k = len(ids)
-        if self._body_mass is not None:
-            lo, hi = self._dr["mass_scale"]
-            scale = self._uniform((k, self.model.nbody), lo, hi)
-            self._body_mass[ids] = self._nominal_mass * scale
-            # a link scaled in mass keeps its shape: its principal inertia scales with it (I = m * r^2)
-            self._body_inertia[ids] = self._nominal_inertia * scale[..., None]
-        if self._geom_friction is not None:
-            lo, hi = self._dr["friction"]  # one coefficient per env for every geom (MuJoCo combines by max)
-            self._geom_friction[ids, :, 0] = self._uniform((k, 1), lo, hi)
-        if self._dr.get("motor_strength"):
-            lo, hi = self._dr["motor_strength"]
-            self._strength[ids] = self._uniform((k, self.model.nu), lo, hi)
-        if self._gain is not None:
-            s = self._strength[ids]
-            self._gain[ids, :, 0] = self._nominal_gain * s
-            self._bias[ids, :, 1:3] = self._nominal_bias[:, 1:3] * s[..., None]
-        self.task.randomize(ids)  # task-owned physics (object mass, friction, restitution)
-        if self._body_mass is not None or self.task.changes_mass:
+        """Resample per-simulation physics for rows `ids`: the robot's (`self.dr`), then the task's (an object's
+        mass, friction, restitution)."""
+        self.dr.sample(ids)
+        self.task.randomize(ids)
+        if self.dr.changes_mass or self.task.changes_mass:
             self.sim.set_const(ids.numpy())
 
     def _make_specs(self) -> None:
@@ -384,13 +220,6 @@ class BlindDexEnv(EnvBase):
         if j < 0 or self.model.jnt_type[j] != mujoco.mjtJoint.mjJNT_FREE:
             raise ValueError(f"the model has no free joint called {name!r}")
         return FreeJoint(self._qpos, self._qvel, int(self.model.jnt_qposadr[j]), int(self.model.jnt_dofadr[j]))
-
-    def apply_stiffness(self, alpha: torch.Tensor) -> None:
-        """+VS: every row's actuators at alpha (N, nu) in (0, 1] times their (randomized) PD gains: the force
-        becomes alpha * [Kp (q_des - q) - Kd qd], then clamped to the effort limit."""
-        s = self._strength * alpha.double()
-        self._gain[:, :, 0] = self._nominal_gain * s
-        self._bias[:, :, 1:3] = self._nominal_bias[:, 1:3] * s[..., None]
 
     def mocap_positions(self) -> torch.Tensor:
         """Live (N, nmocap, 3) positions of the mocap bodies (a task's static props: a table)."""
@@ -559,7 +388,7 @@ class BlindDexEnv(EnvBase):
         self.begin_step(action)
         nu = self.robot.nu
         if self.variable_stiffness:
-            self.apply_stiffness(torch.sigmoid(action[:, nu:]))
+            self.dr.set_stiffness(torch.sigmoid(action[:, nu:]))
         self._ctrl.copy_((self.q_default + self.action_scale * action[:, :nu]).double())
         return self.finish_step(self._step_physics())
 
@@ -669,65 +498,5 @@ class BlindDexEnv(EnvBase):
                 **{f"curriculum/{k}": v for k, v in self.task.curriculum().items()}}
 
     def pop_episode_stats(self) -> dict[str, Any]:
-        """Statistics of the episodes finished since the last call (see `_EpisodeStats.pop`)."""
+        """Statistics of the episodes finished since the last call (see `EpisodeStats.pop`)."""
         return self._episode.pop()
-
-
-class _EpisodeStats:
-    """Per-env running sums of reward, reward terms and step metrics; finished episodes are collected, except
-    those marked `cut` (cut short by `stagger_episode_ends`: their length and outcome are not the task's)."""
-
-    def __init__(self, n: int, metric_names: tuple[str, ...], reward_names: tuple[str, ...]):
-        self.n = n
-        self.ret = torch.zeros(n)
-        self.length = torch.zeros(n)
-        self.metric_sum = {k: torch.zeros(n) for k in metric_names}
-        self.term_sum = {k: torch.zeros(n) for k in reward_names}
-        self._finished: list[dict[str, torch.Tensor]] = []
-        self.sim_failures = 0
-        self.failed_envs = torch.zeros(n, dtype=torch.bool)  # envs with a failure since the last pop
-        self.cut = torch.zeros(n, dtype=torch.bool)  # the env's current episode is left out when it ends
-
-    def update(self, reward, parts, metrics, terminated, done, failed, at_end=None) -> None:
-        """One control step. `metrics` are per-step (averaged over the episode); `at_end` holds
-        per-episode values of the rows finishing now (done.nonzero() order), taken as they are."""
-        self.ret += reward
-        self.length += 1
-        for k, v in metrics.items():
-            self.metric_sum[k] += v
-        for k, v in parts.items():
-            self.term_sum[k] += v
-        self.sim_failures += int(failed.sum())
-        self.failed_envs |= failed
-        if done.any():
-            rows = done.nonzero().squeeze(-1)
-            keep = ~self.cut[rows]  # in rows' order, as at_end
-            kept = rows[keep]
-            if len(kept):
-                self._finished.append({
-                    "return": self.ret[kept].clone(),
-                    "length": self.length[kept].clone(),
-                    "survived": (~terminated[kept]).float(),
-                    "diverged": failed[kept].float(),
-                    **{k: (v[kept] / self.length[kept]).clone() for k, v in self.metric_sum.items()},
-                    **{f"reward/{k}": v[kept].clone() for k, v in self.term_sum.items()},
-                    **{k: v[keep] for k, v in (at_end or {}).items()},
-                })
-            self.cut[rows] = False
-            self.ret[rows] = 0.0
-            self.length[rows] = 0.0
-            for v in (*self.metric_sum.values(), *self.term_sum.values()):
-                v[rows] = 0.0
-
-    def pop(self) -> dict[str, Any]:
-        """{key: (episodes,) tensor} over the episodes finished since the last call, plus `sim_failures` (failed
-        simulations) and `sim_failed_envs` (environments with at least one) since then."""
-        if self._finished:
-            out = {k: torch.cat([e[k] for e in self._finished]) for k in self._finished[0]}
-        else:
-            out = {}
-        out["sim_failures"] = self.sim_failures
-        out["sim_failed_envs"] = int(self.failed_envs.sum())
-        self._finished, self.sim_failures = [], 0
-        self.failed_envs.zero_()
-        return out

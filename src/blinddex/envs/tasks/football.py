@@ -20,7 +20,7 @@ import torch
 
 from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
-from blinddex.envs.core import parse_ramp, ramp_scale
+from blinddex.envs.events import parse_ramp, ramp_scale
 from blinddex.envs.state import SimState
 from blinddex.envs.task import Marker, Task, TaskCfg
 from blinddex.errors import ConfigError

@@ -1,0 +1,83 @@
+"""Interval events (pushes, command redraws) and the ramps that phase curricula in during training.
+
+A ramp `[start, full]` (training iterations) is off before `start` and rises linearly to full strength at `full`;
+outside training (evaluation, rendering: no iteration set) everything is at full strength. The push curriculum
+(an event's `ramp_iterations`) and the football spawn curriculum share these helpers.
+"""
+
+from __future__ import annotations
+
+import inspect
+from typing import TYPE_CHECKING, Any, Callable, Mapping
+
+import torch
+
+from blinddex.errors import ConfigError
+
+if TYPE_CHECKING:
+    from blinddex.envs.core import BlindDexEnv
+
+
+def parse_ramp(ramp, where: str) -> tuple[int, int] | None:
+    """A curriculum's `[start, full]` (None: no curriculum); anything else is one clear ConfigError."""
+    if ramp is None:
+        return None
+    try:
+        start, full = (int(x) for x in ramp)
+        ok = 0 <= start <= full
+    except (TypeError, ValueError):  # not a pair of integers (a number, a string, three values)
+        ok = False
+    if not ok:
+        raise ConfigError(f"{where} must be [start, full] with 0 <= start <= full, got {ramp!r}")
+    return start, full
+
+
+def ramp_scale(ramp: tuple[int, int] | None, iteration: int | None) -> float:
+    """A curriculum's strength at training iteration `iteration`: 0 before `start`, rising linearly to 1 at
+    `full`; 1 without a curriculum or outside training (`iteration` None: evaluation, rendering)."""
+    if ramp is None or iteration is None:
+        return 1.0
+    start, full = ramp
+    return 1.0 if iteration >= full else (0.0 if iteration < start else (iteration - start + 1) / (full - start + 1))
+
+
+class IntervalEvent:
+    """An event term run on the rows whose countdown (in control steps) reaches 0; re-armed from U[lo, hi] s.
+
+    The countdown is ceil(T / dt) steps for an interval T drawn at reset and after each firing (an interval
+    with lo == hi draws nothing).
+
+    Curriculum (`ramp_iterations: [start, full]`, optional): during training the event is off before iteration
+    `start` and its strength (`scale`, for terms that take one: the push's velocity) rises linearly to 1 at
+    `full`. Outside training (evaluation, rendering: no iteration set) every event is at full strength."""
+
+    def __init__(self, name: str, fn: Callable[..., None], interval_s, params: Mapping[str, Any], n: int, dt: float):
+        lo, hi = (float(x) for x in interval_s)
+        if not 0.0 < lo <= hi:
+            raise ConfigError(f"events.{name}.interval_s must be [lo, hi] with 0 < lo <= hi, got {list(interval_s)}")
+        params = dict(params)
+        ramp = parse_ramp(params.pop("ramp_iterations", None), f"events.{name}.ramp_iterations")
+        self.name, self.fn, self.lo, self.hi, self.params, self.dt = name, fn, lo, hi, params, dt
+        self.ramp = ramp
+        self.scale = 1.0
+        self.takes_scale = "scale" in inspect.signature(fn).parameters
+        self.remaining = torch.zeros(n, dtype=torch.long)
+
+    def set_iteration(self, iteration: int | None) -> None:
+        """The strength for training iteration `iteration` (None: not training, full strength)."""
+        self.scale = ramp_scale(self.ramp, iteration)
+
+    def arm(self, ids: torch.Tensor, generator: torch.Generator) -> None:
+        if self.lo == self.hi:
+            seconds = torch.full((len(ids),), self.lo, dtype=torch.float64)
+        else:
+            seconds = (self.lo + (self.hi - self.lo) * torch.rand(len(ids), generator=generator)).double()
+        self.remaining[ids] = torch.ceil(seconds / self.dt - 1e-6).long().clamp_min(1)
+
+    def tick(self, env: "BlindDexEnv") -> None:
+        self.remaining -= 1
+        due = (self.remaining <= 0).nonzero().squeeze(-1)
+        if len(due):
+            if self.scale > 0.0:
+                self.fn(env, due, **self.params, **({"scale": self.scale} if self.takes_scale else {}))
+            self.arm(due, env.generator)
