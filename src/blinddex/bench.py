@@ -5,6 +5,7 @@
     python -m blinddex.bench --envs 1024 --threads 2 --reps 5 --out bench.json
     python -m blinddex.bench --backend warp --warp-device cuda     # MuJoCo Warp physics (same keys)
     python -m blinddex.bench --backend warp --quick --paper-envs 0 # on Warp's CPU device: a functional check
+    python -m blinddex.bench quick=true envs=64 out=b.json         # the same keys as key=value; --help lists them
 
 With `--backend warp` every blinddex figure steps MuJoCo Warp on `--warp-device` (the raw figures its bare
 `step` loop); the TorchRL MujocoEnv baseline stays MuJoCo's C engine, and `thread_scaling` is meaningless
@@ -42,6 +43,9 @@ from typing import Any, Callable
 
 import numpy as np
 import torch
+
+from blinddex import cli
+from blinddex.errors import ConfigError, exit_on_user_error
 
 ACTION_STD = 0.1  # the benchmark's random policy: a ~ N(0, 0.1^2) keeps the robot near standing
 
@@ -615,32 +619,39 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     return result
 
 
+@exit_on_user_error
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m blinddex.bench", description=__doc__.splitlines()[0],
-                                     epilog="Targets: collector_vs_raw >= 0.85, vs_torchrl_mujocoenv >= 3, "
-                                            "thread_scaling >= 0.85 x cores, rss_gib_4096 <= 4, "
-                                            "ppo_update_vs_torch <= 1.1.")
-    parser.add_argument("--envs", type=int, default=512, help="simulations N (default 512)")
-    parser.add_argument("--threads", type=int, default=0, help="MuJoCo threads (default 0 = all cores)")
-    parser.add_argument("--reps", type=int, default=5, help="interleaved timed rounds (medians)")
-    parser.add_argument("--window", type=int, default=25, help="control steps per timed window (from standing)")
-    parser.add_argument("--rss-envs", type=int, default=4096, help="N for the peak-memory measurement")
-    parser.add_argument("--update-frames", type=int, default=512 * 24, help="frames in the timed PPO update")
-    parser.add_argument("--precision", default="auto", choices=("auto", "fp32", "bf16"),
-                        help="network precision of the training-iteration figures (fp32 is always measured too)")
-    parser.add_argument("--device", default="auto", help="learner device of the training-iteration figures: "
-                        "cpu, cuda, cuda:N or auto (the physics always runs on the CPU threads)")
-    parser.add_argument("--quick-envs", type=int, default=256, help="envs of the quick-scale iteration (0: skip)")
-    parser.add_argument("--paper-envs", type=int, default=4096, help="envs of the paper-scale iteration (0: skip)")
-    parser.add_argument("--iterations", type=int, default=2, help="timed training iterations per setting")
-    parser.add_argument("--quick", action="store_true",
-                        help="small settings, about a minute (for tests; the TorchRL baseline in one process only)")
-    parser.add_argument("--out", type=Path, default=Path("bench.json"), help="JSON file to write")
-    parser.add_argument("--silent", action="store_true", help="no progress lines on stderr")
-    parser.add_argument("--backend", default="batch", choices=("batch", "warp"),
-                        help="physics of every blinddex figure: batch (mujoco.batch, default) or warp (MuJoCo Warp)")
-    parser.add_argument("--warp-device", default="cpu", help="Warp device with --backend warp (cuda, cuda:1, cpu)")
-    args = parser.parse_args(argv)
+    args = cli.parse(
+        argv, "python -m blinddex.bench", __doc__,
+        cli.Key("envs", 512, "simulations N", type=cli.positive(int), metavar="N"),
+        cli.Key("threads", 0, "MuJoCo threads (0: all cores)", type=cli.non_negative_int, metavar="N"),
+        cli.Key("reps", 5, "interleaved timed rounds (medians)", type=cli.positive(int), metavar="N"),
+        cli.Key("window", 25, "control steps per timed window (from standing)", type=cli.positive(int), metavar="N"),
+        cli.Key("rss_envs", 4096, "N for the peak-memory measurement", type=cli.positive(int), metavar="N"),
+        cli.Key("update_frames", 512 * 24, "frames in the timed PPO update", type=cli.positive(int), metavar="N"),
+        cli.Key("precision", "auto", "network precision of the training-iteration figures (fp32 is always "
+                                     "measured too)", choices=("auto", "fp32", "bf16")),
+        cli.Key("device", "auto", "learner device of the training-iteration figures: cpu, cuda, cuda:N or auto (the "
+                                  "physics always runs on the CPU threads)"),
+        cli.Key("quick_envs", 256, "envs of the quick-scale iteration (0: skip)", type=cli.non_negative_int,
+                metavar="N"),
+        cli.Key("paper_envs", 4096, "envs of the paper-scale iteration (0: skip)", type=cli.non_negative_int,
+                metavar="N"),
+        cli.Key("iterations", 2, "timed training iterations per setting", type=cli.positive(int), metavar="N"),
+        cli.Key("quick", False, "small settings, about a minute (for tests; the TorchRL baseline in one process "
+                                "only)", switch=True),
+        cli.Key("out", Path("bench.json"), "JSON file to write", type=Path, metavar="PATH"),
+        cli.Key("silent", False, "no progress lines on stderr", switch=True),
+        cli.Key("backend", "batch", "physics of every blinddex figure: batch (mujoco.batch) or warp (MuJoCo Warp)",
+                choices=("batch", "warp")),
+        cli.Key("warp_device", "cpu", "Warp device with backend=warp (cuda, cuda:1, cpu)"),
+        epilog="Targets: collector_vs_raw >= 0.85, vs_torchrl_mujocoenv >= 3, thread_scaling >= 0.85 x cores, "
+               "rss_gib_4096 <= 4, ppo_update_vs_torch <= 1.1.")
+    from blinddex.algos.device import resolve_device
+
+    resolve_device(args.device)  # a bad or absent device is one line now, not after minutes of benchmarking
+    if args.out.is_dir() or not args.out.parent.is_dir():
+        raise ConfigError(f"out={args.out}: not a file in an existing directory")
     if args.quick:
         args.envs, args.reps, args.window = 32, 2, 10
         args.rss_envs, args.update_frames = 256, 16 * 24

@@ -17,6 +17,7 @@ This module imports neither torch, torchrl, mujoco nor Hydra: the analysis comma
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,6 +26,7 @@ from typing import Any, Callable, Sequence
 from blinddex.errors import ConfigError
 
 TRUE, FALSE = ("true", "yes", "1", "on"), ("false", "no", "0", "off")
+NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")  # a negative value (`seconds=-1`), not a flag
 
 
 @dataclass(frozen=True)
@@ -45,8 +47,9 @@ class Key:
 
 
 class HelpFormatter(argparse.RawDescriptionHelpFormatter):
-    """`--help` of the blinddex CLIs: each key as `key=VALUE, --key VALUE` with its help and its default; the
-    description (the module's docstring, usage examples included) as it is written."""
+    """`--help` of the blinddex CLIs: each key as `key=VALUE, --key VALUE` with its help and its default (unless
+    the help says it: `(default: every task)`); the description (the module's docstring, usage examples included)
+    as it is written."""
 
     def _format_action_invocation(self, action: argparse.Action) -> str:
         if not action.option_strings or isinstance(action, argparse._HelpAction):
@@ -61,7 +64,9 @@ class HelpFormatter(argparse.RawDescriptionHelpFormatter):
 
     def _get_help_string(self, action: argparse.Action) -> str:
         text = action.help or ""
-        if isinstance(action, argparse._HelpAction) or "%(default)" in text:
+        if isinstance(action, argparse._HelpAction) or "%(default)" in text or "(default" in text:
+            return text
+        if getattr(action, "passthrough", False):
             return text
         if not action.option_strings:  # a positional key
             return f"{text} (also {action.dest}=...)" if text else f"(also {action.dest}=...)"
@@ -81,6 +86,7 @@ class ArgumentParser(argparse.ArgumentParser):
 
     def __init__(self, *args, passthrough: str | None = None, **kwargs):
         kwargs.setdefault("formatter_class", HelpFormatter)
+        kwargs.setdefault("allow_abbrev", False)  # `--tab` is not `--table`: a key is named in full
         super().__init__(*args, **kwargs)
         self.passthrough = passthrough  # the positional list that keeps unknown key=value words (sweep's overrides)
 
@@ -102,11 +108,14 @@ class ArgumentParser(argparse.ArgumentParser):
         """argv with every `key=value` of a known key written as argparse reads it: `--key=value`, `--key` /
         `--no-key` for a switch, the bare value for a positional key. An unknown `key=value` is an error naming
         the keys, unless the parser has a passthrough list (it is kept there) or the word names an existing
-        path (a Hydra sweep directory `seed=1`)."""
+        path (a Hydra sweep directory `seed=1`); so is an unknown `--flag`."""
         by_key, out, rest = self._by_key(), [], False
         for arg in argv:
             key, sep, value = arg.partition("=")
             name = key.replace("-", "_")
+            if not rest and arg.startswith("-") and arg not in ("-", "--") and not NUMBER.match(arg):
+                if key not in self._option_string_actions:
+                    self.error(f"unknown key {key!r}")
             if rest or not sep or arg.startswith("-") or not name.isidentifier():
                 rest = rest or arg == "--"
                 out.append(arg)
@@ -173,7 +182,9 @@ def parser_of(prog: str, doc: str | None, *keys: Key, passthrough: str | None = 
             extra["metavar"] = k.metavar
         if k.positional:
             nargs = k.nargs if k.nargs is not None else (None if k.required or k.default is None else "?")
-            parser.add_argument(k.name, type=k.type, choices=k.choices, nargs=nargs, default=k.default, **extra)
+            action = parser.add_argument(k.name, type=k.type, choices=k.choices, nargs=nargs, default=k.default,
+                                         **extra)
+            action.passthrough = k.name == passthrough  # type: ignore[attr-defined]
         elif k.switch:
             parser.add_argument("--" + k.name.replace("_", "-"), dest=k.name, action=argparse.BooleanOptionalAction,
                                 default=bool(k.default), **extra)

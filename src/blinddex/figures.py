@@ -2,6 +2,7 @@
 
     python -m blinddex.figures runs                 # -> runs/figures/<task>_contact_timing.png, <task>_learning.png
     python -m blinddex.figures runs --out figs --task <task>
+    python -m blinddex.figures root=runs out=figs task=<task>      # the same keys as key=value; --help lists them
 
 Contact timing (from each run's eval_steps.npz): the estimator's error of the task's first target group (e.g.
 the ball position, cm) against the time since the robot first touched the object, in 20 ms bins; one line per
@@ -15,14 +16,14 @@ standard deviation over seeds shaded.
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 import yaml
 
-from blinddex.config import ArgumentParser, key_value_args
-from blinddex.errors import exit_on_user_error
+from blinddex import cli
+from blinddex.errors import ConfigError, exit_on_user_error
+
 
 def learning_keys(task: str) -> list[str]:
     """The metrics of a task's learning figure (`Task.figure_keys`; the generic ones for an unknown task)."""
@@ -168,14 +169,13 @@ def build(root: Path, out_dir: Path, task: str | None = None) -> list[Path]:
 
 @exit_on_user_error
 def main(argv: list[str] | None = None) -> None:
-    parser = ArgumentParser(prog="python -m blinddex.figures", description=__doc__.splitlines()[0])
-    parser.add_argument("root", type=Path, help="runs root")
-    parser.add_argument("--out", type=Path, default=None, help="output directory (default <root>/figures)")
-    parser.add_argument("--task", default=None)
-    args = parser.parse_args(key_value_args(argv, ('root',)))
+    args = cli.parse(
+        argv, "python -m blinddex.figures", __doc__,
+        cli.Key("root", type=Path, positional=True, required=True, help="runs root"),
+        cli.Key("out", None, "output directory (default: <root>/figures)", type=Path),
+        cli.Key("task", None, "one task's figures only (default: every task found)"))
     if not args.root.is_dir():
-        print(f"error: runs root {args.root} is not a directory", file=sys.stderr)
-        sys.exit(2)
+        raise ConfigError(f"runs root {args.root} is not a directory")
     written = build(args.root, args.out or args.root / "figures", args.task)
     if not written:
         print(f"no runs with metrics or step records under {args.root}")

@@ -2,6 +2,7 @@
 built from `deploy.yaml` alone, and report the episodes' metrics as evaluate does.
 
     python -m blinddex.play run=runs/locomotion/imu_pe/seed0 onnx=true [episodes=20] [seed=1000] [video=<mp4>]
+    python -m blinddex.play runs/locomotion/imu_pe/seed0 --episodes 20     # the same keys as flags; --help lists them
 
 What comes from where:
 
@@ -24,7 +25,6 @@ A variant whose actor reads a term a robot cannot measure (the privileged varian
 from __future__ import annotations
 
 import os
-import sys
 import time
 from pathlib import Path
 from typing import Any, Callable
@@ -35,6 +35,7 @@ import numpy as np
 import torch
 import yaml
 
+from blinddex import cli
 from blinddex.errors import BlindDexError, ConfigError, exit_on_user_error
 
 DEPLOYABLE = ("projected_gravity", "ang_vel", "q_rel", "qd", "last_action", "command")
@@ -46,7 +47,8 @@ class Controller:
     def __init__(self, meta: dict[str, Any], model: mujoco.MjModel, policy: Callable[[np.ndarray], np.ndarray],
                  estimator: Callable[[np.ndarray], np.ndarray] | None):
         self.meta, self.policy, self.estimator = meta, policy, estimator
-        r, obs = meta["robot"], meta["observation"]
+        c = self.contract = meta["contract"]
+        r, obs = c["robot"], c["observation"]
         bad = [f["term"] for f in obs["frame"] if f["term"] not in DEPLOYABLE]
         if bad:
             raise ConfigError(f"variant {meta['variant']!r} reads {', '.join(bad)}, which a robot cannot measure: "
@@ -62,10 +64,10 @@ class Controller:
         self.kp, self.kd, self.effort = (np.array(r[k]) for k in ("kp", "kd", "effort_limit"))
         self.scale, self.decimation = float(r["action_scale"]), int(r["decimation"])
         self.nu = len(self.default)
-        self.vs = bool(meta["control"]["variable_stiffness"])
+        self.vs = bool(c["control"]["variable_stiffness"])
         self.k = int(obs["history"])
-        self.action_dim = int(meta["policy"]["action_dim"])
-        self.se = meta.get("se_feedback")
+        self.action_dim = int(c["policy"]["action_dim"])
+        self.se = c.get("se_feedback")
 
     def reset(self, data: mujoco.MjData, command: np.ndarray | None) -> None:
         self.last_action = np.zeros(self.action_dim)
@@ -75,7 +77,7 @@ class Controller:
 
     def frame(self, data: mujoco.MjData, command: np.ndarray | None) -> np.ndarray:
         parts = []
-        for f in self.meta["observation"]["frame"]:
+        for f in self.contract["observation"]["frame"]:
             name = f["term"]
             if name == "projected_gravity":  # gravity's direction in the pelvis frame
                 quat = data.qpos[self.base_q + 3 : self.base_q + 7]
@@ -126,7 +128,7 @@ def _onnx_callables(export_dir: Path, meta: dict[str, Any]):
     opts = ort.SessionOptions()
     opts.intra_op_num_threads = 1
     pol = ort.InferenceSession(str(export_dir / "policy.onnx"), opts)
-    est = ort.InferenceSession(str(export_dir / "estimator.onnx"), opts) if meta.get("estimator") else None
+    est = ort.InferenceSession(str(export_dir / "estimator.onnx"), opts) if meta["contract"].get("estimator") else None
     return (lambda x: pol.run(None, {"obs": x})[0]), (est and (lambda x: est.run(None, {"obs": x})[0]))
 
 
@@ -274,27 +276,20 @@ def _copy_state_back(referee, data: mujoco.MjData) -> None:
     data.qvel[:] = referee._qvel[0].numpy()
 
 
-USAGE = "usage: python -m blinddex.play run=<run dir> [onnx=true] [episodes=20] [seed=1000] [export=<dir>] [video=<mp4>]"
-
-
 @exit_on_user_error
 def main(argv: list[str] | None = None) -> None:
+    args = cli.parse(
+        argv, "python -m blinddex.play", __doc__,
+        cli.Key("run", type=Path, positional=True, required=True, help="the run directory (exported first)"),
+        cli.Key("onnx", True, "run the exported ONNX files (false: the checkpoint's torch networks)", switch=True),
+        cli.Key("episodes", 20, "episodes to play", type=cli.positive(int), metavar="N"),
+        cli.Key("seed", 1000, "the referee's seed (start states, pushes, object placement)",
+                type=cli.non_negative_int, metavar="N"),
+        cli.Key("export", None, "the export directory (default: <run>/export)", type=Path, metavar="DIR"),
+        cli.Key("video", None, "write an MP4 of the first 12 s played (default: none)", type=Path, metavar="MP4"))
     from blinddex.evaluate import format_metrics
-    from blinddex.export import parse_kv
 
-    args = parse_kv(sys.argv[1:] if argv is None else argv,
-                    {"run": None, "onnx": "true", "episodes": "20", "seed": "1000", "export": None, "video": None},
-                    USAGE + "\n\n" + __doc__)
-    if args["onnx"].lower() not in ("true", "false"):
-        raise ConfigError(f"onnx={args['onnx']}: expected true or false")
-    try:
-        episodes, seed = int(args["episodes"]), int(args["seed"])
-    except ValueError:
-        raise ConfigError("episodes and seed must be integers") from None
-    if episodes < 1:
-        raise ConfigError("episodes must be >= 1")
-    result = play_run(Path(args["run"]), args["onnx"].lower() == "true", episodes, seed,
-                      args["export"] and Path(args["export"]), args["video"] and Path(args["video"]))
+    result = play_run(args.run, args.onnx, args.episodes, args.seed, args.export, args.video)
     print(f"played {result['episodes']} episodes ({result['source']}, plain MuJoCo) in {result['seconds']} s")
     print("  " + format_metrics(result["metrics"]))
 

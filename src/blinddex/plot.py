@@ -3,6 +3,7 @@
     python -m blinddex.plot runs/<task>/<variant>/seed0 [--out curve.png]
     python -m blinddex.plot runs/<task>/<variant>/seed0 --table [--every 100] [--window 25]
     python -m blinddex.plot RUN_A RUN_B [...] --out ab.png     # several runs: one comparison figure
+    python -m blinddex.plot run=RUN table=true every=100       # the same keys as key=value; --help lists them
 
 `--table` prints, every `--every` iterations, the episode-weighted rolling means (over `--window` iterations)
 of the training episodes' length, survival and the task's metrics, with the frames and the minutes spent
@@ -19,9 +20,9 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from blinddex import cli
+from blinddex.errors import BlindDexError, ConfigError, exit_on_user_error
 from blinddex.runs import _flat
-from blinddex.config import ArgumentParser, key_value_args
-from blinddex.errors import BlindDexError, exit_on_user_error
 
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
@@ -284,32 +285,24 @@ def plot_run(run_dir: Path, out: Path | None = None) -> Path:
 
 @exit_on_user_error
 def main(argv: list[str] | None = None) -> None:
-    parser = ArgumentParser(prog="python -m blinddex.plot", description=__doc__.splitlines()[0])
-    parser.add_argument("run", type=Path, nargs="+",
-                        help="run directory (holds metrics.jsonl); several: one comparison figure")
-    parser.add_argument("--out", type=Path, default=None,
-                        help="PNG path (default <run>/learning_curve.png; with several runs ./compare.png)")
-    parser.add_argument("--table", action="store_true",
-                        help="print the curve as a markdown table with the 50 %% / 90 %% survival milestones "
-                             "instead of plotting")
-    parser.add_argument("--every", type=int, default=100, help="--table: one row every N iterations (default 100)")
-    parser.add_argument("--window", type=int, default=25,
-                        help="iterations in each rolling mean of --table and of a comparison (default 25)")
-    args = parser.parse_args(key_value_args(argv, ('run',)))
+    args = cli.parse(
+        argv, "python -m blinddex.plot", __doc__,
+        cli.Key("run", type=Path, nargs="+", positional=True,
+                help="run directory (holds metrics.jsonl); several: one comparison figure"),
+        cli.Key("out", None, "PNG path (default: <run>/learning_curve.png; with several runs ./compare.png)", type=Path),
+        cli.Key("table", False, "print the curve as a markdown table with the 50 %% / 90 %% survival milestones "
+                                "instead of plotting", switch=True),
+        cli.Key("every", 100, "table: one row every N iterations", type=cli.positive(int)),
+        cli.Key("window", 25, "iterations in each rolling mean of the table and of a comparison",
+                type=cli.positive(int)))
     missing = [str(r) for r in args.run if not (r / "metrics.jsonl").is_file()]
     if missing:
-        print(f"error: no metrics.jsonl in {', '.join(missing)} (not a run directory)", file=sys.stderr)
-        sys.exit(2)
+        raise ConfigError(f"no metrics.jsonl in {', '.join(missing)} (not a run directory)")
     twice = sorted({str(r) for r in args.run if sum(q.resolve() == r.resolve() for q in args.run) > 1})
     if twice:
-        print(f"error: run {', '.join(twice)} given more than once", file=sys.stderr)
-        sys.exit(2)
-    if args.every < 1 or args.window < 1:
-        print("error: --every and --window must be >= 1", file=sys.stderr)
-        sys.exit(2)
+        raise ConfigError(f"run {', '.join(twice)} given more than once")
     if args.out is not None and not args.table and (args.out.is_dir() or args.out.suffix.lower() not in FIGURE_SUFFIXES):
-        print(f"error: --out {args.out} must be a file ending in {' / '.join(FIGURE_SUFFIXES)}", file=sys.stderr)
-        sys.exit(2)
+        raise ConfigError(f"out={args.out} must be a file ending in {' / '.join(FIGURE_SUFFIXES)}")
     if args.table:
         runs = [_load_run(r) for r in args.run]
         labels = run_labels([c for _, c in runs], [str(r) for r in args.run])

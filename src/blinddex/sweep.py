@@ -7,7 +7,8 @@
 
 A sweep file (sweeps/*.yaml) names the task, the seeds (`0-4`), the stages (each a list of variants) and the
 overrides every job gets. `seeds=` and `variants=` narrow the file's grid from the command line; every other
-key=value is a train override for every job; flags and overrides go in any order. Each stage is one
+key=value is a train override for every job; flags and overrides go in any order (`--dry-run` or
+`dry_run=true`, `--help` lists the keys). Each stage is one
 `python -m blinddex.train -m ...` command. Locally the next stage starts when the previous one has finished,
 which is how distilled students find their finished privileged teachers. On Slurm
 (`hydra/launcher=slurm`) every stage is submitted at once: a student's job depends on its own teacher's job
@@ -26,7 +27,8 @@ from typing import Any
 
 import yaml
 
-from blinddex.config import ArgumentParser, parse_int_list
+from blinddex import cli
+from blinddex.config import parse_int_list
 from blinddex.errors import ConfigError, exit_on_user_error
 
 
@@ -133,25 +135,24 @@ def implemented(task: str) -> bool:
 
 @exit_on_user_error
 def main(argv: list[str] | None = None) -> None:
-    parser = ArgumentParser(prog="python -m blinddex.sweep", description=__doc__.splitlines()[0])
-    parser.add_argument("sweep", type=Path, help="a sweep file (sweeps/*.yaml)")
-    parser.add_argument("--dry-run", action="store_true", help="print the commands, the jobs and what waits for "
-                                                                "what; run nothing")
-    parser.add_argument("--wait", action="store_true", help="on Slurm, wait for every job (default: submit every "
-                                                            "stage with dependencies and exit)")
-    parser.add_argument("overrides", nargs="*", help="seeds=0-1 / variants=a,b narrow the grid; every other "
-                                                     "key=value is a train override for every job (runs_root=..., "
-                                                     "hydra/launcher=slurm, scale=smoke, ...)")
-    args = parser.parse_intermixed_args(argv)
-    narrowing = {k: None for k in ("seeds", "variants")}
-    overrides = []
-    for o in args.overrides:
-        key, _, value = o.partition("=")
-        if key in narrowing:
-            narrowing[key] = value
-        else:
-            overrides.append(o)
-    spec = narrow(load_sweep(args.sweep), narrowing["seeds"], narrowing["variants"], args.sweep)
+    parser = cli.parser_of(
+        "python -m blinddex.sweep", __doc__,
+        cli.Key("sweep", type=Path, positional=True, required=True, help="a sweep file (sweeps/*.yaml)"),
+        cli.Key("seeds", None, "a subset of the file's seeds, e.g. 0-1,3 (default: all of them)"),
+        cli.Key("variants", None, "a subset of the file's variants, e.g. privileged,distilled (default: all of them)"),
+        cli.Key("dry_run", False, "print the commands, the jobs and what waits for what; run nothing", switch=True),
+        cli.Key("wait", False, "on Slurm, wait for every job (default: false, submit every stage with "
+                               "dependencies and exit)", switch=True),
+        cli.Key("overrides", positional=True, nargs="*", metavar="KEY=VALUE",
+                help="every other key=value is a train override for every job (runs_root=..., "
+                     "hydra/launcher=slurm, scale=smoke, ...)"),
+        passthrough="overrides")
+    args = parser.parse(argv)
+    bare = [o for o in args.overrides if "=" not in o]
+    if bare:
+        parser.error(f"{bare[0]!r} is neither a key nor a train override key=value")
+    overrides = args.overrides
+    spec = narrow(load_sweep(args.sweep), args.seeds, args.variants, args.sweep)
     all_jobs = jobs(spec)
     slurm = is_slurm(overrides)
     commands = stage_commands(spec, overrides, wait=args.wait)
