@@ -1,8 +1,10 @@
 """The paper's tables from evaluated runs: mean ± std over seeds, the best seed, the paper's values beside.
 
     python -m blinddex.tables runs                       # every table with at least one run, as Markdown
-    python -m blinddex.tables runs --task football --format latex
-    python -m blinddex.tables runs --format csv --seeds 0-4
+    python -m blinddex.tables runs task=football format=latex
+    python -m blinddex.tables runs format=csv seeds=0-4
+    python -m blinddex.tables docs/results               # the README's results table
+    python -m blinddex.tables docs/results keep=runs/football/privileged/seed0   # report a finished run
 
 Every `eval.json` under ROOT is one run (its task, variant and seed are read from it). Runs are grouped by
 (task, variant) and shown in the paper's row order. "± std" is the sample standard deviation over seeds
@@ -11,6 +13,12 @@ Every `eval.json` under ROOT is one run (its task, variant and seed are read fro
 (`paper_tables.yaml`) are printed beside ours. Missing seeds (of `--seeds`), unfinished runs (a run directory
 without eval.json) are listed under the table; every eval.json no table uses (unreadable, or of a task
 without a paper table) is listed at the end, with the reason.
+
+A results tree (`docs/results`) holds, per reported run, its `config.yaml`, `git.txt` and `eval.json` under
+`<task>/<variant>/seed<k>/` (and `training.json`: frames, hours, date, CPU; `keep=RUN` copies a run there), and
+`documented.yaml`: rows known only from the docs pages (task, variant, seed, metrics, frames, hours, date, commit,
+CPU, page), printed marked "documented only" until a run directory of the same task, variant and seed replaces
+them. Frames and hours (collection + update) are shown where any row of a table has them.
 """
 
 from __future__ import annotations
@@ -25,10 +33,13 @@ from typing import Any
 import pandas as pd
 import yaml
 
-from blinddex.config import ArgumentParser, key_value_args, parse_int_list
+from blinddex import cli
 from blinddex.errors import ConfigError, exit_on_user_error
 
 PAPER_TABLES = Path(__file__).with_name("paper_tables.yaml")
+DOCUMENTED = "documented.yaml"  # in a results root: rows known only from the docs pages
+TRAINING = "training.json"  # in a kept run directory: frames, hours, date and CPU of its training
+DOCUMENTED_KEYS = ("task", "variant", "seed", "metrics", "frames", "hours", "date", "commit", "cpu", "page")
 
 
 def paper_tables() -> dict[str, Any]:
@@ -66,17 +77,175 @@ def scan(root: Path) -> Scan:
         except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError) as exc:
             unreadable.append((path, " ".join(f"{type(exc).__name__}: {exc}".split())))
             continue
+        row.update(run_facts(path.parent, ev))
         rows.append(row)
     finished = {Path(r["run"]) for r in rows} | {p.parent for p, _ in unreadable}
     unfinished = sorted(p.parent for p in root.rglob("config.yaml")
                         if p.parent not in finished and (p.parent / "metrics.jsonl").exists()
                         and not is_backup(p.relative_to(root)))
+    have = {(r["task"], r["variant"], r["seed"]) for r in rows}
+    rows += [r for r in documented_rows(root / DOCUMENTED) if (r["task"], r["variant"], r["seed"]) not in have]
     return Scan(pd.DataFrame(rows), unfinished, unreadable)
 
 
+def decimals(value: Any) -> int:
+    """How many decimals a number was written with (0.035 -> 3, 97.9 -> 1, 0.0 -> 1, 0 -> 0)."""
+    text = repr(float(value)) if not isinstance(value, int) else str(value)
+    if "e" in text or "E" in text:
+        return 6
+    return len(text.split(".")[1]) if "." in text else 0
+
+
+def documented_rows(path: Path) -> list[dict[str, Any]]:
+    """The rows of `documented.yaml` (none if the file is absent), each marked `source: documented`. A malformed
+    file or row is a ConfigError naming the file, the row and what is wrong."""
+    if not path.is_file():
+        return []
+    try:
+        data = yaml.safe_load(path.read_text())
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        raise ConfigError(f"{path}: not readable as yaml ({' '.join(str(exc).split())})") from None
+    entries = (data or {}).get("rows") if isinstance(data, dict) else None
+    if not isinstance(entries, list):
+        raise ConfigError(f"{path}: expected a mapping with a 'rows' list of {', '.join(DOCUMENTED_KEYS)}")
+    out, seen = [], set()
+    for i, entry in enumerate(entries):
+        where = f"{path} row {i + 1}"
+        if not isinstance(entry, dict):
+            raise ConfigError(f"{where}: expected a mapping of {', '.join(DOCUMENTED_KEYS)}")
+        missing = [k for k in DOCUMENTED_KEYS if k not in entry]
+        unknown = sorted(set(entry) - set(DOCUMENTED_KEYS) - {"note"})
+        if missing or unknown:
+            raise ConfigError(f"{where}: " + "; ".join(
+                ([f"missing {', '.join(missing)}"] if missing else []) + ([f"unknown {', '.join(unknown)}"] if unknown else []))
+                + f" (keys: {', '.join(DOCUMENTED_KEYS)}, note)")
+        metrics = entry["metrics"]
+        if not isinstance(metrics, dict) or not metrics or not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) for v in metrics.values()):
+            raise ConfigError(f"{where}: metrics must map metric names to numbers")
+        for key in ("seed", "frames"):
+            if not isinstance(entry[key], int) or isinstance(entry[key], bool) or entry[key] < 0:
+                raise ConfigError(f"{where}: {key} must be an integer >= 0, not {entry[key]!r}")
+        if not isinstance(entry["hours"], (int, float)) or isinstance(entry["hours"], bool) or entry["hours"] < 0:
+            raise ConfigError(f"{where}: hours must be a number >= 0, not {entry['hours']!r}")
+        key = (str(entry["task"]), str(entry["variant"]), entry["seed"])
+        tables = paper_tables()
+        if key[0] not in tables or key[1] not in tables[key[0]]["rows"]:
+            raise ConfigError(f"{where}: no paper table row for task {key[0]!r}, variant {key[1]!r} "
+                              f"(tables: {', '.join(f'{t}: ' + '/'.join(tables[t]['rows']) for t in tables)})")
+        if key in seen:
+            raise ConfigError(f"{where}: a second row for task {key[0]}, variant {key[1]}, seed {key[2]}")
+        seen.add(key)
+        row = {"task": key[0], "variant": key[1], "seed": key[2], "episodes": None, "run": None,
+               "source": "documented", "frames": int(entry["frames"]), "hours": float(entry["hours"]),
+               "date": str(entry["date"]), "commit": str(entry["commit"]), "cpu": str(entry["cpu"]),
+               "page": str(entry["page"])}
+        for name, value in metrics.items():
+            row[name] = float(value)
+            row[f"{name}__decimals"] = decimals(value)
+        out.append(row)
+    return out
+
+
+def run_facts(run: Path, ev: dict[str, Any]) -> dict[str, Any]:
+    """Where and how a run directory's result was made: `source: run`, frames, hours, date, commit, CPU. Frames
+    come from training.json, else from eval.json's iteration x the config's envs x steps per env; hours, date and
+    CPU from training.json (None without it); the commit from git.txt."""
+    facts: dict[str, Any] = {"source": "run", "frames": None, "hours": None, "date": None, "commit": None,
+                             "cpu": None, "page": None}
+    try:
+        facts["commit"] = (run / "git.txt").read_text().split()[0][:7] or None
+    except (OSError, UnicodeDecodeError, IndexError):
+        pass
+    try:
+        training = json.loads((run / TRAINING).read_text())
+        if isinstance(training, dict):
+            for key in ("frames", "hours", "date", "cpu"):
+                if training.get(key) is not None:
+                    facts[key] = training[key]
+    except (OSError, UnicodeDecodeError, ValueError):
+        pass
+    if facts["frames"] is None:
+        try:
+            cfg = yaml.safe_load((run / "config.yaml").read_text())
+            facts["frames"] = int(ev["iteration"]) * int(cfg["env"]["num_envs"]) * int(cfg["algo"]["steps_per_env"])
+        except (OSError, UnicodeDecodeError, yaml.YAMLError, KeyError, TypeError, ValueError):
+            pass
+    return facts
+
+
+def cpu_name() -> str:
+    """This machine's CPU as the docs name it: model, core count and whether it has bf16 matrix units."""
+    model, flags = "unknown CPU", set()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            key, _, value = line.partition(":")
+            if key.strip() == "model name" and model == "unknown CPU":
+                model = " ".join(value.split())
+            elif key.strip() == "flags" and not flags:
+                flags = set(value.split())
+    except OSError:
+        pass
+    import os
+
+    bf16 = [f for f in ("amx_bf16", "avx512_bf16") if f in flags]
+    units = f"bf16 units ({', '.join(bf16)})" if bf16 else "no bf16 units"
+    return f"{model}, {os.cpu_count()} cores, {units}"
+
+
+def keep_run(run: Path, root: Path, cpu: str | None = None) -> Path:
+    """Copy a finished run's config.yaml, git.txt and eval.json into `root/<task>/<variant>/seed<k>/` and write
+    training.json beside them (iterations, frames and hours of collection + update summed from metrics.jsonl,
+    the date of its last row's file, the CPU: `cpu`, or this machine's). Never a checkpoint. The config's
+    run_dir / runs_root become the results tree's path relative to the working directory (or to itself), so no
+    machine path is kept. Returns the directory."""
+    import datetime
+
+    run = Path(run)
+    try:
+        ev = json.loads((run / "eval.json").read_text())
+        task, variant, seed = str(ev["task"]), str(ev["variant"]), int(ev["seed"])
+        cfg = yaml.safe_load((run / "config.yaml").read_text())
+        commit = (run / "git.txt").read_text()
+        lines = (run / "metrics.jsonl").read_text().splitlines()
+    except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError, yaml.YAMLError) as exc:
+        raise ConfigError(f"keep={run}: not a finished run directory (it needs eval.json, config.yaml, git.txt "
+                          f"and metrics.jsonl): {' '.join(str(exc).split())}") from None
+    rows = [json.loads(line) for line in lines if line.strip()]
+    if not rows or not isinstance(cfg, dict):
+        raise ConfigError(f"keep={run}: metrics.jsonl has no rows or config.yaml is not a mapping")
+    dest = Path(root) / task / variant / f"seed{seed}"
+    dest.mkdir(parents=True, exist_ok=True)
+    try:  # the results tree as seen from here (docs/results), never an absolute path of this machine
+        shown = Path(root).resolve().relative_to(Path.cwd().resolve())
+    except ValueError:
+        shown = Path(".")
+    cfg["run_dir"] = (shown / task / variant / f"seed{seed}").as_posix()
+    cfg["runs_root"] = shown.as_posix()
+    (dest / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+    (dest / "git.txt").write_text(commit)
+    (dest / "eval.json").write_text(json.dumps(ev, indent=1) + "\n")
+    seconds = sum(float(r.get("collect_s", 0.0)) + float(r.get("update_s", 0.0)) for r in rows)
+    date = datetime.date.fromtimestamp((run / "metrics.jsonl").stat().st_mtime).isoformat()
+    training = {"iterations": int(rows[-1]["iteration"]), "frames": int(rows[-1]["frames"]),
+                "hours": round(seconds / 3600, 2), "date": date, "cpu": cpu or cpu_name()}
+    (dest / TRAINING).write_text(json.dumps(training, indent=1) + "\n")
+    return dest
+
+
 def parse_seeds(text: str) -> list[int]:
-    """'0-4' -> [0, 1, 2, 3, 4]; '0,2,5' -> [0, 2, 5]; ranges and values may be mixed ('0-2,7')."""
-    return parse_int_list(text, "seeds")
+    """'0-4' -> [0, 1, 2, 3, 4]; '0,2,5' -> [0, 2, 5]; ranges and values may be mixed ('0-2,7'). (Read here, not
+    with blinddex.config's parser: importing the config schemas imports torchrl.)"""
+    out: list[int] = []
+    for item in str(text).split(","):
+        lo, sep, hi = item.strip().partition("-")
+        if lo.isdigit() and (not sep or hi.isdigit()):
+            if sep and int(hi) < int(lo):
+                raise ConfigError(f"malformed range {item.strip()!r} in seeds {text!r}: A-B needs A <= B")
+            out.extend(range(int(lo), int(hi if sep else lo) + 1))
+        else:
+            raise ConfigError(f"malformed seeds {text!r}: expected integers >= 0 and ranges A-B (e.g. 0-4 or 1,3,5-7)")
+    return out
 
 
 def aggregate(runs: pd.DataFrame, task: str, spec: dict[str, Any]) -> pd.DataFrame:
@@ -97,8 +266,31 @@ def aggregate(runs: pd.DataFrame, task: str, spec: dict[str, Any]) -> pd.DataFra
             row[f"{metric}_mean"] = float(values.mean()) if values.notna().any() else math.nan
             row[f"{metric}_std"] = float(values.std(ddof=1)) if values.notna().sum() > 1 else math.nan
             row[f"{metric}_best"] = float(best[metric]) if best is not None and metric in best else math.nan
+            # documented values keep the decimals they were written with (0.035 is not printed as 0.0350)
+            written = group[f"{metric}__decimals"] if len(group) and f"{metric}__decimals" in group else None
+            row[f"{metric}_decimals"] = (int(written.max()) if written is not None and written.notna().all()
+                                         and written.notna().any() else None)
+        row["frames"] = [float(f) for f in group["frames"] if pd.notna(f)] if len(group) and "frames" in group else []
+        row["hours"] = [float(h) for h in group["hours"] if pd.notna(h)] if len(group) and "hours" in group else []
+        sources = set(group["source"]) if len(group) and "source" in group else set()
+        row["source"] = ("documented only" if sources == {"documented"} else "runs + documented"
+                         if "documented" in sources else "runs" if len(group) else "")
         out.append(row)
     return pd.DataFrame(out)
+
+
+def _span(values: list[float], fmt) -> str:
+    """One value, or the range the seeds span ('10.45', '2.46-10.45'); '-' for none."""
+    if not values:
+        return "-"
+    lo, hi = fmt(min(values)), fmt(max(values))
+    return lo if lo == hi else f"{lo}-{hi}"
+
+
+def extra_columns(agg: pd.DataFrame) -> bool:
+    """Whether a table shows frames, hours and where its rows come from: where any row has one of them."""
+    return bool(len(agg)) and any(bool(r["frames"]) or bool(r["hours"]) or r["source"] == "documented only"
+                                  or r["source"] == "runs + documented" for _, r in agg.iterrows())
 
 
 def _num(x: float | None, digits: int) -> str:
@@ -118,6 +310,9 @@ def table_cells(task: str, spec: dict[str, Any], agg: pd.DataFrame, latex: bool 
     for c in spec["columns"]:
         header += [f"{c['label']} ours", *(["ours best"] if c.get("best") else []),
                    "paper", *(["paper best"] if c.get("best") else [])]
+    extra = extra_columns(agg)
+    if extra:
+        header += ["frames (M)", "hours", "data"]
     body = []
     for _, row in agg.iterrows():
         v = row["variant"]
@@ -125,14 +320,19 @@ def table_cells(task: str, spec: dict[str, Any], agg: pd.DataFrame, latex: bool 
         paper = (spec.get("paper") or {}).get(v) or {}
         for c in spec["columns"]:
             m, d = c["metric"], int(c["digits"])
+            ours = d if row.get(f"{m}_decimals") is None or pd.isna(row.get(f"{m}_decimals")) \
+                else min(d, int(row[f"{m}_decimals"]))
             shown = c.get("rows") is None or v in c["rows"]
-            cells.append(_pm(row[f"{m}_mean"], row[f"{m}_std"], d, latex) if shown else "-")
+            cells.append(_pm(row[f"{m}_mean"], row[f"{m}_std"], ours, latex) if shown else "-")
             if c.get("best"):
-                cells.append(_num(row[f"{m}_best"], d) if shown and pd.notna(row["best_seed"]) else "-")
+                cells.append(_num(row[f"{m}_best"], ours) if shown and pd.notna(row["best_seed"]) else "-")
             p = paper.get(m)
             cells.append(_pm(p[0], p[1], d, latex) if p else "-")
             if c.get("best"):
                 cells.append(_num(p[2], d) if p and len(p) > 2 else "-")
+        if extra:
+            cells += [_span(row["frames"], lambda f: f"{f / 1e6:.2f}"), _span(row["hours"], lambda h: f"{h:.2f}"),
+                      row["source"] or "-"]
         body.append(cells)
     return header, body
 
@@ -175,16 +375,43 @@ def render(task: str, spec: dict[str, Any], agg: pd.DataFrame, fmt: str) -> str:
 
 def notes(task: str, spec: dict[str, Any], agg: pd.DataFrame, found: Scan, seeds: list[int]) -> list[str]:
     """What is missing for this table: seeds per variant, unfinished runs and unreadable files of the task."""
-    out = []
+    out, empty = [], []
     for _, row in agg.iterrows():
+        label = spec["rows"][row["variant"]]
+        if not row["seeds"]:
+            empty.append(f"{label} ({row['variant']})")
+            continue
         missing = [s for s in seeds if s not in row["seeds"]]
         if missing:
-            out.append(f"{spec['rows'][row['variant']]} ({row['variant']}): missing seeds {missing}")
+            out.append(f"{label} ({row['variant']}): missing seeds {missing}")
         if pd.notna(row["best_seed"]):
-            out.append(f"{spec['rows'][row['variant']]}: best seed {int(row['best_seed'])} (by {spec['best_by']})")
+            out.append(f"{label}: best seed {int(row['best_seed'])} (by {spec['best_by']})")
+    if empty:
+        out.append(f"no runs yet: {', '.join(empty)}")
+    out += provenance(task, spec, found)
     for path in found.unfinished:
         if f"/{task}/" in f"/{path.as_posix()}/":
             out.append(f"unfinished run (no eval.json): {path}")
+    return out
+
+
+def provenance(task: str, spec: dict[str, Any], found: Scan) -> list[str]:
+    """Where each row's seeds come from: for a documented row its date, commit, CPU and page; for a run directory
+    its path, commit (git.txt) and, where training.json has them, date and CPU."""
+    runs = found.runs
+    if not len(runs) or "source" not in runs:
+        return []
+    out = []
+    mine = runs[(runs["task"] == task) & runs["variant"].isin(list(spec["rows"]))]
+    order = {v: i for i, v in enumerate(spec["rows"])}
+    for _, r in sorted(mine.iterrows(), key=lambda item: (order[item[1]["variant"]], item[1]["seed"])):
+        label = f"{spec['rows'][r['variant']]} seed {r['seed']}"
+        if r["source"] == "documented":
+            out.append(f"{label}: documented only, {r['date']}, commit {r['commit']}, {r['cpu']} ({r['page']})")
+        elif r["source"] == "run":
+            where = [f"commit {r['commit']}" if pd.notna(r.get("commit")) and r.get("commit") else "commit unknown"]
+            where += [str(r[k]) for k in ("date", "cpu") if pd.notna(r.get(k)) and r.get(k)]
+            out.append(f"{label}: run {r['run']}, {', '.join(where)}")
     return out
 
 
@@ -234,15 +461,29 @@ def build(root: Path, task: str | None = None, fmt: str = "md", seeds: list[int]
 
 @exit_on_user_error
 def main(argv: list[str] | None = None) -> None:
-    parser = ArgumentParser(prog="python -m blinddex.tables", description=__doc__.splitlines()[0])
-    parser.add_argument("root", type=Path, help="runs root (searched recursively for eval.json)")
-    parser.add_argument("--task", default=None, help="one table only (locomotion, football, skateboard, suitcase)")
-    parser.add_argument("--format", choices=("md", "csv", "latex"), default="md")
-    parser.add_argument("--seeds", default="0-4", help="the seeds each row should have (default 0-4, as the paper)")
-    args = parser.parse_args(key_value_args(argv, ('root',)))
+    args = cli.parse(
+        argv, "python -m blinddex.tables", __doc__,
+        cli.Key("root", type=Path, positional=True, required=True,
+                help="runs root or results tree (searched recursively for eval.json; documented.yaml read)"),
+        cli.Key("task", None, "one table only: locomotion, football, skateboard, suitcase (default: every task "
+                "with a run)"),
+        cli.Key("format", "md", "output format", choices=("md", "csv", "latex")),
+        cli.Key("seeds", "0-4", "the seeds each row should have (as the paper)"),
+        cli.Key("keep", None, "first copy this finished run's config.yaml, git.txt, eval.json and a training.json "
+                "into ROOT/<task>/<variant>/seed<k>/", type=Path, metavar="RUN"),
+        cli.Key("cpu", None, "with keep: the CPU that trained the run (default: this machine's)"),
+    )
+    seeds = parse_seeds(args.seeds)
+    if args.keep is not None:
+        if args.root.exists() and not args.root.is_dir():
+            raise ConfigError(f"runs root {args.root} is not a directory")
+        if not (args.keep / "eval.json").is_file():
+            raise ConfigError(f"keep={args.keep}: no eval.json there (keep copies a finished run)")
+        args.root.mkdir(parents=True, exist_ok=True)
+        print(f"kept {keep_run(args.keep, args.root, args.cpu)}", file=sys.stderr)
     if not args.root.is_dir():
         raise ConfigError(f"runs root {args.root} is not a directory")
-    print(build(args.root, args.task, args.format, parse_seeds(args.seeds)))
+    print(build(args.root, args.task, args.format, seeds))
 
 
 if __name__ == "__main__":
