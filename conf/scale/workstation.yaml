@@ -6,9 +6,9 @@
 # - a fixed learning rate 3e-4 for the first 800 iterations instead of RSL-RL's adaptive rule from the start: with
 #   256 envs the rule drops the rate to its 1e-5 floor in iteration 1 and never climbs back (probe: episode length
 #   173 vs 89 steps at iteration 120); started at iteration 300 it settles at ~3e-5, 10x below the fixed rate (the
-#   KL stays ~0.02 even there; session 7 probe, stopped). From iteration 800 the rule acts with a floor of 1e-4: the KL
+#   KL stays ~0.02 even there; a probe of 2026-12-15, stopped). From iteration 800 the rule acts with a floor of 1e-4: the KL
 #   per update falls from ~0.15 to ~0.04 and the run reached 82.6 % evaluated survival at 1701 iterations, where
-#   the fixed-lr run had 61.6 % at 1209 (one seed each; docs/walking_workstation.md);
+#   the fixed-lr run had 61.6 % at 1209 (one seed each; docs/walking.md);
 # - an initial action std of 0.5 instead of 1.0 (1.0 x 0.25 rad makes the feet hop; most early episodes end
 #   within a second);
 # - pushes ramped in over iterations 100-300 (off before), so that standing is learned before recovery.
