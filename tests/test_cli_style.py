@@ -176,6 +176,6 @@ def test_every_entry_point_is_a_console_script():
 def test_the_cli_module_imports_nothing_heavy():
     code = ("import sys, blinddex.cli; heavy = [m for m in ('torch', 'torchrl', 'mujoco', 'hydra') if m in "
             "sys.modules]; print(','.join(heavy) or 'none')")
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=False)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "none"

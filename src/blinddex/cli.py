@@ -19,9 +19,10 @@ from __future__ import annotations
 import argparse
 import re
 import sys
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
 from blinddex.errors import ConfigError
 
@@ -54,8 +55,7 @@ class HelpFormatter(argparse.RawDescriptionHelpFormatter):
     def _format_action_invocation(self, action: argparse.Action) -> str:
         if not action.option_strings or isinstance(action, argparse._HelpAction):
             return super()._format_action_invocation(action)
-        long = [s for s in action.option_strings if s.startswith("--") and not s.startswith("--no-")]
-        flag = long[0] if long else action.option_strings[0]
+        flag = next((s for s in action.option_strings if s.startswith("--")), action.option_strings[0])
         if action.nargs == 0:
             negated = f", --no-{flag[2:]}" if isinstance(action, argparse.BooleanOptionalAction) else ""
             return f"{action.dest}=true|false, {flag}{negated}"
@@ -113,9 +113,9 @@ class ArgumentParser(argparse.ArgumentParser):
         for arg in argv:
             key, sep, value = arg.partition("=")
             name = key.replace("-", "_")
-            if not rest and arg.startswith("-") and arg not in ("-", "--") and not NUMBER.match(arg):
-                if key not in self._option_string_actions:
-                    self.error(f"unknown key {key!r}")
+            is_flag = not rest and arg.startswith("-") and arg not in ("-", "--") and not NUMBER.match(arg)
+            if is_flag and key not in self._option_string_actions:
+                self.error(f"unknown key {key!r}")
             if rest or not sep or arg.startswith("-") or not name.isidentifier():
                 rest = rest or arg == "--"
                 out.append(arg)
@@ -128,7 +128,7 @@ class ArgumentParser(argparse.ArgumentParser):
             elif not action.option_strings:
                 out.append(value)
             elif action.nargs == 0:  # a switch
-                flag = next(s for s in action.option_strings if s.startswith("--") and not s.startswith("--no-"))
+                flag = next(s for s in action.option_strings if s.startswith("--"))  # --key of --key / --no-key
                 if value.lower() in TRUE:
                     out.append(flag)
                 elif value.lower() in FALSE:
