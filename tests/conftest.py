@@ -13,7 +13,7 @@ from tensordict import TensorDict
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
-from blinddex.config import CONF_DIR
+from blinddex.config import CONF_DIR, register_schemas
 
 sys.path.insert(0, str(Path(__file__).parent))  # tiny_env
 
@@ -22,6 +22,7 @@ WALKING_VARIANTS = ("imu_pe", "noimu_pe", "noimu_nope")
 
 def compose_train(*overrides: str) -> dict:
     """The train config composed as the CLI would, resolved to plain containers."""
+    register_schemas()
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = compose(config_name="train", overrides=["scale=smoke", "logger=none", *overrides])
     return OmegaConf.to_container(cfg, resolve=True)
@@ -81,9 +82,110 @@ def _mujoco_log_outside_the_repo(tmp_path_factory):
 REPO = Path(__file__).resolve().parents[1]
 
 
+class SmokeRuns:
+    """Smoke runs (scale=smoke, seed 0, logger none, the final evaluation of 8 episodes) trained once per test
+    run, in this process, the first time a test asks for one: `smoke_runs(task, variant, *overrides)` is its run
+    directory. They are shared: a test that changes anything copies the run first (`copy`)."""
+
+    def __init__(self, root: Path):
+        self.root = root
+        self.runs: dict[tuple[str, ...], Path] = {}
+
+    def __call__(self, task: str, variant: str, *overrides: str) -> Path:
+        key = (task, variant, *overrides)
+        if key not in self.runs:
+            # runs with the default settings share a root, as `runs_root` would: a student finds its teacher
+            runs_root = self.root / ("default" if not overrides else f"variant{len(self.runs)}")
+            cfg = compose_train(f"task={task}", f"variant={variant}", "seed=0", f"runs_root={runs_root}", *overrides)
+            teacher = cfg["variant"].get("teacher_variant")
+            if teacher and not overrides:
+                self(task, teacher)
+            self.runs[key] = train_here(cfg)
+        return self.runs[key]
+
+    @staticmethod
+    def copy(run_dir: Path, dest: Path) -> Path:
+        """A private copy of a shared run, to change."""
+        import shutil
+
+        shutil.copytree(run_dir, dest)
+        return dest
+
+
+def train_here(cfg: dict) -> Path:
+    """`python -m blinddex.train` of a composed config, in this process (validated as the CLI validates it); the
+    run directory. INFO records reach train.log as under the CLI (whose Hydra logging sets the root level)."""
+    import logging
+
+    from blinddex.config import validated
+    from blinddex.runner import Runner
+
+    root, threads = logging.getLogger(), torch.get_num_threads()
+    level = root.level
+    root.setLevel(logging.INFO)
+    try:
+        Runner(validated(cfg)).run()
+    finally:
+        root.setLevel(level)
+        torch.set_num_threads(threads)  # train.torch_threads applies to the run only
+    return Path(cfg["run_dir"])
+
+
+@pytest.fixture(scope="session")
+def smoke_runs(tmp_path_factory) -> SmokeRuns:
+    """The session's shared smoke runs (`SmokeRuns`)."""
+    return SmokeRuns(tmp_path_factory.mktemp("smoke_runs"))
+
+
 def run(*args: str, cwd: Path, timeout: float = 300) -> subprocess.CompletedProcess:
+    """`python -m <args>` as a user runs it: a fresh interpreter (its start-up, its exit status)."""
     env = {**os.environ, "WANDB_SILENT": "true", "HYDRA_FULL_ERROR": "0"}
     return subprocess.run([sys.executable, "-m", *args], cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env)
+
+
+def call(module: str, *args: str, cwd: Path) -> subprocess.CompletedProcess:
+    """`python -m <module> <args>` in this process: the module's `main()` with `sys.argv` set as the interpreter
+    sets it, in `cwd`; what it prints and its exit status (SystemExit, 0 on return) come back as `run`'s do.
+    Saves the interpreter start (torch, torchrl, Hydra imported once per test run): the tests of refusals and of
+    short commands use it; `run` keeps the real start-up for one command of each kind."""
+    import contextlib
+    import importlib
+    import io
+    import logging
+
+    import torch
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.core.hydra_config import HydraConfig
+
+    out, err = io.StringIO(), io.StringIO()
+    root = logging.getLogger()
+    handlers, level, threads, argv, here = list(root.handlers), root.level, torch.get_num_threads(), sys.argv, os.getcwd()
+    code = 0
+    try:
+        os.chdir(cwd)
+        sys.argv = [f"{module.replace('.', '/')}.py", *args]
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                importlib.import_module(module).main()
+            except SystemExit as exc:
+                code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+                if not isinstance(exc.code, (int, type(None))):
+                    print(exc.code, file=sys.stderr)
+            finally:
+                sys.stdout.flush()
+    finally:
+        os.chdir(here)
+        sys.argv = argv
+        for h in [h for h in root.handlers if h not in handlers]:  # what Hydra's job logging added
+            root.removeHandler(h)
+        for h in handlers:
+            if h not in root.handlers:
+                root.addHandler(h)
+        root.setLevel(level)
+        torch.set_num_threads(threads)
+        GlobalHydra.instance().clear()
+        HydraConfig.instance().cfg = None
+    return subprocess.CompletedProcess([module, *args], code, out.getvalue(), err.getvalue())
 
 
 def assert_clean_error(proc: subprocess.CompletedProcess, *fragments: str) -> None:

@@ -33,8 +33,9 @@ def _launcher(*overrides: str) -> dict:
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
-    from blinddex.config import CONF_DIR
+    from blinddex.config import CONF_DIR, register_schemas
 
+    register_schemas()
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = compose("train", ["hydra/launcher=slurm", *overrides], return_hydra_config=True)
     return {k: OmegaConf.select(cfg, f"hydra.launcher.{k}") for k in ("gpus_per_node", "cpus_per_task", "mem_gb",

@@ -22,12 +22,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Callable, ClassVar, Dict, List, Mapping, Optional
 
-import mujoco
 import torch
 
 from blinddex.envs.state import SimState
 
-if TYPE_CHECKING:  # the env passes itself to its task; only for annotations (no import at run time)
+if TYPE_CHECKING:  # for annotations only: the registry and the task classes load without the simulator
+    import mujoco
+
     from blinddex.envs.core import BlindDexEnv
 
 Term = Callable[..., torch.Tensor]

@@ -13,9 +13,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, List, Optional
+from typing import TYPE_CHECKING, Any, List, Optional
 
-import mujoco
 import torch
 
 from blinddex.envs import math_utils as mu
@@ -24,7 +23,9 @@ from blinddex.envs.events import parse_ramp, ramp_scale
 from blinddex.envs.state import SimState
 from blinddex.envs.task import Marker, Task, TaskCfg
 from blinddex.errors import ConfigError
-from blinddex.robot import add_contact_sensor
+
+if TYPE_CHECKING:  # the simulator is imported where a scene is built, so the task registry loads without it
+    import mujoco
 
 BALL_BODY, BALL_GEOM, BALL_JOINT = "ball", "ball", "ball_joint"
 
@@ -226,6 +227,9 @@ class FootballTask(Task):
     @classmethod
     def edit_spec(cls, spec: mujoco.MjSpec, cfg) -> None:
         """Add the ball (a free body at the origin; reset places it) and the contact sensors."""
+        import mujoco
+        from blinddex.robot import add_contact_sensor
+
         b = cfg["ball"]
         r = float(b["radius"])
         body = spec.worldbody.add_body(name=BALL_BODY, pos=[0.0, 0.0, r])
@@ -256,6 +260,8 @@ class FootballTask(Task):
         return {"ball_pose_and_velocity": edit_ball_pose_and_velocity}
 
     def __init__(self, env, cfg):
+        import mujoco
+
         super().__init__(env, cfg)
         n, m = self.num_envs, env.model
         body = lambda name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)  # noqa: E731

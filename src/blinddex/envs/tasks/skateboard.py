@@ -29,9 +29,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import List
+from typing import TYPE_CHECKING, List
 
-import mujoco
 import torch
 
 from blinddex.envs import math_utils as mu
@@ -39,7 +38,9 @@ from blinddex.envs import mdp
 from blinddex.envs.math_utils import matrix_from_6d, rotation_6d, rotation_angle_deg  # noqa: F401 (re-exported)
 from blinddex.envs.state import SimState
 from blinddex.envs.task import Marker, Task, TaskCfg
-from blinddex.robot import add_contact_sensor
+
+if TYPE_CHECKING:  # the simulator is imported where a scene is built, so the task registry loads without it
+    import mujoco
 
 BOARD_BODY, BOARD_JOINT = "board", "board_joint"
 TRUCKS = ("front", "rear")
@@ -95,6 +96,8 @@ def steer_of_tilt(tilt: float, rake_deg: float) -> float:
 
 def add_board(spec: mujoco.MjSpec, cfg: BoardCfg, pos=(0.6, 0.0)) -> None:
     """Add the skateboard (free body `board`) to `spec`, standing on its wheels at `pos` (x, y), facing +x."""
+    import mujoco
+
     c = cfg
     h = c.thickness / 2
     board = spec.worldbody.add_body(name=BOARD_BODY, pos=[pos[0], pos[1], c.deck_height + h])
@@ -405,6 +408,8 @@ class SkateboardTask(Task):
     @classmethod
     def edit_spec(cls, spec: mujoco.MjSpec, cfg) -> None:
         """Add the board (a free body; reset places it) and its contact sensors."""
+        from blinddex.robot import add_contact_sensor
+
         b = cfg["board"]
         add_board(spec, BoardCfg(**{k: v for k, v in b.items() if k in BoardCfg.__dataclass_fields__}))
         for foot in ("left_ankle_roll_link", "right_ankle_roll_link"):
@@ -422,6 +427,8 @@ class SkateboardTask(Task):
         return {"board_pose_and_velocity": edit_board_pose_and_velocity}
 
     def __init__(self, env, cfg):
+        import mujoco
+
         super().__init__(env, cfg)
         n, m = self.num_envs, env.model
         body = lambda name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)  # noqa: E731

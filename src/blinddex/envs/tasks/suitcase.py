@@ -24,9 +24,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import List
+from typing import TYPE_CHECKING, List
 
-import mujoco
 import torch
 
 from blinddex.envs import math_utils as mu
@@ -34,7 +33,9 @@ from blinddex.envs import mdp
 from blinddex.envs.state import SimState
 from blinddex.envs.task import Marker, Task, TaskCfg
 from blinddex.envs.math_utils import rotation_6d, rotation_angle_deg
-from blinddex.robot import add_contact_sensor
+
+if TYPE_CHECKING:  # the simulator is imported where a scene is built, so the task registry loads without it
+    import mujoco
 
 CASE_BODY, CASE_JOINT, TABLE_BODY = "suitcase", "suitcase_joint", "table"
 CASE_GEOMS = ("case_lower", "case_end_left", "case_end_right", "case_bar")
@@ -122,6 +123,8 @@ def box_inertia(mass, length, height, thickness) -> torch.Tensor:
 
 def add_table_and_case(spec: mujoco.MjSpec, cfg) -> None:
     """Add the table (mocap) and the suitcase (free body, at its largest size) to `spec`."""
+    import mujoco
+
     t, c = cfg["table"], cfg["case"]
     top = float(max(t["height"]))
     half_z = float(t["thickness"]) / 2  # a slab without legs: the robot's knees fit under it
@@ -151,6 +154,8 @@ def add_table_and_case(spec: mujoco.MjSpec, cfg) -> None:
 
 def replace_hands(spec: mujoco.MjSpec, cfg) -> None:
     """The G1's hand collision capsules become flat box plates (same collision classes)."""
+    import mujoco
+
     h = cfg["hand"]
     for geom in list(spec.geoms):  # renders show the plates, not the rubber hands (visual meshes)
         if geom.type == mujoco.mjtGeom.mjGEOM_MESH and geom.meshname.endswith("rubber_hand"):
@@ -407,6 +412,8 @@ class SuitcaseTask(Task):
 
     @classmethod
     def edit_spec(cls, spec: mujoco.MjSpec, cfg) -> None:
+        from blinddex.robot import add_contact_sensor
+
         add_table_and_case(spec, cfg)
         replace_hands(spec, cfg)
         for side, hand in zip(("lhand", "rhand"), HANDS):
@@ -425,6 +432,8 @@ class SuitcaseTask(Task):
         return {"case_pose_velocity_and_table_height": edit_case_and_table}
 
     def __init__(self, env, cfg):
+        import mujoco
+
         super().__init__(env, cfg)
         n, m = self.num_envs, env.model
         body = lambda name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)  # noqa: E731
@@ -472,6 +481,8 @@ class SuitcaseTask(Task):
     def randomize(self, ids: torch.Tensor) -> None:
         """Per-env case: size (geoms resized and moved), mass and the inertia of a solid box of that size; the
         case and table keep their friction under the robot's friction randomization."""
+        import mujoco
+
         c, k = self.cfg["case"], len(ids)
         L, H, W = (self._uniform(k, c[key]) for key in ("length", "height", "thickness"))
         mass = self._uniform(k, c["mass"])

@@ -1,17 +1,14 @@
-"""Typed configuration: the schemas behind the yaml files, the command-line checks every entry point shares.
+"""The schemas behind the yaml files, and the checks of a composed config that a type cannot express.
 
 Every yaml file in conf/ starts from a schema (a dataclass stored in Hydra's ConfigStore by `register_schemas`,
-named in its defaults list as `/schema/<group>/<name>@_here_`):
-the train config's top level, each task (`<task>_schema`, defined by the task module), the variant, the
-robot, PPO, the logger and the evaluate config. A key that a schema does not declare, in a yaml file or on the
-command line, is an error naming it; the values and their documentation stay in the yaml files.
-`prepare_argv` composes the config of every job of a command before Hydra starts, so that such an error (or an
-unknown group option, or a malformed range) is one line and exit status 2, and nothing has been written.
+which runs when this module is imported), named in its defaults list as `/schema/<group>/<name>@_here_`: the
+train config's top level, each task (`Task.Config`, defined by the task module), the variant, the robot, PPO,
+the logger and the evaluate config. A key that a schema does not declare, in a yaml file or on the command line,
+is an error naming it; the values and their documentation stay in the yaml files.
 """
 
 from __future__ import annotations
 
-import argparse
 import os
 import re
 from dataclasses import dataclass, field
@@ -24,10 +21,8 @@ from omegaconf import MISSING
 
 from blinddex.envs.registry import all_tasks, get_task
 from blinddex.errors import ConfigError
-from blinddex.runs import note_existing_dirs
 from blinddex.slurm import register_resolvers
 
-CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 register_resolvers()  # the Slurm launcher's sizing (${blinddex_gpus:...}, ...)
 
 
@@ -287,120 +282,6 @@ def check_writable_dir(path: str | Path, key: str) -> None:
         raise ConfigError(f"{key}={path} is not allowed: {probe} is not writable")
 
 
-# ---------------------------------------------------------------------------- the command line
-def group_options(group: str) -> list[str]:
-    """The option names of a config group (the yaml files in conf/<group>/)."""
-    return sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml"))
-
-
-GROUPS = ("task", "variant", "scale", "logger", "algo", "robot")
-
-
-def precheck_group_overrides(argv: list[str], groups: tuple[str, ...] = GROUPS) -> None:
-    """Reject `group=name` overrides naming no config file, in one line, before Hydra composes anything.
-
-    Sweep values (`a,b`) are checked one by one; `range(...)`, globs and interpolations are left to Hydra.
-    """
-    for arg in argv:
-        key, sep, value = arg.partition("=")
-        key = key.lstrip("+~")
-        if not sep or key not in groups or any(c in value for c in "()*$[]{}"):
-            continue
-        valid = group_options(key)
-        for name in value.split(","):
-            if name and name not in valid:
-                noun = {"task": "task", "variant": "variant"}.get(key, f"{key} option")
-                raise ConfigError(f"unknown {noun} {name!r}; valid {noun}s: {', '.join(valid)}")
-
-
-_RANGE = re.compile(r"^(\d+)-(\d+)$")
-_RANGE_LIKE = re.compile(r"^\d+(-\d*)+$|^\d*(-\d+)+-$")
-
-
-def parse_int_list(text: str, what: str = "value") -> list[int]:
-    """`0-4`, `1,4-6,9` or `3` -> the integers, in order (ranges inclusive); anything else is an error naming it."""
-    out: list[int] = []
-    for item in str(text).split(","):
-        item = item.strip()
-        m = _RANGE.match(item)
-        if m:
-            lo, hi = int(m.group(1)), int(m.group(2))
-            if hi < lo:
-                raise ConfigError(f"malformed range {item!r} in {what} {text!r}: A-B needs A <= B")
-            out.extend(range(lo, hi + 1))
-        elif item.isdigit():
-            out.append(int(item))
-        else:
-            raise ConfigError(f"malformed {what} {text!r}: expected integers >= 0 and ranges A-B (e.g. 0-4 or 1,3,5-7)")
-    return out
-
-
-def expand_ranges(argv: list[str]) -> list[str]:
-    """`key=A-B` (and `key=1,4-6,9`) become `key=A,...,B`: integer ranges, inclusive, for Hydra sweeps.
-
-    Only comma-separated items that are exactly `<int>-<int>` are ranges; `range(...)`, other values and
-    flags pass unchanged. A malformed range (`5-2`, `1-2-3`, `3-`) is an error naming it.
-    """
-    out = []
-    for arg in argv:
-        key, sep, value = arg.partition("=")
-        if not sep or arg.startswith("-") or any(c in value for c in "()[]{}$'\""):
-            out.append(arg)
-            continue
-        items = []
-        for item in value.split(","):
-            if _RANGE.match(item):
-                items.extend(str(i) for i in parse_int_list(item, f"{key} range"))
-            elif _RANGE_LIKE.match(item):
-                raise ConfigError(f"malformed range {item!r} in {arg!r}: expected A-B with integers A <= B")
-            else:
-                items.append(item)
-        out.append(f"{key}={','.join(items)}")
-    return out
-
-
-def _split_sweep(value: str) -> list[str]:
-    """The alternatives of a basic-sweeper value `a,b,c` (commas inside brackets or quotes do not split)."""
-    parts, depth, cur, quote = [], 0, "", None
-    for ch in value:
-        if quote:
-            quote = None if ch == quote else quote
-        elif ch in "'\"":
-            quote = ch
-        elif ch in "[({":
-            depth += 1
-        elif ch in "])}":
-            depth -= 1
-        elif ch == "," and depth == 0:
-            parts.append(cur)
-            cur = ""
-            continue
-        cur += ch
-    return parts + [cur]
-
-
-def job_overrides(argv: list[str]) -> list[list[str]]:
-    """Override lists that together use every value of every sweep (not the full grid): the first values of
-    all sweeps, then each other value of each sweep in turn. Hydra's own keys and flags are left out."""
-    multirun = any(a in ("-m", "--multirun") for a in argv)
-    plain, sweeps = [], []
-    for arg in argv:
-        if arg.startswith("-") or arg.startswith(("hydra.", "hydra/", "+hydra", "~hydra")) or "=" not in arg:
-            continue
-        key, _, value = arg.partition("=")
-        alternatives = _split_sweep(value) if multirun and not value.startswith(("range(", "choice(", "glob(")) else [value]
-        if len(alternatives) > 1:
-            sweeps.append((key, alternatives))
-        else:
-            plain.append(arg)
-    base = plain + [f"{k}={alts[0]}" for k, alts in sweeps]
-    jobs = [base]
-    for i, (key, alts) in enumerate(sweeps):
-        for alt in alts[1:]:
-            jobs.append([a if not a.startswith(f"{key}=") else f"{key}={alt}" for a in base])
-    return jobs
-
-
 def config_error_line(exc: BaseException, key_prefix: str = "") -> str:
     """Hydra's / OmegaConf's composition error as one line naming the key (and the file, when it is in one)."""
     from omegaconf.errors import OmegaConfBaseException
@@ -420,79 +301,3 @@ def config_error_line(exc: BaseException, key_prefix: str = "") -> str:
             msg = str(e.msg).splitlines()[0]
             return f"{where}invalid config{f' key {key_prefix}{key}' if key else ''}: {msg}"
     return where + str(exc).strip().splitlines()[0]
-
-
-def compose_config(config_name: str, overrides: list[str]) -> dict[str, Any]:
-    """The config Hydra would compose for these overrides, resolved to plain containers (errors: one line)."""
-    from hydra import compose, initialize_config_dir
-    from omegaconf import OmegaConf
-
-    try:
-        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-            cfg = compose(config_name=config_name, overrides=overrides)
-            return OmegaConf.to_container(cfg, resolve=True)  # type: ignore[return-value]
-    except ConfigError:
-        raise
-    except Exception as exc:  # Hydra and OmegaConf raise many types, each a problem with the user's input here
-        raise ConfigError(config_error_line(exc)) from None
-
-
-def prepare_argv(argv: list[str], config_name: str) -> list[str]:
-    """The command line of a Hydra entry point, checked before Hydra runs: ranges expanded (`seed=0-4`), group
-    options known, and the config of every job composed and validated (one line, exit 2, on any error)."""
-    if not CONF_DIR.is_dir():
-        raise ConfigError(f"blinddex configs not found at {CONF_DIR}; install blinddex editable (pip install -e .)")
-    argv = expand_ranges(argv)
-    check_options(argv)
-    precheck_group_overrides(argv)
-    if any(a in INSPECT_FLAGS or a.startswith(("--cfg", "--info")) for a in argv):
-        return argv  # Hydra's own inspection commands
-    for overrides in job_overrides(argv):
-        cfg = compose_config(config_name, overrides)
-        if config_name == "train":
-            validated(cfg)
-            multirun = any(a in ("-m", "--multirun") for a in argv)
-            target = (_hydra_override(argv, "hydra.sweep.dir" if multirun else "hydra.run.dir")
-                      or (cfg["runs_root"] if multirun else cfg["run_dir"]))
-            check_writable_dir(target, "runs_root" if multirun else "run_dir")
-            # before Hydra makes the run directories: a start refused later removes those it made
-            note_existing_dirs([Path(target)], depth=3 if multirun else 0)
-        else:
-            validated_evaluate(cfg)
-    return argv
-
-
-# Hydra's command-line flags: those that inspect (print and exit), then those that take a value, then switches
-INSPECT_FLAGS = ("-h", "--help", "--hydra-help", "-c", "--cfg", "-i", "--info", "--shell-completion", "-p",
-                 "--package", "--version")
-VALUE_FLAGS = ("-c", "--cfg", "-p", "--package", "-i", "--info", "-cp", "--config-path", "-cn", "--config-name",
-               "-cd", "--config-dir", "--experimental-rerun")
-SWITCHES = ("-m", "--multirun", "--resolve", "-sc", "--shell-completion", "-h", "--help", "--hydra-help",
-            "--version")
-
-
-def check_options(argv: list[str]) -> None:
-    """Every `-flag` is one of Hydra's: an unknown one is one line (Hydra's own message is a usage block)."""
-    skip = False
-    for arg in argv:
-        if skip:
-            skip = False
-            continue
-        if not arg.startswith("-") or arg == "-":
-            continue
-        flag = arg.split("=", 1)[0]
-        if flag in VALUE_FLAGS:
-            skip = "=" not in arg
-        elif flag not in SWITCHES:
-            raise ConfigError(f"unknown option {arg!r}: overrides are key=value, and --help lists the options")
-
-
-def _hydra_override(argv: list[str], key: str) -> str | None:
-    for arg in argv:
-        k, sep, v = arg.partition("=")
-        if sep and k.lstrip("+") == key:
-            return v
-    return None
-
-
-from blinddex.cli import ArgumentParser, key_value_args, non_negative_int, positive  # noqa: F401
