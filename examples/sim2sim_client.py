@@ -46,7 +46,8 @@ def build_model(mjcf: Path, deploy: dict) -> mujoco.MjModel:
     """The public MJCF with deploy.yaml's simulator section applied, compiled."""
     sim, robot = deploy["simulator"], deploy["contract"]["robot"]
     if sim["scene"]["task_bodies"]:
-        raise ClientError(f"task {deploy['task']!r} adds bodies to the scene ({', '.join(sim['scene']['task_bodies'])}); "
+        bodies = ", ".join(sim["scene"]["task_bodies"])
+        raise ClientError(f"task {deploy['task']!r} adds bodies to the scene ({bodies}); "
                           f"this client builds the robot and the floor only")
     digest = hashlib.sha256(mjcf.read_bytes()).hexdigest()
     if digest != sim["mjcf"]["sha256"]:
@@ -197,7 +198,8 @@ class Scenario:
         self.steps = int(ev["episode_steps"])
         known = {"fall", "body_floor_contact"}
         if set(ev["terminations"]) - known:
-            raise ClientError(f"terminations {sorted(set(ev['terminations']) - known)}: this client knows {sorted(known)}")
+            unknown = sorted(set(ev["terminations"]) - known)
+            raise ClientError(f"terminations {unknown}: this client knows {sorted(known)}")
         self.terms = {k: v["params"] for k, v in ev["terminations"].items()}
         self.floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
         self.fall_bodies = {mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, b)

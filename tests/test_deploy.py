@@ -100,7 +100,8 @@ def test_deploy_yaml_holds_the_contract_and_the_model_as_compiled(exported, name
         assert rob["action_scale"] == rc["action_scale"] == 0.25 and rob["decimation"] == rc["decimation"]
         assert rob["control_dt"] == rc["decimation"] * m.opt.timestep and rob["control_hz"] == pytest.approx(50.0)
         assert c["control"]["variable_stiffness"] == bool(cfg["variant"].get("variable_stiffness"))
-        assert c["control"]["action_clip"] == "none" and "q_des = default_pose + action_scale" in c["control"]["position_target"]
+        assert c["control"]["action_clip"] == "none"
+        assert "q_des = default_pose + action_scale" in c["control"]["position_target"]
         obs = c["observation"]
         assert [f["term"] for f in obs["frame"]] == list(cfg["variant"]["policy_terms"])
         assert obs["history"] == cfg["variant"]["history"] and obs["dim"] == env.buffers["policy"].dim
@@ -127,7 +128,8 @@ def test_deploy_yaml_holds_the_contract_and_the_model_as_compiled(exported, name
         assert int(getattr(mujoco.mjtSolver, f"mjSOL_{o['solver'].upper()}")) == opt.solver
         assert (o["iterations"], o["ls_iterations"]) == (opt.iterations, opt.ls_iterations) == (
             rc["option"]["iterations"], rc["option"]["ls_iterations"])
-        assert (o["tolerance"], o["ls_tolerance"], o["gravity"]) == (opt.tolerance, opt.ls_tolerance, opt.gravity.tolist())
+        assert (o["tolerance"], o["ls_tolerance"]) == (opt.tolerance, opt.ls_tolerance)
+        assert o["gravity"] == opt.gravity.tolist()
         dofs = m.jnt_dofadr[jid]
         j = sim["joints"]
         assert j["names"] == rob["joint_names"]
@@ -137,7 +139,8 @@ def test_deploy_yaml_holds_the_contract_and_the_model_as_compiled(exported, name
         assert j["doc"]["frictionloss"].startswith("none")
         assert j["range"] == m.jnt_range[jid].tolist()
         floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
-        assert sim["floor"]["friction"] == m.geom_friction[floor].tolist() and sim["floor"]["friction"][0] == rc["floor_friction"]
+        assert sim["floor"]["friction"] == m.geom_friction[floor].tolist()
+        assert sim["floor"]["friction"][0] == rc["floor_friction"]
         assert sim["robot_geoms"]["friction"] == m.geom_friction[floor + 1].tolist()
         assert sim["self_collision"] is rc["self_collision"] is True
         assert sim["start"]["base_pos"][2] == rc["default_pose"]["base_height"] == m.key_qpos[r.keyframe, 2]

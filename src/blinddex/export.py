@@ -113,7 +113,9 @@ def _floats(values) -> list[float]:
 
 
 def _per_joint_doc(values: np.ndarray, what: str) -> str:
-    return f"none (0 for every joint)" if not np.any(values) else f"{what}, per joint in contract.robot.joint_names order"
+    if not np.any(values):
+        return "none (0 for every joint)"
+    return f"{what}, per joint in contract.robot.joint_names order"
 
 
 def _contract(cfg: Mapping[str, Any], env, estimator) -> dict[str, Any]:
