@@ -96,7 +96,7 @@ def job_overrides(argv: list[str]) -> list[list[str]]:
     from hydra.errors import HydraException
 
     multirun = any(a in ("-m", "--multirun") for a in argv)
-    args = [a for a in argv if not a.startswith("-") and "=" in a
+    args = [a for a in argv if not a.startswith("-") and ("=" in a or a.startswith("~"))  # `~key` deletes a key
             and not a.startswith(("hydra.", "hydra/", "+hydra", "~hydra"))]
     parser = OverridesParser.create()
     plain, sweeps = [], []
@@ -119,7 +119,7 @@ def job_overrides(argv: list[str]) -> list[list[str]]:
     return jobs
 
 
-def compose_config(config_name: str, overrides: list[str]) -> dict[str, Any]:
+def compose_config(config_name: str, overrides: list[str], _explain: bool = True) -> dict[str, Any]:
     """The config Hydra would compose for these overrides, resolved to plain containers (errors: one line)."""
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
@@ -133,7 +133,35 @@ def compose_config(config_name: str, overrides: list[str]) -> dict[str, Any]:
     except ConfigError:
         raise
     except Exception as exc:  # Hydra and OmegaConf raise many types, each a problem with the user's input here
-        raise ConfigError(config_error_line(exc)) from None
+        hint = _term_parameter_error(exc, config_name, overrides) if _explain else None
+        raise ConfigError(hint or config_error_line(exc)) from None
+
+
+def _term_parameter_error(exc: BaseException, config_name: str, overrides: list[str]) -> str | None:
+    """A key refused under `task.<rewards|terminations|events>.<term>` (a misspelled parameter): the error that
+    names the parameters the term takes, read from the task the other overrides choose."""
+    from omegaconf.errors import OmegaConfBaseException
+
+    from blinddex.envs.registry import get_task
+    from blinddex.envs.terms import term_key_error
+
+    e, key, seen = exc, None, []
+    while e is not None and e not in seen and key is None:
+        seen.append(e)
+        if isinstance(e, OmegaConfBaseException) and getattr(e, "full_key", None):
+            key = str(e.full_key)
+        e = e.__cause__ or e.__context__
+    if key is None or not key.startswith("task."):
+        return None
+    asked = [o for o in overrides if o.split("=", 1)[0].lstrip("+~").startswith(key)]
+    if len(asked) != 1:
+        return None
+    key = asked[0].split("=", 1)[0].lstrip("+~")  # the parameter, also where the error names its term
+    try:
+        task = compose_config(config_name, [o for o in overrides if o not in asked], _explain=False)["task"]["name"]
+    except ConfigError:
+        return None
+    return term_key_error(get_task(task), key)
 
 
 def prepare_argv(argv: list[str], config_name: str) -> list[str]:

@@ -57,6 +57,7 @@ class TrainLoopCfg:
 class CurriculumCfg:
     push_ramp_iterations: Optional[List[int]] = None
     spawn_ramp_iterations: Optional[List[int]] = None
+    soft_terminations: Any = None  # null or name -> entry (envs/soft_terminations.py)
 
 
 @dataclass
@@ -131,7 +132,8 @@ class PpoCfg:
     desired_kl: float = 0.015
     adaptive_from: int = 1
     min_lr: float = 1.0e-5
-    init_noise_std: float = 1.0
+    init_noise_std: Any = 1.0  # a number, or {body group or joint-name regex: std} (algos/ppo.py)
+    critic_warmup_iterations: int = 0
     actor_hidden: List[int] = field(default_factory=lambda: [1024, 512, 256])
     critic_hidden: List[int] = field(default_factory=lambda: [1024, 512, 256])
     normalizer_eps: float = 1e-2
@@ -152,6 +154,8 @@ class TrainCfg:
     run_dir: str = "?"
     force: bool = False
     teacher: Optional[str] = None
+    init_from: Optional[str] = MISSING  # warm start (algos/warmstart.py): run dir, checkpoint, prior file or prior
+    init_from_parts: List[str] = MISSING
     device: str = "auto"
     env: EnvCfg = field(default_factory=EnvCfg)
     train: TrainLoopCfg = field(default_factory=TrainLoopCfg)
@@ -196,7 +200,8 @@ register_schemas()
 # ---------------------------------------------------------------------------- values a type cannot check
 COUNTS = ("env.num_envs", "train.iterations", "train.checkpoint_every", "eval.episodes", "eval.max_envs",
           "algo.steps_per_env", "algo.num_epochs", "algo.num_minibatches", "algo.adaptive_from")
-NON_NEGATIVE = ("seed", "env.nthread", "train.torch_threads", "eval.seed", "train.video_every")
+NON_NEGATIVE = ("seed", "env.nthread", "train.torch_threads", "eval.seed", "train.video_every",
+                "algo.critic_warmup_iterations")
 FRACTIONS = ("train.max_diverged_frac",)
 EVALUATE_COUNTS, EVALUATE_NON_NEGATIVE = ("episodes", "max_envs"), ("seed", "nthread")
 
@@ -247,6 +252,10 @@ def validated(cfg: dict[str, Any]) -> dict[str, Any]:
     from blinddex.algos.precision import PRECISIONS
     from blinddex.envs.backends import BACKENDS
 
+    std = cfg["algo"].get("init_noise_std")
+    if isinstance(std, bool) or not isinstance(std, (int, float, dict)):
+        raise ConfigError(f"algo.init_noise_std={std} is not allowed: a number, or a mapping of body group (legs, "
+                          f"waist, arms) or joint-name regex to std")
     if cfg["env"]["backend"] not in BACKENDS:
         raise ConfigError(f"env.backend={cfg['env']['backend']} is not allowed: one of {', '.join(BACKENDS)}")
     if cfg["train"]["precision"] not in PRECISIONS:
@@ -257,6 +266,9 @@ def validated(cfg: dict[str, Any]) -> dict[str, Any]:
     # the login node that submits has no GPU: only the name is checked here)
     resolve_device(cfg["device"], require_present=False)
     check_task_variant(cfg["task"]["name"], cfg["variant"]["name"])
+    from blinddex.envs.terms import check_task_terms
+
+    check_task_terms(get_task(cfg["task"]["name"]), cfg["task"])
     return cfg
 
 
