@@ -52,10 +52,11 @@ ACTION_STD = 0.1  # the benchmark's random policy: a ~ N(0, 0.1^2) keeps the rob
 
 def _walking_cfg(backend: str = "batch", warp_device: str = "cpu") -> dict[str, Any]:
     """The composed walking train config (paper scale), with the physics backend of the benchmark."""
-    from blinddex.config import CONF_DIR
+    from blinddex.config import CONF_DIR, register_schemas
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
+    register_schemas()
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = OmegaConf.to_container(compose("train", ["task=locomotion", "logger=none"]), resolve=True)
     cfg["env"]["backend"], cfg["env"]["warp"]["device"] = backend, warp_device
