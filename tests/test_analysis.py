@@ -101,13 +101,13 @@ def test_tables_print_rounded_values_paper_values_and_what_is_missing(root):
 
 
 def test_tables_cli_and_bad_input(root, tmp_path):
-    from conftest import assert_clean_error, run
+    from conftest import assert_clean_error, call, run
 
-    proc = run("blinddex.tables", str(root), "--task", "football", cwd=tmp_path)
+    proc = run("blinddex.tables", str(root), "--task", "football", cwd=tmp_path)  # a fresh interpreter once
     assert proc.returncode == 0 and "Blind-SE" in proc.stdout, proc.stderr
-    assert_clean_error(run("blinddex.tables", str(tmp_path / "nope"), cwd=tmp_path), "not a directory")
-    assert_clean_error(run("blinddex.tables", str(root), "--task", "juggling", cwd=tmp_path), "juggling", "football")
-    assert_clean_error(run("blinddex.tables", str(root), "--seeds", "4-1", cwd=tmp_path), "malformed range")
+    assert_clean_error(call("blinddex.tables", str(tmp_path / "nope"), cwd=tmp_path), "not a directory")
+    assert_clean_error(call("blinddex.tables", str(root), "--task", "juggling", cwd=tmp_path), "juggling", "football")
+    assert_clean_error(call("blinddex.tables", str(root), "--seeds", "4-1", cwd=tmp_path), "malformed range")
 
 
 def test_figures_write_png(root, tmp_path):
@@ -155,15 +155,13 @@ def test_rolling_survival_and_first_reaching_by_hand():
 
 
 def test_plot_table_cli_prints_the_curve_and_milestones(tmp_path):
-    import subprocess
-    import sys
+    from conftest import call
 
     run = tmp_path / "runs" / "locomotion" / "imu_pe" / "seed0"
     run.mkdir(parents=True)
     (run / "config.yaml").write_text(yaml.safe_dump({"task": {"name": "locomotion"}}))
     (run / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in _milestone_rows()))
-    proc = subprocess.run([sys.executable, "-m", "blinddex.plot", str(run), "--table", "--every", "2",
-                           "--window", "2"], capture_output=True, text=True, cwd=tmp_path)
+    proc = call("blinddex.plot", str(run), "--table", "--every", "2", "--window", "2", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     out = proc.stdout.splitlines()
     assert out[0] == "| iteration | frames (M) | minutes | episode length | survived (%) | lin_vel_err |"
@@ -194,8 +192,7 @@ def test_run_labels_name_what_differs():
 def test_plot_compares_several_runs(tmp_path):
     """Two runs on the CLI: one figure (nothing written into the runs), and --table prints each run's table
     under its label, with its own milestones."""
-    import subprocess
-    import sys
+    from conftest import call
 
     runs = []
     for name, delay in (("a", 0), ("b", 1)):
@@ -209,21 +206,18 @@ def test_plot_compares_several_runs(tmp_path):
                                                      "frames": r["frames"] + 1000} for r in rows]
         (run / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
         runs.append(str(run))
-    proc = subprocess.run([sys.executable, "-m", "blinddex.plot", *runs, "--out", str(tmp_path / "ab.png")],
-                          capture_output=True, text=True, cwd=tmp_path)
+    proc = call("blinddex.plot", *runs, "--out", str(tmp_path / "ab.png"), cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "ab.png").stat().st_size > 10_000
     assert not any((tmp_path / n / "learning_curve.png").exists() for n in "ab")
-    proc = subprocess.run([sys.executable, "-m", "blinddex.plot", *runs, "--table", "--every", "2", "--window", "2"],
-                          capture_output=True, text=True, cwd=tmp_path)
+    proc = call("blinddex.plot", *runs, "--table", "--every", "2", "--window", "2", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     a, b = proc.stdout.split("## algo.adaptive_from=400")[1].split("## algo.adaptive_from=800")
     assert "first reaches 50% survival: iteration 4," in a and "first reaches 50% survival: iteration 5," in b
     for bad, says in (((runs[0], str(tmp_path / "nope")), "no metrics.jsonl in"),
                       ((runs[0], runs[0] + "/"), "given more than once"),
                       ((*runs, "--out", str(tmp_path / "ab.txt")), "must be a file ending in .png")):
-        proc = subprocess.run([sys.executable, "-m", "blinddex.plot", *bad], capture_output=True, text=True,
-                              cwd=tmp_path)
+        proc = call("blinddex.plot", *bad, cwd=tmp_path)
         assert proc.returncode == 2 and says in proc.stderr and proc.stderr.count("\n") == 1, proc.stderr
 
 

@@ -7,9 +7,11 @@ import os
 import subprocess
 import sys
 
+import pytest
 import torch
 
 
+@pytest.mark.bench  # the bench tier (`pytest -m bench`, .ci/run after the default suite)
 def test_bench_quick_reports_all_figures(tmp_path):
     out = tmp_path / "bench.json"
     proc = subprocess.run([sys.executable, "-m", "blinddex.bench", "--quick", "--silent", "--out", str(out)],

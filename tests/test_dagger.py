@@ -7,7 +7,7 @@ import json
 import pytest
 import torch
 import yaml
-from conftest import assert_clean_error, run
+from conftest import assert_clean_error, call
 from conftest import TINY
 from tiny_env import PointMassEnv
 from torchrl.data import Unbounded
@@ -102,48 +102,36 @@ def test_missing_or_foreign_teachers_are_rejected(tmp_path):
     assert load_teacher(_distilled_cfg(tmp_path))[2] == ok / "checkpoint.pt"  # found by default
 
 
-@pytest.fixture(scope="module")
-def teacher_root(tmp_path_factory):
-    root = tmp_path_factory.mktemp("dagger")
-    proc = run("blinddex.train", "task=football", "variant=privileged", "scale=smoke", "logger=none",
-               "eval.episodes=2", f"runs_root={root}", cwd=root)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    return root
-
-
-def test_distilled_finds_its_teacher_trains_and_evaluates(teacher_root):
-    root = teacher_root
-    proc = run("blinddex.train", "task=football", "variant=distilled", "scale=smoke", "logger=none",
-               "eval.episodes=4", f"runs_root={root}", cwd=root)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    run_dir = root / "football" / "distilled" / "seed0"
+def test_distilled_finds_its_teacher_trains_and_evaluates(smoke_runs, tmp_path):
+    run_dir = smoke_runs("football", "distilled")  # its teacher: the shared privileged run beside it
     rows = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
     assert all("dagger/loss" in r and "dagger/action_err" in r and "estimator/err" in r for r in rows)
     assert rows[0]["dagger/beta"] == 1.0 and rows[1]["dagger/beta"] == pytest.approx(0.98)
     ckpt = Checkpoint.load(run_dir / "checkpoint.pt")
     assert ckpt.learner == "dagger" and ckpt.teacher.endswith("privileged/seed0/checkpoint.pt")
     ev = json.loads((run_dir / "eval.json").read_text())
-    assert ev["variant"] == "distilled" and ev["episodes"] == 4 and "success_pct" in ev["metrics"]
-    proc = run("blinddex.evaluate", f"run={run_dir}", "episodes=3", f"out={root / 'again.json'}", cwd=root)
+    assert ev["variant"] == "distilled" and ev["episodes"] == 8 and "success_pct" in ev["metrics"]
+    proc = call("blinddex.evaluate", f"run={run_dir}", "episodes=3", f"out={tmp_path / 'again.json'}", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-2000:]
+    assert json.loads((tmp_path / "again.json").read_text())["episodes"] == 3
 
 
 def test_teacher_input_follows_the_teachers_config_and_a_mismatched_layout_is_rejected(tmp_path):
     # a privileged teacher trained with another history length: the env builds its input from its own config
-    proc = run("blinddex.train", "task=football", "variant=privileged", "variant.history=3", "scale=smoke",
-               "logger=none", "eval.enabled=false", f"runs_root={tmp_path}", cwd=tmp_path)
+    proc = call("blinddex.train", "task=football", "variant=privileged", "variant.history=3", "scale=smoke",
+                "logger=none", "train.iterations=1", "eval.enabled=false", f"runs_root={tmp_path}", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-3000:]
     teacher = tmp_path / "football" / "privileged" / "seed0"
-    proc = run("blinddex.train", "task=football", "variant=distilled", "scale=smoke", "logger=none",
-               "eval.enabled=false", f"runs_root={tmp_path}", cwd=tmp_path)
+    proc = call("blinddex.train", "task=football", "variant=distilled", "scale=smoke", "logger=none",
+                "train.iterations=1", "eval.enabled=false", f"runs_root={tmp_path}", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-3000:]
     # a checkpoint whose saved layout disagrees with what its config builds (e.g. a term changed size since)
     ckpt = Checkpoint.load(teacher / "checkpoint.pt")
     ckpt.dims["policy"] += 1
     ckpt.save(teacher / "checkpoint.pt")
     out = tmp_path / "other"
-    proc = run("blinddex.train", "task=football", "variant=distilled", "scale=smoke", "logger=none",
-               f"teacher={teacher}", f"runs_root={out}", cwd=tmp_path)
+    proc = call("blinddex.train", "task=football", "variant=distilled", "scale=smoke", "logger=none",
+                f"teacher={teacher}", f"runs_root={out}", cwd=tmp_path)
     assert_clean_error(proc, "does not match", "teacher")
     run_dir = out / "football" / "distilled" / "seed0"  # Hydra may create the directory, nothing is written in it
     assert not run_dir.exists() or not any(run_dir.iterdir())

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import pytest
 import torch
-from conftest import assert_clean_error, run
+from conftest import assert_clean_error, call
 from tensordict import TensorDict
 
 from blinddex.algos import device as D
@@ -64,7 +64,7 @@ def test_minibatch_permutation_is_drawn_on_the_cpu_generator():
 def test_cuda_run_is_refused_before_anything_is_written(tmp_path, monkeypatch):
     if torch.cuda.is_available():
         pytest.skip("this machine has a GPU")
-    proc = run("blinddex.train", "scale=smoke", "logger=none", "device=cuda", f"runs_root={tmp_path}/runs",
-               cwd=tmp_path)
+    proc = call("blinddex.train", "scale=smoke", "logger=none", "device=cuda", f"runs_root={tmp_path}/runs",
+                cwd=tmp_path)
     assert_clean_error(proc, "device=cuda: PyTorch sees no CUDA GPU", "device=cpu")
     assert not (tmp_path / "runs").exists()

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 import yaml
-from conftest import assert_clean_error, run
+from conftest import assert_clean_error, call, run
 
 ort = pytest.importorskip("onnxruntime")
 
@@ -21,16 +21,11 @@ RUNS = {  # one smoke run per kind of policy input: walking +IMU, -IMU, +SE; foo
 
 
 @pytest.fixture(scope="module")
-def exported(tmp_path_factory):
+def exported(tmp_path_factory, smoke_runs):
+    """The shared smoke runs of RUNS, copied (export writes into the run) and exported."""
     root = tmp_path_factory.mktemp("export_runs")
-    common = ("seed=0", "scale=smoke", "logger=none", "eval.enabled=false", f"runs_root={root}")
-    procs = [run("blinddex.train", "-m", "task=locomotion", "variant=imu_pe,noimu_nope", *common, cwd=root),
-             run("blinddex.train", "task=locomotion", "variant=noimu_pe", "variant.se_feedback=true", *common, cwd=root),
-             run("blinddex.train", "-m", "task=football", "variant=privileged,blind_nose,blind_se", *common, cwd=root),
-             run("blinddex.train", "task=football", "variant=distilled", *common, cwd=root),
-             run("blinddex.train", "task=suitcase", "variant=blind_vs_se", *common, cwd=root)]
-    for p in procs:
-        assert p.returncode == 0, p.stderr[-3000:]
+    for (task, variant), overrides in RUNS.items():
+        smoke_runs.copy(smoke_runs(task, variant, *overrides), root / task / variant / "seed0")
     from blinddex.export import export_run
 
     out = {}
@@ -93,7 +88,7 @@ def test_deploy_yaml_describes_the_observation_exactly(exported):
     from blinddex.runs import read_run_config
 
     for (task, variant), run_dir in exported.items():
-        meta = yaml.safe_load((run_dir / "export" / "deploy.yaml").read_text())
+        meta = yaml.safe_load((run_dir / "export" / "deploy.yaml").read_text())["contract"]
         cfg = read_run_config(run_dir)
         obs = meta["observation"]
         assert [f["term"] for f in obs["frame"]] == list(cfg["variant"]["policy_terms"])
@@ -120,11 +115,11 @@ def test_export_without_a_checkpoint_is_one_clear_error(tmp_path, exported):
     empty = tmp_path / "copy"
     empty.mkdir()
     (empty / "config.yaml").write_text((run_dir / "config.yaml").read_text())
-    proc = run("blinddex.export", f"run={empty}", cwd=tmp_path)
+    proc = call("blinddex.export", f"run={empty}", cwd=tmp_path)
     assert_clean_error(proc, "no checkpoint to export")
     assert sorted(p.name for p in empty.iterdir()) == ["config.yaml"]  # nothing written
-    assert_clean_error(run("blinddex.export", f"run={tmp_path / 'nope'}", cwd=tmp_path), "no such run directory")
-    assert_clean_error(run("blinddex.export", "runs=x", cwd=tmp_path), "unknown argument")
+    assert_clean_error(call("blinddex.export", f"run={tmp_path / 'nope'}", cwd=tmp_path), "no such run directory")
+    assert_clean_error(call("blinddex.export", "runs=x", cwd=tmp_path), "unknown key 'runs'")
 
 
 def test_the_exported_module_is_the_training_computation_on_a_hand_sized_net():
@@ -204,8 +199,8 @@ def test_play_reports_the_task_metrics_and_refuses_privileged_inputs(exported, t
     res = play_run(exported[("football", "blind_nose")], onnx=True, episodes=3, seed=5)
     assert res["episodes"] == 3 and res["source"] == "onnx"
     assert {"success_pct", "mean_episode_length", "termination_pct"} <= set(res["metrics"])
-    proc = run("blinddex.play", f"run={exported[('football', 'privileged')]}", "episodes=1", cwd=tmp_path)
+    proc = call("blinddex.play", f"run={exported[('football', 'privileged')]}", "episodes=1", cwd=tmp_path)
     assert_clean_error(proc, "which a robot cannot measure")
-    proc = run("blinddex.play", f"run={exported[('locomotion', 'imu_pe')]}", "episodes=2", cwd=tmp_path)
+    proc = run("blinddex.play", f"run={exported[('locomotion', 'imu_pe')]}", "episodes=2", cwd=tmp_path)  # fresh
     assert proc.returncode == 0 and "played 2 episodes (onnx, plain MuJoCo)" in proc.stdout, proc.stderr[-2000:]
     assert "survival_pct" in proc.stdout

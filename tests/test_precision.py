@@ -7,7 +7,7 @@ import json
 import pytest
 import torch
 import yaml
-from conftest import TINY, assert_clean_error, fake_batch, run
+from conftest import TINY, assert_clean_error, call, fake_batch
 from torchrl.modules import MLP
 
 from blinddex.algos import precision as P
@@ -71,8 +71,8 @@ def test_auto_picks_bf16_only_with_native_units(monkeypatch):
 
 @pytest.mark.parametrize("prec", ["fp32", "bf16"])
 def test_smoke_training_in_each_precision_records_it(tmp_path, prec):
-    proc = run("blinddex.train", "scale=smoke", "device=cpu", "logger=none", f"train.precision={prec}", "eval.episodes=2",
-               f"runs_root={tmp_path}", cwd=tmp_path)
+    proc = call("blinddex.train", "scale=smoke", "device=cpu", "logger=none", f"train.precision={prec}",
+                "train.iterations=1", "eval.episodes=2", f"runs_root={tmp_path}", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-2000:]
     run_dir = tmp_path / "locomotion" / "imu_pe" / "seed0"
     cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
@@ -84,5 +84,5 @@ def test_smoke_training_in_each_precision_records_it(tmp_path, prec):
 
 
 def test_unknown_precision_is_one_line(tmp_path):
-    proc = run("blinddex.train", "scale=smoke", "logger=none", "train.precision=fp8", cwd=tmp_path)
+    proc = call("blinddex.train", "scale=smoke", "logger=none", "train.precision=fp8", cwd=tmp_path)
     assert_clean_error(proc, "train.precision=fp8", "auto, fp32, bf16")

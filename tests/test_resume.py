@@ -12,12 +12,12 @@ from pathlib import Path
 
 import pytest
 import torch
-from conftest import REPO, assert_clean_error, compose_train, run
+from conftest import REPO, assert_clean_error, call, compose_train, run
 
 from blinddex.config import expand_ranges
 from blinddex.errors import ConfigError
 
-ITS = 30
+ITS = 12
 ARGS = ["task=football", "variant=blind_nose", "scale=smoke", "logger=none", f"train.iterations={ITS}",
         "train.checkpoint_every=4", "eval.episodes=2"]
 
@@ -50,7 +50,7 @@ def test_kill_9_then_resume_continues_from_the_checkpoint(tmp_path):
     proc.wait()
     ckpt_it = torch.load(run_dir / "checkpoint.pt", weights_only=False)["iteration"]
     assert ckpt_it >= 4 and ckpt_it % 4 == 0 and not (run_dir / "eval.json").exists()
-    done = run("blinddex.train", *ARGS, f"runs_root={tmp_path}", cwd=tmp_path)
+    done = call("blinddex.train", *ARGS, f"runs_root={tmp_path}", cwd=tmp_path)  # the resume, in this process
     assert done.returncode == 0, done.stderr[-3000:]
     assert f"resuming {run_dir} from iteration {ckpt_it}" in done.stdout
     assert _iterations(run_dir) == list(range(1, ITS + 1))  # as an uninterrupted run: continuous, no duplicates
@@ -70,7 +70,7 @@ def test_a_preemption_signal_checkpoints_at_the_iteration_and_exits(tmp_path, si
     assert proc.returncode == 128 + sig, err[-2000:]
     logged = _iterations(run_dir)
     assert torch.load(run_dir / "checkpoint.pt", weights_only=False)["iteration"] == logged[-1] < ITS
-    done = run("blinddex.train", *ARGS, f"runs_root={tmp_path}", cwd=tmp_path)
+    done = call("blinddex.train", *ARGS, f"runs_root={tmp_path}", cwd=tmp_path)
     assert done.returncode == 0, done.stderr[-3000:]
     assert _iterations(run_dir) == list(range(1, ITS + 1))
     # train.log holds what both processes printed about the run: progress, the signal, the resume, the evaluation
@@ -82,12 +82,11 @@ def test_a_preemption_signal_checkpoints_at_the_iteration_and_exits(tmp_path, si
 
 def test_an_unfinished_run_of_another_config_is_not_resumed(tmp_path):
     run_dir = tmp_path / "football" / "blind_nose" / "seed0"
-    proc = _start(tmp_path)
-    _wait_rows(run_dir / "metrics.jsonl", 5, proc)
-    proc.kill()
-    proc.wait()
+    assert call("blinddex.train", *ARGS, "train.iterations=2", "eval.enabled=false", f"runs_root={tmp_path}",
+                cwd=tmp_path).returncode == 0  # unfinished: no eval.json
     before = (run_dir / "metrics.jsonl").read_text()
-    other = run("blinddex.train", *ARGS, "algo.lr=1e-3", f"runs_root={tmp_path}", cwd=tmp_path)
+    other = call("blinddex.train", *ARGS, "train.iterations=2", "eval.enabled=false", "algo.lr=1e-3",
+                 f"runs_root={tmp_path}", cwd=tmp_path)
     assert_clean_error(other, "another config", "algo.lr", "force=true")
     assert (run_dir / "metrics.jsonl").read_text() == before
 
@@ -103,20 +102,15 @@ def test_range_expansion():
             expand_ranges([bad])
 
 
-def test_design_command_sweeps_a_seed_range(tmp_path):
-    proc = run("blinddex.train", "-m", "task=football", "variant=blind_se,blind_nose", "seed=0-1", "scale=smoke",
-               "logger=none", "eval.episodes=2", f"runs_root={tmp_path}", cwd=tmp_path, timeout=600)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    for v in ("blind_se", "blind_nose"):
-        for seed in (0, 1):
-            assert (tmp_path / "football" / v / f"seed{seed}" / "eval.json").is_file()
-    assert_clean_error(run("blinddex.train", "-m", "seed=4-1", cwd=tmp_path), "malformed range", "4-1")
-
+def test_a_malformed_seed_range_is_refused_before_hydra_runs(tmp_path):
+    # the range that works (seed=0-1 in a multirun): test_cli's multirun
+    assert_clean_error(call("blinddex.train", "-m", "seed=4-1", cwd=tmp_path), "malformed range", "4-1")
+    assert not any(tmp_path.iterdir())
 
 
 def test_sweep_cli_takes_flags_anywhere_narrows_the_grid_and_shows_dependencies(tmp_path):
     proc = run("blinddex.sweep", str(REPO / "sweeps" / "football.yaml"), "hydra/launcher=slurm", "seeds=0-1",
-               "--dry-run", "variants=privileged,distilled", "scale=smoke", cwd=tmp_path)
+               "--dry-run", "variants=privileged,distilled", "scale=smoke", cwd=tmp_path)  # a fresh interpreter once
     assert proc.returncode == 0, proc.stderr
     listed = [line.split()[0] for line in proc.stdout.splitlines() if line.startswith("  ")]
     assert listed == ["football/privileged/seed0", "football/privileged/seed1", "football/distilled/seed0",
@@ -125,18 +119,18 @@ def test_sweep_cli_takes_flags_anywhere_narrows_the_grid_and_shows_dependencies(
     assert proc.stdout.count("hydra.launcher.wait=false") == 2  # Slurm: submit every stage, do not wait
     assert "seeds=" not in proc.stdout and "variants=" not in proc.stdout  # narrowing keys are not train overrides
     assert "seed=0,1 " in proc.stdout
-    waited = run("blinddex.sweep", str(REPO / "sweeps" / "football.yaml"), "--wait", "--dry-run",
+    waited = call("blinddex.sweep", str(REPO / "sweeps" / "football.yaml"), "--wait", "--dry-run",
                  "hydra/launcher=slurm", cwd=tmp_path)
     assert "hydra.launcher.wait=false" not in waited.stdout and "waiting for every job" in waited.stdout
     for bad, fragment in (("seeds=7", "seed(s) [7] are not in"), ("variants=imu_pe", "imu_pe is not a variant")):
-        assert_clean_error(run("blinddex.sweep", str(REPO / "sweeps" / "football.yaml"), bad, "--dry-run",
-                               cwd=tmp_path), fragment)
+        assert_clean_error(call("blinddex.sweep", str(REPO / "sweeps" / "football.yaml"), bad, "--dry-run",
+                                cwd=tmp_path), fragment)
 
 
 @pytest.mark.parametrize("name,jobs,stages", [
     ("walking", 15, 1), ("football", 20, 2), ("skateboard", 20, 2), ("suitcase", 30, 2)])
 def test_each_sweep_files_dry_run_lists_its_jobs(tmp_path, name, jobs, stages):
-    proc = run("blinddex.sweep", str(REPO / "sweeps" / f"{name}.yaml"), "--dry-run", cwd=tmp_path)
+    proc = call("blinddex.sweep", str(REPO / "sweeps" / f"{name}.yaml"), "--dry-run", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert f"{jobs} jobs in {stages} stage(s)" in proc.stdout
     listed = [line for line in proc.stdout.splitlines() if line.startswith("  ")]
@@ -149,8 +143,8 @@ def test_each_sweep_files_dry_run_lists_its_jobs(tmp_path, name, jobs, stages):
 
 
 def test_slurm_preset_composes(tmp_path):
-    proc = run("blinddex.train", "hydra/launcher=slurm", "task=football", "variant=blind_nose", "--cfg", "hydra",
-               cwd=tmp_path)
+    proc = call("blinddex.train", "hydra/launcher=slurm", "task=football", "variant=blind_nose", "--cfg", "hydra",
+                cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "SlurmLauncher" in proc.stdout and "signal_delay_s: 120" in proc.stdout
     assert "array_parallelism: 20" in proc.stdout

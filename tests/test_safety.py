@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 import torch
 import yaml
-from conftest import assert_clean_error, run
+from conftest import assert_clean_error, call, run
 
 SMOKE = ["scale=smoke", "logger=none"]
 
@@ -52,9 +52,9 @@ def test_second_training_on_a_run_dir_is_refused_and_the_first_keeps_its_files(t
     first = _popen(*args, cwd=tmp_path)
     try:
         _wait_for(lambda: (run_dir / "metrics.jsonl").exists() and len(_rows(run_dir)) >= 3, first)
-        second = run(*args, cwd=tmp_path)
+        second = call(*args, cwd=tmp_path)
         assert_clean_error(second, f"run directory {run_dir} is in use by pid {first.pid}", "nothing was changed")
-        evaluation = run("blinddex.evaluate", f"run={run_dir}", "episodes=2", cwd=tmp_path)
+        evaluation = call("blinddex.evaluate", f"run={run_dir}", "episodes=2", cwd=tmp_path)
         assert_clean_error(evaluation, "is in use by pid", str(first.pid))
         assert first.poll() is None
     finally:
@@ -75,13 +75,14 @@ def test_lock_is_released_by_kill_9_and_refuses_while_held(tmp_path):
     try:
         assert holder.stdout.readline().strip() == "locked"
         before = _listing(tmp_path)
-        proc = run("blinddex.train", *SMOKE, f"runs_root={tmp_path}", cwd=tmp_path)
+        proc = call("blinddex.train", *SMOKE, f"runs_root={tmp_path}", cwd=tmp_path)
         assert_clean_error(proc, "is in use by pid", str(holder.pid))
         assert _listing(tmp_path) == before  # nothing written, nothing removed
     finally:
         holder.kill()  # SIGKILL: the OS drops the lock with the process
         holder.wait()
-    proc = run("blinddex.train", *SMOKE, "eval.episodes=2", f"runs_root={tmp_path}", cwd=tmp_path)
+    proc = call("blinddex.train", *SMOKE, "train.iterations=1", "eval.episodes=2", f"runs_root={tmp_path}",
+                cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert (run_dir / "eval.json").exists()
 
@@ -104,13 +105,13 @@ def test_run_lock_is_reentrant_and_exclusive(tmp_path):
 
 # ---------------------------------------------------------------------------- diverging physics
 def test_diverging_run_counts_failures_and_nothing_non_finite_reaches_the_networks(tmp_path):
-    proc = run("blinddex.train", *SMOKE, "robot.option.timestep=0.05", "train.max_diverged_frac=1",
-               "eval.episodes=4", f"runs_root={tmp_path}", cwd=tmp_path)
+    proc = call("blinddex.train", *SMOKE, "robot.option.timestep=0.05", "train.max_diverged_frac=1",
+                "eval.episodes=4", f"runs_root={tmp_path}", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-3000:]
     run_dir = tmp_path / "locomotion" / "imu_pe" / "seed0"
     rows = _rows(run_dir)
     assert all(r["sim_failures"] > 0 and r["episode/diverged"] > 0 for r in rows)
-    assert "sim_fail" in proc.stdout
+    assert "sim_fail" in (run_dir / "train.log").read_text()  # the progress lines, as the console showed them
     for r in rows:  # bounded numbers only: the diverged states never reach rewards, losses or statistics
         for key in ("mean_reward", "loss_critic", "loss_objective", "kl", "estimator/loss"):
             assert math.isfinite(r[key]) and abs(r[key]) < 1e9, (key, r[key])
@@ -135,28 +136,20 @@ def _tensors(obj):
 
 
 def test_too_many_diverged_envs_stop_training_with_one_line(tmp_path):
-    proc = run("blinddex.train", *SMOKE, "robot.option.timestep=0.05", f"runs_root={tmp_path}", cwd=tmp_path)
+    proc = call("blinddex.train", *SMOKE, "robot.option.timestep=0.05", f"runs_root={tmp_path}", cwd=tmp_path)
     assert_clean_error(proc, "the simulation diverged in", "train.max_diverged_frac=0.05", "mujoco.log")
     assert proc.returncode == 2
 
 
 # ---------------------------------------------------------------------------- every bad value: one line, exit 2
-def _finished_run(root: Path) -> Path:
-    run_dir = root / "done" / "locomotion" / "imu_pe" / "seed0"
-    if not (run_dir / "eval.json").exists():
-        proc = run("blinddex.train", *SMOKE, "eval.episodes=2", f"runs_root={root / 'done'}", cwd=root)
-        assert proc.returncode == 0, proc.stderr[-2000:]
-    return run_dir
-
-
 @pytest.fixture(scope="module")
-def bad_inputs(tmp_path_factory):
+def bad_inputs(tmp_path_factory, smoke_runs):
     """A finished run, and files a user can get wrong: a corrupt config.yaml, an eval.json whose metrics is a
     list, sweep files with bad seeds / a stage without variants / an unknown task."""
     import shutil
 
     root = tmp_path_factory.mktemp("bad")
-    done = _finished_run(root)
+    done = smoke_runs.copy(smoke_runs("locomotion", "imu_pe"), root / "done" / "locomotion" / "imu_pe" / "seed0")
     corrupt = root / "corrupt"
     shutil.copytree(done, corrupt)
     (corrupt / "config.yaml").write_text("task: [unclosed\n")
@@ -212,11 +205,17 @@ BAD = [  # (command, fragments of the one error line); {root} is the fixture's d
 ]
 
 
+# each kind of entry point once in a fresh interpreter (Hydra: train, evaluate; argparse: tables, render); every
+# case in this process (the same main(), without the interpreter's start-up)
+REAL = {("blinddex.train", *SMOKE, "env.num_envs=0"), ("blinddex.evaluate",), ("blinddex.tables", "{root}/nowhere"),
+        ("blinddex.render", "--frames", "0")}
+
+
 @pytest.mark.parametrize("command,fragments", BAD, ids=[" ".join(c[1:]) for c, _ in BAD])
 def test_bad_value_is_one_line_and_exit_2_and_writes_nothing(bad_inputs, command, fragments):
     root = bad_inputs
     before = _listing(root)
-    proc = run(*(c.format(root=root) for c in command), cwd=root)
+    proc = (run if command in REAL else call)(*(c.format(root=root) for c in command), cwd=root)
     assert_clean_error(proc, *fragments)
     assert proc.returncode == 2, proc.stderr
     assert _listing(root) == before  # nothing written (and no run directory created)
@@ -224,7 +223,7 @@ def test_bad_value_is_one_line_and_exit_2_and_writes_nothing(bad_inputs, command
 
 
 def test_tables_lists_every_skipped_file(bad_inputs):
-    proc = run("blinddex.tables", str(bad_inputs / "tables"), cwd=bad_inputs)
+    proc = call("blinddex.tables", str(bad_inputs / "tables"), cwd=bad_inputs)
     assert proc.returncode == 0, proc.stderr
     assert "skipped" in proc.stdout and "it needs a 'metrics' mapping" in proc.stdout
 
@@ -233,9 +232,9 @@ def test_tables_lists_every_skipped_file(bad_inputs):
 def test_resume_records_changed_keys_and_never_shortens_a_run(tmp_path):
     base = ["blinddex.train", *SMOKE, "eval.enabled=false", f"runs_root={tmp_path}"]
     run_dir = tmp_path / "locomotion" / "imu_pe" / "seed0"
-    assert run(*base, "train.iterations=2", cwd=tmp_path).returncode == 0
+    assert call(*base, "train.iterations=2", cwd=tmp_path).returncode == 0
     (run_dir / ".checkpoint.pt.tmp4242").write_bytes(b"left by a killed writer")
-    proc = run(*base, "train.iterations=4", cwd=tmp_path)
+    proc = call(*base, "train.iterations=4", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert not (run_dir / ".checkpoint.pt.tmp4242").exists()  # stale temp files go on the next start
     # the envs restart together: every one gets a staggered first time-out (test_env: what staggering does)
@@ -244,8 +243,8 @@ def test_resume_records_changed_keys_and_never_shortens_a_run(tmp_path):
     assert cfg["train"]["iterations"] == 4
     assert cfg["history"] == [{"iteration": 2, "changed": {"train.iterations": [2, 4]}}]
     # asked for fewer than it has: it says so, keeps its 4 iterations, and the evaluation is of iteration 4
-    proc = run("blinddex.train", *SMOKE, "eval.episodes=2", "train.iterations=3", f"runs_root={tmp_path}",
-               cwd=tmp_path)
+    proc = call("blinddex.train", *SMOKE, "eval.episodes=2", "train.iterations=3", f"runs_root={tmp_path}",
+                cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "past train.iterations=3" in proc.stdout and "keeps its 4 iterations" in proc.stdout
     cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
@@ -258,13 +257,13 @@ def test_resume_records_changed_keys_and_never_shortens_a_run(tmp_path):
 
 # ---------------------------------------------------------------------------- no leftovers
 def test_refused_start_leaves_no_directory(tmp_path):
-    proc = run("blinddex.train", *SMOKE, "task=football", "variant=distilled", f"runs_root={tmp_path}/runs",
-               cwd=tmp_path)
+    proc = call("blinddex.train", *SMOKE, "task=football", "variant=distilled", f"runs_root={tmp_path}/runs",
+                cwd=tmp_path)
     assert_clean_error(proc, "teacher")
     assert not (tmp_path / "runs").exists()  # Hydra made runs/football/distilled/seed0: removed again
     (tmp_path / "mine").mkdir()  # a directory that was there before is kept, even empty
-    proc = run("blinddex.train", *SMOKE, "task=football", "variant=distilled", f"run_dir={tmp_path}/mine",
-               cwd=tmp_path)
+    proc = call("blinddex.train", *SMOKE, "task=football", "variant=distilled", f"run_dir={tmp_path}/mine",
+                cwd=tmp_path)
     assert_clean_error(proc, "teacher")
     assert (tmp_path / "mine").is_dir() and not any((tmp_path / "mine").iterdir())
 

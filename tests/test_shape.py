@@ -10,9 +10,10 @@ import sys
 
 import pytest
 import torch
-from conftest import REPO, assert_clean_error, compose_train, run
+from conftest import REPO, assert_clean_error, call, compose_train
 
 from blinddex import config
+from blinddex.errors import ConfigError
 
 
 def test_the_registry_finds_every_task_module_by_itself():
@@ -96,13 +97,13 @@ def test_the_critic_reads_the_actors_history_without_noise_and_the_privileged_st
 
 
 def test_a_misspelled_key_on_the_command_line_is_one_line(tmp_path):
-    proc = run("blinddex.train", "+task.domain_randomization.mass_scal=[0.9,1.1]", "scale=smoke", "logger=none",
-               f"runs_root={tmp_path}", cwd=tmp_path)
+    proc = call("blinddex.train", "+task.domain_randomization.mass_scal=[0.9,1.1]", "scale=smoke", "logger=none",
+                f"runs_root={tmp_path}", cwd=tmp_path)
     assert_clean_error(proc, "mass_scal")
     assert proc.returncode == 2 and not any(tmp_path.iterdir())
-    proc = run("blinddex.train", "env.num_envs=abc", "scale=smoke", f"runs_root={tmp_path}", cwd=tmp_path)
+    proc = call("blinddex.train", "env.num_envs=abc", "scale=smoke", f"runs_root={tmp_path}", cwd=tmp_path)
     assert_clean_error(proc, "env.num_envs", "abc")
-    proc = run("blinddex.train", "env.num_envs=0", "scale=smoke", f"runs_root={tmp_path}", cwd=tmp_path)
+    proc = call("blinddex.train", "env.num_envs=0", "scale=smoke", f"runs_root={tmp_path}", cwd=tmp_path)
     assert_clean_error(proc, "env.num_envs=0", ">= 1")
 
 
@@ -111,8 +112,11 @@ def test_a_misspelled_key_inside_a_copied_yaml_is_one_line_naming_it(tmp_path, m
     shutil.copytree(config.CONF_DIR, conf)
     text = (conf / "task" / "locomotion.yaml").read_text()
     (conf / "task" / "mywalk.yaml").write_text(text.replace("  mass_scale:", "  mass_scal:"))
+    from blinddex.config import overrides
+
     monkeypatch.setattr(config, "CONF_DIR", conf)
-    with pytest.raises(config.ConfigError) as err:
+    monkeypatch.setattr(overrides, "CONF_DIR", conf)  # where the command line is composed
+    with pytest.raises(ConfigError) as err:
         config.prepare_argv(["task=mywalk", "scale=smoke"], "train")
     line = str(err.value)
     assert "\n" not in line and "task.domain_randomization.mass_scal" in line
@@ -123,26 +127,21 @@ def test_sweep_values_are_all_composed_before_hydra_runs():
     assert jobs[0] == ["task=locomotion", "variant=imu_pe", "seed=0"]
     assert ["task=locomotion", "variant=noimu_pe", "seed=0"] in jobs and ["task=locomotion", "variant=imu_pe", "seed=2"] in jobs
     assert len(jobs) == 4
-    with pytest.raises(config.ConfigError, match="unknown variant 'nope'"):
+    with pytest.raises(ConfigError, match="unknown variant 'nope'"):
         config.prepare_argv(["-m", "variant=imu_pe,nope"], "train")
 
 
 def test_hydra_run_dir_holds_the_run(tmp_path):
     out = tmp_path / "elsewhere"
-    proc = run("blinddex.train", "scale=smoke", "logger=none", "train.iterations=1", "eval.episodes=2",
-               f"hydra.run.dir={out}", f"runs_root={tmp_path / 'runs'}", cwd=tmp_path)
+    proc = call("blinddex.train", "scale=smoke", "logger=none", "train.iterations=1", "eval.episodes=2",
+                f"hydra.run.dir={out}", f"runs_root={tmp_path / 'runs'}", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert json.loads((out / "eval.json").read_text())["episodes"] == 2
     assert (out / "checkpoint.pt").is_file() and not (tmp_path / "runs").exists()
 
 
-def test_hydra_sweep_dir_is_the_root_of_the_grid(tmp_path):
-    root = tmp_path / "grid"
-    proc = run("blinddex.train", "-m", "seed=0,1", "scale=smoke", "logger=none", "train.iterations=1",
-               "eval.episodes=2", f"hydra.sweep.dir={root}", cwd=tmp_path)
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    for seed in (0, 1):
-        ev = json.loads((root / "locomotion" / "imu_pe" / f"seed{seed}" / "eval.json").read_text())
-        assert ev["seed"] == seed
-    proc = run("blinddex.train", "-m", "seed=0,1", f"run_dir={tmp_path / 'x'}", "scale=smoke", cwd=tmp_path)
+def test_run_dir_in_a_multirun_is_refused(tmp_path):
+    # hydra.sweep.dir as the root of a grid: test_cli's multirun
+    proc = call("blinddex.train", "-m", "seed=0,1", f"run_dir={tmp_path / 'x'}", "scale=smoke", cwd=tmp_path)
     assert_clean_error(proc, "run_dir names one run")
+    assert not (tmp_path / "x").exists()

@@ -83,7 +83,10 @@ def _slurm_up() -> bool:
     return out.returncode == 0 and any(s in out.stdout for s in ("idle", "mix", "alloc"))
 
 
-slurm = pytest.mark.skipif(not _slurm_up(), reason="no Slurm cluster answers (sudo scripts/slurm_cluster.sh up)")
+def slurm(test):
+    """The Slurm tier (`pytest -m slurm`, .ci/run after the default suite): skipped where no Slurm answers."""
+    skip = pytest.mark.skipif(not _slurm_up(), reason="no Slurm cluster answers (sudo scripts/slurm_cluster.sh up)")
+    return pytest.mark.slurm(skip(test))
 SMOKE = ("scale=smoke", "logger=none", "env.nthread=1", "eval.episodes=4", "hydra.launcher.poll_s=2")
 
 
@@ -125,10 +128,11 @@ def test_two_stage_sweep_submits_everything_and_exits(tmp_path):
     after submitting; every run ends with eval.json and a train.log with its progress."""
     root = tmp_path / "runs"
     t0 = time.monotonic()
-    # the teachers may not start for a minute (--begin), so they are surely queued when the students are submitted
+    # every job is submitted held (sbatch --hold): the teachers are surely queued when the students are submitted,
+    # and still queued when the sweep is launched again; the test releases them (scontrol release) after that
     proc = _py("blinddex.sweep", str(REPO / "sweeps" / "football.yaml"), "hydra/launcher=slurm", "seeds=0-1",
                "variants=privileged,distilled", f"runs_root={root}", *SMOKE,
-               "+hydra.launcher.additional_parameters.begin=now+60", cwd=tmp_path)
+               "+hydra.launcher.additional_parameters.hold=true", cwd=tmp_path)
     client_s = time.monotonic() - t0
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     ids = _job_ids(proc.stdout)
@@ -142,9 +146,11 @@ def test_two_stage_sweep_submits_everything_and_exits(tmp_path):
     # launched again while they wait: nothing is submitted twice
     again = _py("blinddex.sweep", str(REPO / "sweeps" / "football.yaml"), "hydra/launcher=slurm", "seeds=0-1",
                 "variants=privileged,distilled", f"runs_root={root}", *SMOKE,
-                "+hydra.launcher.additional_parameters.begin=now+60", cwd=tmp_path)
+                "+hydra.launcher.additional_parameters.hold=true", cwd=tmp_path)
     assert again.returncode == 0 and "submitted job" not in again.stdout, again.stdout + again.stderr
     assert again.stdout.count("is already queued or running; not submitted again") == 4
+    assert not any(s["state"] not in ("PENDING", "?") for s in map(_sacct, ids.values()))  # held until now
+    subprocess.run(["scontrol", "release", *sorted({j.split("_")[0] for j in ids.values()})], check=True)
     states = _wait_jobs(list(ids.values()))
     print(proc.stdout, client_s, states)
     assert all(s["state"] == "COMPLETED" for s in states.values()), states

@@ -30,6 +30,7 @@ import pytest
 import torch
 
 pytest.importorskip("mujoco_warp", reason="MuJoCo Warp is not installed (pip install -e '.[warp]')")
+pytestmark = pytest.mark.warp  # the Warp tier (`pytest -m warp`, .ci/run after the default suite)
 
 from conftest import compose_train, run  # noqa: E402
 from blinddex.envs import make_env  # noqa: E402
