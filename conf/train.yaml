@@ -17,6 +17,17 @@ run_dir: ${runs_root}/${task.name}/${variant.name}/seed${seed}
 force: false                             # true: move an existing run dir aside (<dir>.old-<time>) and start over
 teacher: null                            # distilled (DAgger) only: teacher run dir or checkpoint; null = the
                                          # same task/seed's privileged run under runs_root
+init_from: null                          # warm start: a run directory, a checkpoint.pt, a prior file, or `prior`
+                                         # (priors/g1_walking.pt, made by python -m blinddex.priors make). Its
+                                         # actor and critic are carried over through the two observation layouts:
+                                         # shared terms' first-layer columns (newest frame) and normalizer
+                                         # statistics copied, this run's own terms zero, walking's velocity command
+                                         # folded into the bias as 0, hidden / output layers and the action std
+                                         # copied (algos/warmstart.py). A source that cannot be mapped (other hidden
+                                         # sizes or action dim, no shared term) is refused before the run starts; a
+                                         # resumed run keeps its checkpoint. config.yaml records the source as
+                                         # init_from_resolved; null = networks initialized as usual
+init_from_parts: [actor, critic]         # which networks init_from warm-starts ([actor]: the critic starts fresh)
 device: auto                             # the learner's device: auto | cpu | cuda | cuda:N (auto = the first CUDA
                                          # GPU if PyTorch sees one, else cpu). The physics always runs on MuJoCo's
                                          # CPU threads; networks, optimizers, GAE and the estimator live on the

@@ -29,6 +29,7 @@ from blinddex.algos.policy import acting_policy, sync_se_initial
 from blinddex.algos.ppo import init_action_bias, make_networks
 from blinddex.algos.device import collector_devices, resolve_device, rng_state, set_rng_state
 from blinddex.algos.precision import apply_precision, resolve_precision
+from blinddex.algos.warmstart import apply_init_from, describe as describe_init_from
 from blinddex.checkpoint import Checkpoint, layout_record
 from blinddex.envs import make_env
 from blinddex.envs.registry import check_task_variant, get_task
@@ -163,6 +164,8 @@ class Runner:
         nets = make_networks(self.dims["policy"], self.dims["critic"], self.dims["action"], cfg["algo"])
         if env.variable_stiffness:  # resumed runs load their weights over this
             init_action_bias(nets, env.robot.nu, cfg["variant"]["stiffness_logit_init"])
+        # init_from: warm-start actor and critic from another run (a new run only; a resumed one loads its checkpoint)
+        self.cfg = cfg = apply_init_from(cfg, nets, env, mode, self.run_dir)
         nets = nets.to(self.device)
         self.update_gen = torch.Generator().manual_seed(self.seed + 1)
         self.learner = learner_cls.build(cfg, env, nets, prepared, self.iterations, self.seed)
@@ -309,6 +312,7 @@ class Runner:
             robot=cfg["robot"]["name"], learner=self.learner.name, dims=self.dims,
             policy_layout=layout_record(self.env.policy_layout), learner_state=self.learner.state_dict(),
             estimator_state=self.estimator.state_dict(), teacher=self.learner.teacher_path,
+            extra={"critic_layout": layout_record(self.env.critic_layout)},  # what init_from maps a critic through
             rng={"torch": torch.get_rng_state(), "env": self.env.generator.get_state(),
                  "update": self.update_gen.get_state(), **rng_state(self.device)},
         ).save(self.run_dir / "checkpoint.pt")
@@ -351,3 +355,5 @@ class Runner:
         log.info("learner device %s (%s); physics on %s, torch on %d", self.device, self.device_reason, physics,
                  torch.get_num_threads())
         log.info("network precision %s (%s)", self.precision, self.precision_reason)
+        if c.get("init_from"):
+            log.info("%s", describe_init_from(c, resumed=mode == "resume"))

@@ -245,9 +245,11 @@ def atomic_write_json(path: Path, obj: Any) -> None:
 
 
 # config keys that may differ when an unfinished run is started again (they do not change what is trained);
-# `history` is config.yaml's record of those changes (`resumed_config`)
+# `history` is config.yaml's record of those changes (`resumed_config`); init_from (and its record,
+# init_from_resolved) applies to a new run only: a resumed run loads its checkpoint
 RESUME_MAY_DIFFER = ("force", "teacher", "device", "env.nthread", "train.torch_threads", "train.checkpoint_every",
-                     "train.iterations", "train.max_diverged_frac", "train.precision", "eval.", "logger.", "history")
+                     "train.iterations", "train.max_diverged_frac", "train.precision", "eval.", "logger.", "history",
+                     "init_from")
 
 
 def _flat(d: Any, prefix: str = "") -> dict[str, Any]:
