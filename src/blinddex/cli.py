@@ -241,3 +241,24 @@ def key_value_args(argv: list[str] | None, positional: tuple[str, ...] = ()) -> 
         else:
             out.append(arg)
     return out
+
+
+_INT_RANGE = re.compile(r"^(\d+)-(\d+)$")
+
+
+def parse_int_list(text: str, what: str = "value") -> list[int]:
+    """`0-4`, `1,4-6,9` or `3` -> the integers, in order (ranges inclusive); anything else is an error naming it."""
+    out: list[int] = []
+    for item in str(text).split(","):
+        item = item.strip()
+        m = _INT_RANGE.match(item)
+        if m:
+            lo, hi = int(m.group(1)), int(m.group(2))
+            if hi < lo:
+                raise ConfigError(f"malformed range {item!r} in {what} {text!r}: A-B needs A <= B")
+            out.extend(range(lo, hi + 1))
+        elif item.isdigit():
+            out.append(int(item))
+        else:
+            raise ConfigError(f"malformed {what} {text!r}: expected integers >= 0 and ranges A-B (e.g. 0-4 or 1,3,5-7)")
+    return out

@@ -28,7 +28,7 @@ from typing import Any
 import yaml
 
 from blinddex import cli
-from blinddex.config import parse_int_list
+from blinddex.cli import parse_int_list
 from blinddex.errors import ConfigError, exit_on_user_error
 
 

@@ -233,21 +233,6 @@ def keep_run(run: Path, root: Path, cpu: str | None = None) -> Path:
     return dest
 
 
-def parse_seeds(text: str) -> list[int]:
-    """'0-4' -> [0, 1, 2, 3, 4]; '0,2,5' -> [0, 2, 5]; ranges and values may be mixed ('0-2,7'). (Read here, not
-    with blinddex.config's parser: importing the config schemas imports torchrl.)"""
-    out: list[int] = []
-    for item in str(text).split(","):
-        lo, sep, hi = item.strip().partition("-")
-        if lo.isdigit() and (not sep or hi.isdigit()):
-            if sep and int(hi) < int(lo):
-                raise ConfigError(f"malformed range {item.strip()!r} in seeds {text!r}: A-B needs A <= B")
-            out.extend(range(int(lo), int(hi if sep else lo) + 1))
-        else:
-            raise ConfigError(f"malformed seeds {text!r}: expected integers >= 0 and ranges A-B (e.g. 0-4 or 1,3,5-7)")
-    return out
-
-
 def aggregate(runs: pd.DataFrame, task: str, spec: dict[str, Any]) -> pd.DataFrame:
     """One row per variant of the table (paper order): seeds found, mean and std of each column's metric, and
     the best seed's values. Variants without runs get NaN."""
@@ -473,7 +458,7 @@ def main(argv: list[str] | None = None) -> None:
                 "into ROOT/<task>/<variant>/seed<k>/", type=Path, metavar="RUN"),
         cli.Key("cpu", None, "with keep: the CPU that trained the run (default: this machine's)"),
     )
-    seeds = parse_seeds(args.seeds)
+    seeds = cli.parse_int_list(args.seeds, "seeds")
     if args.keep is not None:
         if args.root.exists() and not args.root.is_dir():
             raise ConfigError(f"runs root {args.root} is not a directory")

@@ -22,7 +22,7 @@ _SCHEMA = ("WarpCfg", "EnvCfg", "TrainLoopCfg", "CurriculumCfg", "EstimatorCfg",
            "RobotCfg", "PpoCfg", "LoggerCfg", "TrainCfg", "EvaluateCfg", "register_schemas", "check_schema",
            "check_ranges", "validated", "validated_evaluate", "check_writable_dir", "config_error_line", "COUNTS",
            "NON_NEGATIVE", "FRACTIONS", "EVALUATE_COUNTS", "EVALUATE_NON_NEGATIVE")
-_OVERRIDES = ("group_options", "GROUPS", "precheck_group_overrides", "parse_int_list", "expand_ranges",
+_OVERRIDES = ("group_options", "GROUPS", "precheck_group_overrides", "expand_ranges",
               "job_overrides", "compose_config", "prepare_argv", "check_options", "INSPECT_FLAGS", "VALUE_FLAGS",
               "SWITCHES")
 _HOME = {**{n: "schema" for n in _SCHEMA}, **{n: "overrides" for n in _OVERRIDES}}
