@@ -70,6 +70,13 @@ curriculum:                              # training-only schedules (evaluation a
   spawn_ramp_iterations: null            # [start, full]: objects placed at the task's `spawn.first` point before
                                          # iteration `start`, the spawn region growing linearly around it to the
                                          # full region at `full` (football); null = the full region throughout
+  soft_terminations: null                # termination name -> how training softens it (envs/soft_terminations.py):
+                                         # {penalty: -1.0, until_iteration: 200}: for iterations 1..200 it ends
+                                         # no episode, each control step it holds adds `penalty` to the reward
+                                         # (logged as episode/reward/soft/<name>); and/or {param: max_tilt_deg,
+                                         # start_value: 80.0, ramp_iterations: [0, 300]}: that parameter moves
+                                         # from start_value to the task's value over [start, full]; a name that
+                                         # is no termination of the task is an error listing them; null = off
 estimator:                               # proprioceptive state estimator (paper), trained beside every policy
   hidden: [256, 256, 256, 128]           # ELU MLP on exactly the actor's input
   input_eps: 1.0e-2                      # input standardization (x - mean) / (std + eps), as the actor's

@@ -18,7 +18,12 @@ schedule: adaptive       # adaptive: RSL-RL KL rule (x/÷ 1.5 outside [kl/2, 2 k
 desired_kl: 0.015
 adaptive_from: 1         # iteration from which the KL rule acts (before it the lr stays at `lr`); 1 = the paper
 min_lr: 1.0e-5           # the KL rule's floor (RSL-RL's)
-init_noise_std: 1.0      # learned state-independent action std
+init_noise_std: 1.0      # learned state-independent action std: a number, or per body group / joint, e.g.
+                         # {legs: 0.5, waist: 0.3, arms: 1.0} (groups legs, waist, arms, or regular expressions
+                         # over the joint names, first match wins; every joint must match; +VS gain logits
+                         # take their joint's std)
+critic_warmup_iterations: 0  # iterations 1..N update only the critic and the estimator: the actor, its std and
+                         # its input normalizer stay exactly as they were (e.g. after a warm start); 0 = off
 actor_hidden: [1024, 512, 256]   # ELU
 critic_hidden: [1024, 512, 256]  # ELU; the critic reads the `critic` group (asymmetric actor-critic)
 normalizer_eps: 1.0e-2   # empirical normalization: (x - mean) / (std + eps)

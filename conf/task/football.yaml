@@ -7,6 +7,8 @@ defaults:
   - _self_
 name: football
 episode_s: 6.0             # paper: 6 s episodes (300 control steps)
+train_episode_s: null      # training episodes' time-out (s) when set; null = episode_s (evaluation and
+                           # rendering always run episode_s)
 iterations: 5000           # paper: football policies train for 5000 PPO iterations
 soft_joint_limit: 0.9      # joint_pos_limits penalizes leaving the central 90 % of each joint's range
 success_contact_s: 1.0     # paper: success = total right-foot-ball contact time > 1 s within the episode
@@ -46,6 +48,8 @@ init:                      # the robot starts standing in the default pose
   joint_pos_noise: 0.05    # rad, uniform around q_default
   base_vel_noise: 0.05     # m/s and rad/s, uniform, all 6 base velocity components
 
+soft_terminations: ${curriculum.soft_terminations}   # training only: terminations as penalties or with
+                           # ramped thresholds (conf/train.yaml); null = every termination in full
 terminations:              # each ends an episode as a failure, reported per episode as ended_by/<name>
   fall: {max_tilt_deg: 45.0, min_base_height: 0.5}  # pelvis tilt from upright (deg), pelvis height (m; standing 0.76)
   illegal_ball_contact: {}   # any robot part but the right foot touching the ball

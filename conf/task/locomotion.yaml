@@ -7,6 +7,8 @@ defaults:
   - _self_
 name: locomotion
 episode_s: 20.0            # time-out (truncation, bootstrapped)
+train_episode_s: null      # training episodes' time-out (s) when set; null = episode_s (evaluation and
+                           # rendering always run episode_s)
 iterations: 5000           # paper: locomotion policies train for 5000 PPO iterations
 soft_joint_limit: 0.9      # joint_pos_limits penalizes leaving the central 90 % of each joint's range
 
@@ -27,6 +29,8 @@ init:
   joint_pos_noise: 0.1     # rad, uniform around q_default
   base_vel_noise: 0.1      # m/s and rad/s, uniform, all 6 base velocity components
 
+soft_terminations: ${curriculum.soft_terminations}   # training only: terminations as penalties or with
+                           # ramped thresholds (conf/train.yaml); null = every termination in full
 terminations:              # falls; each is reported per episode as ended_by/<name>
   fall: {max_tilt_deg: 70.0, min_base_height: 0.35}   # pelvis tilt from upright (deg), pelvis height (m)
   body_floor_contact: {bodies: [pelvis, torso_link], min_force: 1.0}  # N; bodies need floor contact sensors

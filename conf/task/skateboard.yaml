@@ -7,6 +7,8 @@ defaults:
   - _self_
 name: skateboard
 episode_s: 12.0            # paper: 12 s episodes
+train_episode_s: null      # training episodes' time-out (s) when set; null = episode_s (evaluation and
+                           # rendering always run episode_s)
 iterations: 8000           # paper: skateboard policies train for 8000 PPO iterations
 soft_joint_limit: 0.9
 success_mount_s: 2.0       # paper: success = both feet on the deck at the same time for >= 2 s
@@ -50,6 +52,8 @@ init:
   joint_pos_noise: 0.05
   base_vel_noise: 0.05
 
+soft_terminations: ${curriculum.soft_terminations}   # training only: terminations as penalties or with
+                           # ramped thresholds (conf/train.yaml); null = every termination in full
 terminations:
   fall: {max_tilt_deg: 45.0, min_base_height: 0.5}
   illegal_board_contact: {}      # any robot part but the feet touching the board (deck, trucks, wheels)

@@ -8,6 +8,8 @@ defaults:
   - _self_
 name: suitcase
 episode_s: 8.0             # paper: 8 s episodes
+train_episode_s: null      # training episodes' time-out (s) when set; null = episode_s (evaluation and
+                           # rendering always run episode_s)
 iterations: 6000           # paper: suitcase policies train for 6000 PPO iterations
 soft_joint_limit: 0.9
 torso_body: torso_link     # the frame of the case's pose and size (estimator target, privileged state)
@@ -55,6 +57,8 @@ init:
   joint_pos_noise: 0.05
   base_vel_noise: 0.05
 
+soft_terminations: ${curriculum.soft_terminations}   # training only: terminations as penalties or with
+                           # ramped thresholds (conf/train.yaml); null = every termination in full
 terminations:              # paper: falls, both feet off the ground, foot sliding, joint velocity, suitcase tilt,
                            # illegal body / table contacts
   fall: {max_tilt_deg: 45.0, min_base_height: 0.5}

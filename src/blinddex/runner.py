@@ -26,7 +26,7 @@ from torchrl.collectors import Collector
 from blinddex.algos.registry import get_learner
 from blinddex.algos.estimator import EstimatorLearner
 from blinddex.algos.policy import acting_policy, sync_se_initial
-from blinddex.algos.ppo import init_action_bias, make_networks
+from blinddex.algos.ppo import init_action_bias, init_action_std, make_networks
 from blinddex.algos.device import collector_devices, resolve_device, rng_state, set_rng_state
 from blinddex.algos.precision import apply_precision, resolve_precision
 from blinddex.algos.warmstart import apply_init_from, describe as describe_init_from
@@ -162,6 +162,7 @@ class Runner:
         self.dims = {"policy": spec["policy"].shape[-1], "critic": spec["critic"].shape[-1],
                      "action": env.action_spec.shape[-1], "estimator_target": spec["estimator_target"].shape[-1]}
         nets = make_networks(self.dims["policy"], self.dims["critic"], self.dims["action"], cfg["algo"])
+        init_action_std(nets, cfg["algo"]["init_noise_std"], env.robot.joint_names)  # a per-joint mapping, if one
         if env.variable_stiffness:  # resumed runs load their weights over this
             init_action_bias(nets, env.robot.nu, cfg["variant"]["stiffness_logit_init"])
         # init_from: warm-start actor and critic from another run (a new run only; a resumed one loads its checkpoint)

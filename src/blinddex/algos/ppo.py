@@ -16,8 +16,9 @@ RSL-RL's per-step updates shift the network's inputs between rollout and update;
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import torch
 from tensordict import TensorDictBase
@@ -31,6 +32,10 @@ from blinddex.algos.learner import Learner
 from blinddex.algos.minibatch import minibatches
 from blinddex.algos.normalizer import EmpiricalNormalization
 from blinddex.algos.precision import AutocastMLP
+from blinddex.errors import ConfigError
+
+# the body groups `algo.init_noise_std` may name (any other key is a regular expression over the joint names)
+JOINT_GROUPS = {"legs": r".*_(hip|knee|ankle)_.*", "waist": r"waist_.*", "arms": r".*_(shoulder|elbow|wrist)_.*"}
 
 
 def gaussian_kl(loc_old, scale_old, loc_new, scale_new) -> torch.Tensor:
@@ -95,8 +100,12 @@ def make_networks(policy_dim: int, critic_dim: int, action_dim: int, cfg: Mappin
     loc_net = TensorDictModule(
         nn.Sequential(actor_norm, mlp(policy_dim, action_dim, cfg["actor_hidden"])), in_keys=["policy"], out_keys=["loc"]
     )
-    # RSL-RL's "scalar" std: the parameter is the std itself (no exp / softplus), initialized to init_noise_std
-    std = AddStateIndependentNormalScale(action_dim, scale_mapping="none", init_value=float(cfg["init_noise_std"]))
+    # RSL-RL's "scalar" std: the parameter is the std itself (no exp / softplus), initialized to init_noise_std;
+    # a per-joint mapping is written by `init_action_std`, which knows the joint names (a loaded checkpoint's
+    # std replaces either)
+    init = cfg["init_noise_std"]
+    std = AddStateIndependentNormalScale(action_dim, scale_mapping="none",
+                                         init_value=1.0 if isinstance(init, Mapping) else float(init))
     scale = TensorDictModule(
         std,
         in_keys=["loc"],
@@ -118,6 +127,47 @@ def init_action_bias(nets: Networks, start: int, value: float) -> None:
     last = [m for m in nets.actor.modules() if isinstance(m, nn.Linear)][-1]
     with torch.no_grad():
         last.bias[start:] = float(value)
+
+
+def action_std_per_joint(spec: Mapping[str, Any], joint_names: Sequence[str]) -> torch.Tensor:
+    """The initial action std (len(joint_names),) of a mapping `{group or joint-name regex: std}`: a body group
+    of `JOINT_GROUPS` or a regular expression (full match); each joint takes the first key that matches it.
+    A key that matches no joint, a joint no key matches, or a std that is not a positive number is an error."""
+    where = "algo.init_noise_std"
+    choices = f"groups {', '.join(JOINT_GROUPS)} or a regular expression over the joint names"
+    patterns = {}
+    for key, value in spec.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+            raise ConfigError(f"{where}.{key}={value!r} is not allowed: an action std is a number > 0")
+        try:
+            patterns[key] = re.compile(JOINT_GROUPS.get(key, key))
+        except re.error as exc:
+            raise ConfigError(f"{where}: {key!r} is neither a body group nor a regular expression ({exc}); "
+                              f"keys: {choices}") from None
+    unused = [k for k, p in patterns.items() if not any(p.fullmatch(j) for j in joint_names)]
+    if unused:
+        raise ConfigError(f"{where}: {', '.join(map(repr, unused))} matches no joint; keys: {choices} "
+                          f"({', '.join(joint_names)})")
+    std = []
+    for joint in joint_names:
+        key = next((k for k, p in patterns.items() if p.fullmatch(joint)), None)
+        if key is None:
+            unmatched = [j for j in joint_names if not any(p.fullmatch(j) for p in patterns.values())]
+            raise ConfigError(f"{where}: every joint needs an std, these match no key: {', '.join(unmatched)} "
+                              f"(keys: {choices})")
+        std.append(float(spec[key]))
+    return torch.tensor(std)
+
+
+def init_action_std(nets: Networks, spec: Any, joint_names: Sequence[str]) -> None:
+    """A per-joint initial action std (`algo.init_noise_std` a mapping, see `action_std_per_joint`); with +VS
+    each joint's gain logit starts at its joint's std. A number was set by `make_networks`: nothing to do."""
+    if not isinstance(spec, Mapping):
+        return
+    per_joint = action_std_per_joint(spec, joint_names)
+    param = nets.std.state_independent_scale
+    with torch.no_grad():
+        param.copy_(per_joint.repeat(param.shape[-1] // len(per_joint)).to(param))
 
 
 class PPO(Learner):
@@ -159,6 +209,9 @@ class PPO(Learner):
                          if cfg["schedule"] == "adaptive" else None)
         # the KL rule acts from this iteration on; before it the lr stays at `lr` (1 = from the start, the paper)
         self.adaptive_from = int(cfg.get("adaptive_from", 1))
+        # critic warm-up: iterations 1..N update only the critic (the runner updates the estimator as always);
+        # the actor, its std and its input normalizer stay exactly as they were, and the lr stays put
+        self.critic_warmup = int(cfg.get("critic_warmup_iterations", 0))
         self.iteration = 1
         self.collect_policy = nets.actor
 
@@ -173,7 +226,10 @@ class PPO(Learner):
         """One PPO update on a collected batch [N, T], then the normalizers absorb its observations.
 
         Returns the mean losses, KL, entropy and clip fraction over minibatches, and the lr after the update.
+        During the critic warm-up (`algo.critic_warmup_iterations`) only the critic's loss is stepped and only the
+        critic's normalizer absorbs the batch.
         """
+        warmup = self.iteration <= self.critic_warmup
         with torch.no_grad():
             self.gae(batch)
         # only what the loss reads: minibatch indexing then copies 9 tensors, not the whole rollout
@@ -182,9 +238,12 @@ class PPO(Learner):
         count = 0
         for mb in minibatches(flat, self.cfg["num_epochs"], self.cfg["num_minibatches"], generator):
             out = self.loss(mb)
-            if self.schedule is not None and self.iteration >= self.adaptive_from:  # from this minibatch's KL
-                self.schedule.step(out["kl"])
-            loss = out["loss_objective"] + out["loss_critic"] + out["loss_entropy"]
+            if self.schedule is not None and self.iteration >= self.adaptive_from and not warmup:
+                self.schedule.step(out["kl"])  # from this minibatch's KL
+            if warmup:  # the actor's parameters get no gradient (None): Adam leaves them and their state alone
+                loss = out["loss_critic"]
+            else:
+                loss = out["loss_objective"] + out["loss_critic"] + out["loss_entropy"]
             self.optimizer.zero_grad(set_to_none=True)
             loss.backward()
             nn.utils.clip_grad_norm_(self.params, float(self.cfg["max_grad_norm"]))
@@ -193,11 +252,14 @@ class PPO(Learner):
                 sums[key] = sums.get(key, 0.0) + float(out[key].detach())
             sums["lr_mean"] = sums.get("lr_mean", 0.0) + self.lr  # the rate this minibatch stepped with
             count += 1
-        self.nets.actor_norm.update(flat.get("policy"))
+        if not warmup:
+            self.nets.actor_norm.update(flat.get("policy"))
         self.nets.critic_norm.update(flat.get("critic"))
         stats = {k: v / count for k, v in sums.items()}
         stats["lr"] = self.lr
         stats["action_std"] = float(self.nets.action_std().mean())
+        if self.critic_warmup:
+            stats["critic_warmup"] = float(warmup)
         return stats
 
     def actor_state(self) -> dict[str, Any]:

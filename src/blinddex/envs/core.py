@@ -27,6 +27,7 @@ from blinddex.envs.events import IntervalEvent
 from blinddex.envs.free_joint import FreeJoint
 from blinddex.envs.groups import ObsBuffer, ObsGroup
 from blinddex.envs.randomization import DomainRandomization
+from blinddex.envs.soft_terminations import SoftTerminations
 from blinddex.envs.state import SimState
 from blinddex.envs.terms import term_table
 from blinddex.errors import ConfigError
@@ -77,6 +78,10 @@ class BlindDexEnv(EnvBase):
         self.max_qvel = float(robot_cfg.get("max_qvel", 1000.0))
         self.dt = self.decimation * float(self.model.opt.timestep)
         self.max_episode_steps = int(round(float(task_cfg["episode_s"]) / self.dt))
+        # training may run episodes of another length (task.train_episode_s; null: episode_s): the time-out
+        # switches to it once a training iteration is set (`set_training_iteration`); evaluation never sets one
+        self._episode_steps = {False: self.max_episode_steps,
+                               True: self._train_episode_steps(task_cfg.get("train_episode_s"))}
         self.generator = torch.Generator().manual_seed(seed)
 
         # live (N, ...) float64 views of the simulation state and of its outputs
@@ -126,8 +131,11 @@ class BlindDexEnv(EnvBase):
         self._events = [IntervalEvent(k, fn, e.pop("interval_s"), e, n, self.dt)
                         for k, fn, e in term_table("events", task_cls.event_terms, task_cfg.get("events"), name)]
         self._last_parts: dict[str, torch.Tensor] = {}
+        # terminations softened during training (curriculum.soft_terminations): penalties, ramped thresholds
+        self.soft = SoftTerminations(task_cfg.get("soft_terminations"), self._terminations, name)
+        self._soft_hits: dict[str, torch.Tensor] = {}
         self.noise = {k: float(v) for k, v in (task_cfg.get("noise") or {}).items()}
-        self._episode = EpisodeStats(n, task_cls.metric_names, tuple(task_cls.reward_terms))
+        self._episode = EpisodeStats(n, task_cls.metric_names, tuple(task_cls.reward_terms) + self.soft.reward_names)
 
         # +SE: the estimator's previous estimate z_hat(t-1) is appended to the actor's (and so the estimator's)
         # input and to the critic's. The policy passes its estimate with the action as `estimate`; a new episode
@@ -172,6 +180,16 @@ class BlindDexEnv(EnvBase):
             groups["teacher_policy"] = ObsGroup(terms_of(teacher_cfg, "the teacher's variant"),
                                                 int(teacher_cfg["history"]), noise=True)
         return groups
+
+    def _train_episode_steps(self, train_episode_s) -> int:
+        """Control steps of a training episode: `task.train_episode_s` (null: episode_s); > 0 s or an error."""
+        if train_episode_s is None:
+            return self.max_episode_steps
+        steps = int(round(float(train_episode_s) / self.dt))
+        if steps < 1:
+            raise ConfigError(f"task.train_episode_s={train_episode_s} is not allowed: a training episode needs at "
+                              f"least one control step ({self.dt:g} s); null = task.episode_s")
+        return steps
 
     def _hinge_ids(self) -> np.ndarray:
         return np.array([mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in self.robot.joint_names])
@@ -437,14 +455,19 @@ class BlindDexEnv(EnvBase):
         )
 
     def termination_parts(self, s: SimState) -> dict[str, torch.Tensor]:
-        """Each termination term's (N,) bool at state `s`, by name."""
-        return {name: fn(s, **params) for name, fn, params in self._terminations}
+        """Each termination term's (N,) bool at state `s`, by name (a threshold ramped by
+        `curriculum.soft_terminations` at its current value)."""
+        return {name: fn(s, **self.soft.params(name, params)) for name, fn, params in self._terminations}
 
     def _terminated(self, s: SimState, failed: torch.Tensor | None = None) -> torch.Tensor:
         """Terminations at `s`; a failed simulation terminates (as `diverged`) and by nothing else."""
         if failed is None:
             failed = torch.zeros(self.num_envs, dtype=torch.bool)
         parts = {k: v & ~failed for k, v in self.termination_parts(s).items()}
+        # a termination softened to a penalty for now ends nothing: its events go to the reward (`_reward`)
+        self._soft_hits = {k: parts[k] for k in self.soft.entries if self.soft.penalized(k)}
+        for k in self._soft_hits:
+            parts[k] = torch.zeros_like(parts[k])
         parts["diverged"] = failed
         self._last_parts = parts  # why each episode ended, reported with its episode metrics
         out = torch.zeros(self.num_envs, dtype=torch.bool)
@@ -478,6 +501,12 @@ class BlindDexEnv(EnvBase):
             value = weight * fn(s, **params) * self.dt
             parts[name] = value
             total = total + value
+        for name in self.soft.reward_names:  # per event (not per second) while the termination is soft, else 0
+            hits = self._soft_hits.get(name[len("soft/"):])
+            value = (self.soft.entries[name[len("soft/"):]].penalty * hits.float() if hits is not None
+                     else torch.zeros(self.num_envs))
+            parts[name] = value
+            total = total + value
         return total, parts
 
     def _set_seed(self, seed: int | None) -> None:
@@ -486,16 +515,23 @@ class BlindDexEnv(EnvBase):
 
     # ------------------------------------------------------------------ logging
     def set_training_iteration(self, iteration: int | None) -> None:
-        """The training iteration the next steps belong to, for the events' and the task's curricula (None: full
-        strength)."""
+        """The training iteration the next steps belong to, for the events', the terminations' and the task's
+        curricula and the training episode length (None: full strength, the task's episode_s)."""
         for event in self._events:
             event.set_iteration(iteration)
         self.task.set_training_iteration(iteration)
+        self.soft.set_iteration(iteration)
+        steps = self._episode_steps[iteration is not None]
+        if steps != self.max_episode_steps:  # running episodes time out at the new length (staggered ones by it)
+            self._step_limit[self._step_limit == self.max_episode_steps] = steps
+            self._step_limit.clamp_(max=steps)
+            self.max_episode_steps = steps
 
     def curriculum(self) -> dict[str, float]:
         """`curriculum/<name>`: the current strength of each event and task schedule that has a curriculum."""
         return {**{f"curriculum/{e.name}": e.scale for e in self._events if e.ramp is not None},
-                **{f"curriculum/{k}": v for k, v in self.task.curriculum().items()}}
+                **{f"curriculum/{k}": v for k, v in self.task.curriculum().items()},
+                **{f"curriculum/{k}": v for k, v in self.soft.curriculum().items()}}
 
     def pop_episode_stats(self) -> dict[str, Any]:
         """Statistics of the episodes finished since the last call (see `EpisodeStats.pop`)."""

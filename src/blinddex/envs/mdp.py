@@ -14,6 +14,7 @@ import torch
 
 from blinddex.envs import math_utils as mu
 from blinddex.envs.state import SimState
+from blinddex.errors import ConfigError
 
 
 # ---------------------------------------------------------------------------- proprioceptive observations
@@ -40,6 +41,11 @@ def obs_last_action(s: SimState) -> torch.Tensor:
 def obs_base_lin_vel(s: SimState) -> torch.Tensor:
     """Pelvis linear velocity in the pelvis frame (privileged), (N, 3)."""
     return s.base_lin_vel_b
+
+def obs_episode_time(s: SimState) -> torch.Tensor:
+    """Time since the episode started (s), (N, 1): what time-based terminations read (privileged: critic only)."""
+    return (s.step.float() * s.dt)[:, None]
+
 
 def obs_base_height(s: SimState) -> torch.Tensor:
     """Pelvis height above the floor (privileged), (N, 1)."""
@@ -86,6 +92,36 @@ def rew_termination(s: SimState) -> torch.Tensor:
 def rew_alive(s: SimState) -> torch.Tensor:
     """1 per step alive."""
     return torch.ones_like(s.base_pos[:, 0])
+
+
+# ---------------------------------------------------------------------------- distance kernels and reward staging
+def kernel_gaussian(d: torch.Tensor, std: float) -> torch.Tensor:
+    """exp(-d^2 / std^2) of a distance d >= 0: 1 at d = 0, flat near it, ~0 beyond 2 std (a wide std reaches
+    further, at the price of a weaker slope near the target)."""
+    return mu.exp_tracking(d * d, std)
+
+
+def kernel_linear(d: torch.Tensor, std: float) -> torch.Tensor:
+    """1 - tanh(d / std) of a distance d >= 0: 1 at d = 0, slope -1 / std there and still 1 - tanh(2) = 0.036
+    at 2 std, so it pulls from far and sharpens at the target (mjlab's and Isaac Lab's reach kernel)."""
+    return 1.0 - torch.tanh(d / float(std))
+
+
+DISTANCE_KERNELS = {"gaussian": kernel_gaussian, "linear": kernel_linear}
+
+
+def distance_kernel(d: torch.Tensor, std: float, kernel: str = "gaussian") -> torch.Tensor:
+    """A distance term's reward: `kernel` ("gaussian" exp(-d^2 / std^2), the tasks' default, or "linear"
+    1 - tanh(d / std)) of the distance d (N,), in [0, 1]; an unknown kernel is one error naming the kernels."""
+    if kernel not in DISTANCE_KERNELS:
+        raise ConfigError(f"kernel={kernel!r} is not a distance kernel; kernels: {', '.join(DISTANCE_KERNELS)}")
+    return DISTANCE_KERNELS[kernel](d, std)
+
+
+def staged_reward(reach: torch.Tensor, lift: torch.Tensor) -> torch.Tensor:
+    """reach x (1 + lift): the lift stage pays only as much as the reach stage is done (Isaac Lab's and mjlab's
+    lift tasks); with both in [0, 1] the total is in [0, 2], reach alone at most 1."""
+    return reach * (1.0 + lift)
 
 
 # the observation terms every task provides (a variant picks among them) and the shared penalties

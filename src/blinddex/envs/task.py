@@ -54,6 +54,7 @@ class TaskCfg:
 
     name: str = "?"
     episode_s: float = 1.0
+    train_episode_s: Optional[float] = None  # training episodes' time-out; None: episode_s
     iterations: int = 1
     soft_joint_limit: float = 0.9
     init: InitCfg = field(default_factory=InitCfg)
@@ -61,6 +62,7 @@ class TaskCfg:
     domain_randomization: DomainRandomizationCfg = field(default_factory=DomainRandomizationCfg)
     rewards: Dict[str, Any] = field(default_factory=dict)  # term -> {weight, **params}; names checked by the env
     terminations: Dict[str, Any] = field(default_factory=dict)
+    soft_terminations: Any = None  # curriculum.soft_terminations: name -> entry (training only)
     events: Dict[str, Any] = field(default_factory=dict)
 
 
