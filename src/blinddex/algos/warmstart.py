@@ -101,16 +101,14 @@ class Source:
         return InputLayout.of_record(record, self.dims[key])
 
 
-def resolve(init_from: str, cwd: Path | None = None) -> Path:
+def resolve(init_from: str) -> Path:
     """The file `init_from` names: `prior` (the committed walking prior), a run directory (its checkpoint.pt) or a
     checkpoint / prior file; one ConfigError saying what is missing otherwise."""
     from blinddex import priors
 
     if init_from == PRIOR_NAME:
         return priors.prior_path(must_exist=True)
-    p = Path(init_from).expanduser()
-    if not p.is_absolute() and cwd is not None:
-        p = cwd / p
+    p = Path(init_from).expanduser()  # relative to the directory training starts in
     if p.is_dir():
         if not (p / "checkpoint.pt").is_file():
             raise ConfigError(f"init_from={init_from}: the run directory has no checkpoint.pt (train it first)")
@@ -166,13 +164,17 @@ def _run_config_beside(path: Path) -> dict[str, Any] | None:
         return None
 
 
-def critic_layout_of_config(cfg: Mapping[str, Any]) -> dict[str, list[int]]:
+def critic_layout_of_config(cfg: Mapping[str, Any]) -> dict[str, list[int]] | None:
     """The critic's input layout of a run's config (checkpoints written before the layout was recorded): one
-    environment of that config is built and asked."""
+    environment of that config is built and asked; None where this blinddex cannot build it any more."""
     from blinddex.checkpoint import layout_record
     from blinddex.envs import make_env
+    from blinddex.errors import BlindDexError
 
-    env = make_env(dict(cfg), num_envs=1, seed=0, nthread=1)
+    try:
+        env = make_env(dict(cfg), num_envs=1, seed=0, nthread=1)
+    except (BlindDexError, KeyError, TypeError, ValueError):
+        return None
     try:
         return layout_record(env.critic_layout)
     finally:
@@ -325,7 +327,7 @@ def apply_init_from(cfg: Mapping[str, Any], nets, env, mode: str, run_dir: Path)
     if not cfg.get("init_from"):
         return cfg
     source = load_source(resolve(str(cfg["init_from"])))
-    cfg["init_from_resolved"] = warm_start(nets, env, source, cfg.get("init_from_parts") or PARTS)
+    cfg["init_from_resolved"] = warm_start(nets, env, source, cfg.get("init_from_parts", PARTS))
     return cfg
 
 
