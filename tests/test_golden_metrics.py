@@ -1,5 +1,8 @@
-"""Refactors change no number: a 20-iteration smoke training reproduces, bit for bit, the metrics recorded at
-commit a663925 (before envs/core.py and config.py were split into modules).
+"""Refactors change no number: a 20-iteration smoke training reproduces, bit for bit, the metrics recorded
+before them. Walking's rows were recorded at commit a663925, before envs/core.py and config.py were split into
+modules (the split reproduced them). Football's were recorded again on 2026-12-18 when its critic gained the
+termination references (support foot start, ball spawn point; the critic's input and so its initialization
+changed), with the split already in place.
 
 The recorded rows (tests/data/golden_<task>_<variant>.jsonl, timing fields left out) were written by
 

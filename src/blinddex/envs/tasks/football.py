@@ -119,7 +119,27 @@ def obs_feet_contact(s: SimState) -> torch.Tensor:
     return torch.stack([s.contact_count[f] > 0 for f in s.extras["feet"]], dim=-1).float()
 
 
+def obs_support_foot_drift(s: SimState) -> torch.Tensor:
+    """The support foot's horizontal displacement from where it started (m, world frame), (N, 2): what the
+    support-foot termination reads (privileged: critic only)."""
+    ex = s.extras
+    return s.body_pos[:, ex["support_foot_body"], :2] - ex["support_foot_start_xy"]
+
+
+def obs_ball_drift(s: SimState) -> torch.Tensor:
+    """The ball's horizontal displacement from where it was placed (m, world frame), (N, 2): what the
+    ball-displacement termination reads (privileged: critic only)."""
+    return ball_pos_w(s)[:, :2] - s.extras["ball_spawn_xy"]
+
+
 # ---------------------------------------------------------------------------- privileged-state edits
+def edit_termination_references(env) -> None:
+    """Move the references the terminations measure from (the support foot's start, the ball's spawn point):
+    state no actor may observe, and the critic must."""
+    env.task.extras["support_foot_start_xy"] += torch.tensor([0.04, -0.03])
+    env.task.extras["ball_spawn_xy"] += torch.tensor([-0.05, 0.06])
+
+
 def edit_ball_pose_and_velocity(env) -> None:
     """Move the ball and set it rolling (what a blind actor must not observe directly)."""
     env.task.ball.translate(delta=torch.tensor([0.12, -0.07]))
@@ -184,8 +204,12 @@ class FootballTask(Task):
         "feet_contact": obs_feet_contact,
         "foot_ball_contact": obs_foot_ball_contact,
         "ball_pos": obs_ball_pos,
+        "support_foot_drift": obs_support_foot_drift,
+        "ball_drift": obs_ball_drift,
     }
-    privileged_terms = ("object_state", "foot_ball_contact", "base_lin_vel", "base_height", "feet_contact")
+    # the critic's extra state; the last two are what terminations measure against (start and spawn points)
+    privileged_terms = ("object_state", "foot_ball_contact", "base_lin_vel", "base_height", "feet_contact",
+                        "support_foot_drift", "ball_drift")
     estimator_target_terms = ("ball_pos",)
     estimator_units = {"ball_pos": ("ball_pos_cm", 100.0)}  # the paper reports localization error in cm
     reward_terms = {
@@ -255,9 +279,10 @@ class FootballTask(Task):
 
     @classmethod
     def privileged_edits(cls, variant):
-        if "object_state" in variant["policy_terms"]:
-            return {}  # the privileged actor reads the ball
-        return {"ball_pose_and_velocity": edit_ball_pose_and_velocity}
+        edits = {"termination_references": edit_termination_references}
+        if "object_state" not in variant["policy_terms"]:  # the privileged actor reads the ball
+            edits["ball_pose_and_velocity"] = edit_ball_pose_and_velocity
+        return edits
 
     def __init__(self, env, cfg):
         import mujoco

@@ -265,6 +265,31 @@ def obs_feet_on_deck(s: SimState) -> torch.Tensor:
     return s.extras["feet_on_deck"].float()
 
 
+def obs_board_drift(s: SimState) -> torch.Tensor:
+    """The board's horizontal displacement from where it was placed (m, world frame), (N, 2): what the
+    board-displacement termination reads (privileged: critic only)."""
+    return board_pos_w(s)[:, :2].float() - s.extras["board_spawn_xy"]
+
+
+def obs_touch_state(s: SimState) -> torch.Tensor:
+    """[touched yet, time left before the contact deadline (s, 0 once touched), time with neither foot on the
+    floor nor on the board (s), the soles' slide over the deck (m/s)], (N, 4): what the contact-timing, foot-lift
+    and slip terminations read (privileged: critic only; the elapsed time is `episode_time`)."""
+    ex = s.extras
+    touched = ~ex["first_touch_s"].isnan()
+    left = (ex["contact_deadline_s"] - s.step.float() * s.dt).clamp_min(0.0).masked_fill(touched, 0.0)
+    return torch.stack([touched.float(), left, ex["flight_s"], ex["deck_slip"]], dim=-1)
+
+
+def edit_termination_references(env) -> None:
+    """Change what the terminations measure against (the board's spawn point, the touch and flight timers):
+    state no actor may observe, and the critic must."""
+    ex = env.task.extras
+    ex["board_spawn_xy"] += torch.tensor([0.05, -0.04])
+    ex["first_touch_s"][0] = 0.3
+    ex["flight_s"] += 0.02
+
+
 def edit_board_pose_and_velocity(env) -> None:
     """Move and spin the board (what a blind actor must not observe directly)."""
     env.task.board.translate(delta=torch.tensor([0.1, -0.08]))
@@ -360,8 +385,13 @@ class SkateboardTask(Task):
         "feet_on_deck": obs_feet_on_deck,
         "board_pos": obs_board_pos,
         "board_rot6d": obs_board_rot6d,
+        "episode_time": mdp.obs_episode_time,
+        "board_drift": obs_board_drift,
+        "touch_state": obs_touch_state,
     }
-    privileged_terms = ("object_state", "feet_on_deck", "base_lin_vel", "base_height", "feet_contact")
+    # the critic's extra state; the last three are what terminations read (time, timers, the spawn point)
+    privileged_terms = ("object_state", "feet_on_deck", "base_lin_vel", "base_height", "feet_contact",
+                        "episode_time", "board_drift", "touch_state")
     estimator_target_terms = ("board_pos", "board_rot6d")
     estimator_units = {"board_pos": ("board_pos_cm", 100.0), "board_rot6d": ("board_rot6d", 1.0)}
     reward_terms = {
@@ -422,9 +452,10 @@ class SkateboardTask(Task):
 
     @classmethod
     def privileged_edits(cls, variant):
-        if "object_state" in variant["policy_terms"]:
-            return {}
-        return {"board_pose_and_velocity": edit_board_pose_and_velocity}
+        edits = {"termination_references": edit_termination_references}
+        if "object_state" not in variant["policy_terms"]:  # the privileged actor reads the board
+            edits["board_pose_and_velocity"] = edit_board_pose_and_velocity
+        return edits
 
     def __init__(self, env, cfg):
         import mujoco
@@ -463,6 +494,9 @@ class SkateboardTask(Task):
             "soles_in_board": torch.zeros(n, 2, 3),  # the soles' centres in the board's frame, last step
             "deck_slip": torch.zeros(n),  # m/s, the faster sole's slide over the deck since the last step
             "board_spawn_xy": torch.zeros(n, 2),
+            # the contact-timing termination's deadline (s; the episode's length when that termination is off)
+            "contact_deadline_s": torch.tensor(float((cfg["terminations"].get("contact_timing") or
+                                                      {"max_first_touch_s": cfg["episode_s"]})["max_first_touch_s"])),
         }
         self._mass = env.expanded("body_mass")
         self._inertia = env.expanded("body_inertia")

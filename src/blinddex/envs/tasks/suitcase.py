@@ -259,6 +259,18 @@ def obs_hand_contacts(s: SimState) -> torch.Tensor:
                         (c["lhand_table"] + c["rhand_table"]) > 0], -1).float()
 
 
+def obs_feet_timers(s: SimState) -> torch.Tensor:
+    """[time with neither foot on the floor (s), the faster foot's slide over the floor (m/s)], (N, 2): what the
+    feet-off-ground and foot-slide terminations read (privileged: critic only)."""
+    return torch.stack([s.extras["airborne_s"], s.extras["foot_slide_speed"]], dim=-1)
+
+
+def edit_termination_references(env) -> None:
+    """Change the timers the feet terminations read: state no actor may observe, and the critic must."""
+    env.task.extras["airborne_s"] += 0.02
+    env.task.extras["foot_slide_speed"] += 0.1
+
+
 def edit_case_and_table(env) -> None:
     """Move and spin the case and raise the table (what a blind actor must not observe directly)."""
     env.task.case.translate(delta=torch.tensor([0.06, -0.05, 0.02]))
@@ -363,8 +375,10 @@ class SuitcaseTask(Task):
         "case_pos": obs_case_pos,
         "case_rot6d": obs_case_rot6d,
         "case_size": obs_case_size,
+        "feet_timers": obs_feet_timers,
     }
-    privileged_terms = ("object_state", "hand_contacts", "base_lin_vel", "base_height", "feet_contact")
+    # the critic's extra state; `feet_timers` is what the feet terminations read
+    privileged_terms = ("object_state", "hand_contacts", "base_lin_vel", "base_height", "feet_contact", "feet_timers")
     estimator_target_terms = ("case_pos", "case_rot6d", "case_size")
     estimator_units = {"case_pos": ("case_pos_cm", 100.0), "case_rot6d": ("case_rot6d", 1.0),
                        "case_size": ("case_size_cm", 100.0)}
@@ -427,9 +441,10 @@ class SuitcaseTask(Task):
 
     @classmethod
     def privileged_edits(cls, variant):
-        if "object_state" in variant["policy_terms"]:
-            return {}
-        return {"case_pose_velocity_and_table_height": edit_case_and_table}
+        edits = {"termination_references": edit_termination_references}
+        if "object_state" not in variant["policy_terms"]:  # the privileged actor reads the case and the table
+            edits["case_pose_velocity_and_table_height"] = edit_case_and_table
+        return edits
 
     def __init__(self, env, cfg):
         import mujoco
