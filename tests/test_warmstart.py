@@ -94,6 +94,23 @@ def test_columns_of_shared_terms_are_copied_the_others_zero_and_the_command_fold
     torch.testing.assert_close(_loc(dst, x), _loc(src, xs), rtol=0, atol=1e-5)
 
 
+def test_the_carried_normalizer_count_is_capped_at_one_iteration_of_samples():
+    """A long source's count would hold this run's own terms near mean 0, variance 1 for thousands of iterations;
+    capped, a new term's mean reaches half its data's after one iteration's samples."""
+    src = _randomized(make_networks(7, 7, 3, TINY))
+    with torch.no_grad():
+        src.actor_norm.count.fill_(10_000_000)
+    dst = make_networks(11, 11, 3, TINY)
+    map_network(dst.actor, {k: v.clone() for k, v in src.actor.state_dict().items()}, SRC, DST, "actor", EPS,
+                count_cap=512)
+    assert int(dst.actor_norm.count) == 512
+    dst.actor_norm.update(torch.full((512, 11), 4.0))
+    assert float(dst.actor_norm.mean[8]) == pytest.approx(2.0)  # term "c" (new here, newest frame): halfway to 4.0
+    uncapped = make_networks(11, 11, 3, TINY)
+    map_network(uncapped.actor, {k: v.clone() for k, v in src.actor.state_dict().items()}, SRC, DST, "actor", EPS)
+    assert int(uncapped.actor_norm.count) == 10_000_000
+
+
 @pytest.mark.parametrize("change,fragment", [
     (dict(actor_hidden=[32, 64]), "hidden sizes [64, 64], this run's [32, 64] (algo.actor_hidden)"),
     (dict(action=4), "outputs 3 values, this run's 4 (another action dimension)"),

@@ -162,11 +162,12 @@ class Runner:
         self.dims = {"policy": spec["policy"].shape[-1], "critic": spec["critic"].shape[-1],
                      "action": env.action_spec.shape[-1], "estimator_target": spec["estimator_target"].shape[-1]}
         nets = make_networks(self.dims["policy"], self.dims["critic"], self.dims["action"], cfg["algo"])
-        init_action_std(nets, cfg["algo"]["init_noise_std"], env.robot.joint_names)  # a per-joint mapping, if one
         if env.variable_stiffness:  # resumed runs load their weights over this
             init_action_bias(nets, env.robot.nu, cfg["variant"]["stiffness_logit_init"])
         # init_from: warm-start actor and critic from another run (a new run only; a resumed one loads its checkpoint)
         self.cfg = cfg = apply_init_from(cfg, nets, env, mode, self.run_dir)
+        # a per-joint initial std (a mapping) is asked for explicitly: it wins over a warm start's copied std
+        init_action_std(nets, cfg["algo"]["init_noise_std"], env.robot.joint_names)
         nets = nets.to(self.device)
         self.update_gen = torch.Generator().manual_seed(self.seed + 1)
         self.learner = learner_cls.build(cfg, env, nets, prepared, self.iterations, self.seed)

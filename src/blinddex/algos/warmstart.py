@@ -19,9 +19,10 @@ A source that cannot be carried over is refused in one line (ConfigError): other
 dimension, no term in common, a term of another width, another normalizer eps, a critic without a recorded layout.
 The estimator is not warm-started (its targets are the task's).
 
-One caveat of the single count: the normalizer weighs each new batch by the source's count for every column,
-so this run's own terms adapt to their statistics as slowly as the copied ones; a long source run leaves them
-close to mean 0, variance 1 (the network sees those terms in their raw units).
+The normalizer keeps one count for all its columns, so the count carried over is capped at one iteration's
+samples (`count_cap`: env.num_envs x algo.steps_per_env): this run's own terms (which start at mean 0, variance 1)
+then reach their statistics within a few iterations instead of being held near the start by a long source run's
+count, while the copied terms move only as far as this task's data differs from the source's.
 """
 
 from __future__ import annotations
@@ -202,7 +203,7 @@ def _sizes(state: Mapping[str, torch.Tensor], linear_keys: list[str]) -> list[in
 
 def map_network(net: nn.Module, src_state: Mapping[str, torch.Tensor], src: InputLayout, dst: InputLayout,
                 part: str = "actor", src_eps: float | None = None, origin: str = "the source",
-                constants: Mapping[str, float] = ABSENT_INPUTS) -> dict[str, list[str]]:
+                constants: Mapping[str, float] = ABSENT_INPUTS, count_cap: int | None = None) -> dict[str, list[str]]:
     """Load `src_state` (a network of the same kind trained on the input `src`) into `net` (input `dst`),
     column by column as the module docstring says. Returns the terms copied, folded into the bias, left out,
     and zeroed (this run's own)."""
@@ -266,6 +267,8 @@ def map_network(net: nn.Module, src_state: Mapping[str, torch.Tensor], src: Inpu
     new = {k: v.clone() for k, v in src_state.items()}
     new[f"{first}.weight"], new[f"{first}.bias"] = w, bias.float()
     new[f"{norm_name}.mean"], new[f"{norm_name}.var"] = mean, var
+    if count_cap is not None:  # see the module docstring: one count weighs every column
+        new[f"{norm_name}.count"] = src_state[f"{norm_name}.count"].clamp(max=int(count_cap))
     for k, v in state.items():  # dtypes and devices as this run's
         new[k] = new[k].to(dtype=v.dtype, device=v.device)
     net.load_state_dict(new)
@@ -283,7 +286,7 @@ def check_parts(parts) -> tuple[str, ...]:
     return parts
 
 
-def warm_start(nets, env, source: Source, parts=PARTS) -> dict[str, Any]:
+def warm_start(nets, env, source: Source, parts=PARTS, count_cap: int | None = None) -> dict[str, Any]:
     """Carry `source`'s networks into `nets` (the `algos.ppo.Networks` of a run on `env`); the record config.yaml
     keeps (`init_from_resolved`)."""
     parts = check_parts(parts)
@@ -303,7 +306,7 @@ def warm_start(nets, env, source: Source, parts=PARTS) -> dict[str, Any]:
     try:
         for part, src_layout in planned:
             record[part] = map_network(modules[part], source.states[part], src_layout, layouts[part], part,
-                                       source.normalizer_eps, source.path)
+                                       source.normalizer_eps, source.path, count_cap=count_cap)
     except ConfigError:
         for p in parts:  # a refused mapping leaves the networks as they were built
             modules[p].load_state_dict(backup[p])
@@ -327,7 +330,8 @@ def apply_init_from(cfg: Mapping[str, Any], nets, env, mode: str, run_dir: Path)
     if not cfg.get("init_from"):
         return cfg
     source = load_source(resolve(str(cfg["init_from"])))
-    cfg["init_from_resolved"] = warm_start(nets, env, source, cfg.get("init_from_parts", PARTS))
+    cap = int(cfg["env"]["num_envs"]) * int(cfg["algo"]["steps_per_env"])  # one iteration's samples
+    cfg["init_from_resolved"] = warm_start(nets, env, source, cfg.get("init_from_parts", PARTS), count_cap=cap)
     return cfg
 
 
