@@ -201,6 +201,6 @@ def test_play_reports_the_task_metrics_and_refuses_privileged_inputs(exported, t
     assert {"success_pct", "mean_episode_length", "termination_pct"} <= set(res["metrics"])
     proc = call("blinddex.play", f"run={exported[('football', 'privileged')]}", "episodes=1", cwd=tmp_path)
     assert_clean_error(proc, "which a robot cannot measure")
-    proc = run("blinddex.play", f"run={exported[('locomotion', 'imu_pe')]}", "episodes=2", cwd=tmp_path)  # fresh
+    proc = call("blinddex.play", f"run={exported[('locomotion', 'imu_pe')]}", "episodes=2", cwd=tmp_path)
     assert proc.returncode == 0 and "played 2 episodes (onnx, plain MuJoCo)" in proc.stdout, proc.stderr[-2000:]
     assert "survival_pct" in proc.stdout

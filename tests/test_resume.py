@@ -60,7 +60,9 @@ def test_kill_9_then_resume_continues_from_the_checkpoint(tmp_path):
     assert rows[-1]["frames"] == ITS * 8 * 8  # frames count on from the checkpoint
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGUSR2])  # preemption; submitit's time-limit signal
+# submitit's time-limit signal; SIGTERM (preemption) checkpoints and exits the same way: test_safety's second-
+# training test ends its first run with it and checks the exit status, the checkpoint and train.log
+@pytest.mark.parametrize("sig", [signal.SIGUSR2])
 def test_a_preemption_signal_checkpoints_at_the_iteration_and_exits(tmp_path, sig):
     run_dir = tmp_path / "football" / "blind_nose" / "seed0"
     proc = _start(tmp_path)

@@ -64,6 +64,7 @@ def test_second_training_on_a_run_dir_is_refused_and_the_first_keeps_its_files(t
     iterations = [r["iteration"] for r in _rows(run_dir)]
     assert iterations == list(range(1, len(iterations) + 1))  # one writer: contiguous, nothing twice
     assert torch.load(run_dir / "checkpoint.pt", weights_only=False)["iteration"] == iterations[-1]
+    assert f"signal {int(signal.SIGTERM)}: checkpointed iteration {iterations[-1]}" in (run_dir / "train.log").read_text()
     assert not (run_dir / "eval.json").exists()
 
 
