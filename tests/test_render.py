@@ -23,7 +23,7 @@ def _opengl_or_skip() -> None:
 
     try:
         mujoco.Renderer(mujoco.MjModel.from_xml_string("<mujoco/>"), 8, 8).close()
-    except Exception as exc:  # no OpenGL context on this machine
+    except Exception as exc:  # noqa: BLE001  (no OpenGL context on this machine: any error of the backend)
         pytest.skip(f"no OpenGL context here: {type(exc).__name__}: {exc}")
 
 
@@ -109,7 +109,7 @@ def test_both_argument_styles_reach_the_renderer(monkeypatch, tmp_path, capsys):
     render.main(["run=R", "seconds=6", "envs=4", "fps=25", "no_video=true"])
     render.main(["--run", "R", "--seconds", "6", "--envs", "4", "--fps", "25", "--no-video"])
     assert calls[0] == calls[1]
-    run, _, seconds, frames, png, mp4, size, actions, _, seed, envs, fps, crf = calls[0]
+    run, _, seconds, _, png, mp4, *_, envs, fps, _ = calls[0]
     assert (str(run), seconds, envs, fps, mp4, str(png)) == ("R", 6.0, 4, 25.0, None, os.path.join("R", "frames.png"))
     capsys.readouterr()
     with pytest.raises(SystemExit) as exc:

@@ -22,14 +22,15 @@ from __future__ import annotations
 import math
 import os
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # before anything imports mujoco: headless rendering
 
-from blinddex.errors import BlindDexError, ConfigError, exit_on_user_error  # noqa: E402  (imports no mujoco)
+from blinddex.errors import BlindDexError, ConfigError, exit_on_user_error  # imports no mujoco
 
 ESTIMATE_RGBA = (0.1, 0.9, 0.2, 0.35)  # transparent green, the paper's colour for estimates
 NOTICE_S = 2.0  # how long a tile shows why its last episode ended (video seconds)
@@ -163,9 +164,9 @@ def render_video(run: Path | None, task: str, seconds: float, frames: int, out_p
 
     cfg, ckpt = _config(run, task, variant, overrides)
     env = make_env(cfg, num_envs=envs, seed=seed, nthread=1, visual=True, backend="batch")  # C MuJoCo
-    steps = int(round(seconds / env.dt))
+    steps = round(seconds / env.dt)
     control_rate = 1.0 / env.dt
-    stride = max(1, int(round(control_rate / fps))) if fps else 1  # control steps per video frame
+    stride = max(1, round(control_rate / fps)) if fps else 1  # control steps per video frame
     if steps < 1:
         env.close()
         raise ConfigError(f"--seconds {seconds:g} is shorter than one control step ({env.dt:g} s)")
@@ -288,15 +289,15 @@ def render_video(run: Path | None, task: str, seconds: float, frames: int, out_p
 
 
 def _save_strip(images: list[np.ndarray], titles: list[str], out: Path, wrap: bool = False) -> None:
-    """The strip: the images in a row, each titled (`wrap`: grid frames of several envs, up to 3 a row)."""
+    """The strip: the images in a row, each titled (`wrap`: grid frames of several envs, in rows of up to 3)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     h, w = images[0].shape[:2]
-    cols = min(len(images), 3) if wrap else len(images)
-    rows = math.ceil(len(images) / cols)
+    rows = math.ceil(len(images) / 3) if wrap else 1
+    cols = math.ceil(len(images) / rows)  # 4 frames: 2 x 2, 6: 2 x 3
     width = 3.4 if wrap else 2.6
     fig, axes = plt.subplots(rows, cols, figsize=(width * cols, rows * (width * h / w + 0.3)), squeeze=False)
     for ax in axes.ravel():
@@ -356,7 +357,7 @@ def main(argv: list[str] | None = None) -> None:
                            args.variant, args.seed, args.envs, args.fps, args.crf)
     except BlindDexError:  # an unknown task or variant, an unreadable run, too short a video: its own one line
         raise
-    except Exception as exc:  # no OpenGL context (or a failing video writer): say which
+    except Exception as exc:  # noqa: BLE001  (no OpenGL context, a failing video writer: say which)
         print(f"error: could not render ({type(exc).__name__}: {' '.join(str(exc).split())})", file=sys.stderr)
         sys.exit(2)
     print(f"frames: {res['png']}")
