@@ -29,50 +29,50 @@ register_resolvers()  # the Slurm launcher's sizing (${blinddex_gpus:...}, ...)
 # ---------------------------------------------------------------------------- schemas (values live in conf/)
 @dataclass
 class WarpCfg:
-    device: str = "cpu"
-    nconmax: Optional[int] = 64
-    njmax: Optional[int] = 320
+    device: str = MISSING
+    nconmax: Optional[int] = MISSING
+    njmax: Optional[int] = MISSING
 
 
 @dataclass
 class EnvCfg:
-    num_envs: int = 4096
-    nthread: int = 0
-    backend: str = "batch"
+    num_envs: int = MISSING
+    nthread: int = MISSING
+    backend: str = MISSING
     warp: WarpCfg = field(default_factory=WarpCfg)
 
 
 @dataclass
 class TrainLoopCfg:
-    iterations: int = 1
-    checkpoint_every: int = 100
-    torch_threads: int = 0
-    max_diverged_frac: float = 0.05
-    precision: str = "auto"
-    video_every: int = 500
-    video_seconds: float = 4.0
+    iterations: int = MISSING
+    checkpoint_every: int = MISSING
+    torch_threads: int = MISSING
+    max_diverged_frac: float = MISSING
+    precision: str = MISSING
+    video_every: int = MISSING
+    video_seconds: float = MISSING
 
 
 @dataclass
 class CurriculumCfg:
-    push_ramp_iterations: Optional[List[int]] = None
-    spawn_ramp_iterations: Optional[List[int]] = None
-    soft_terminations: Any = None  # null or name -> entry (envs/soft_terminations.py)
+    push_ramp_iterations: Optional[List[int]] = MISSING
+    spawn_ramp_iterations: Optional[List[int]] = MISSING
+    soft_terminations: Any = MISSING  # null or name -> entry (envs/soft_terminations.py)
 
 
 @dataclass
 class EstimatorCfg:
-    hidden: List[int] = field(default_factory=lambda: [256, 256, 256, 128])
-    input_eps: float = 1e-2
-    target_eps: float = 1e-4
+    hidden: List[int] = MISSING
+    input_eps: float = MISSING
+    target_eps: float = MISSING
 
 
 @dataclass
 class EvalCfg:
-    enabled: bool = True
-    episodes: int = 4096
-    seed: int = 1000
-    max_envs: int = 4096
+    enabled: bool = MISSING
+    episodes: int = MISSING
+    seed: int = MISSING
+    max_envs: int = MISSING
 
 
 @dataclass
@@ -87,12 +87,12 @@ class DaggerCfg:
 
 @dataclass
 class VariantCfg:
-    name: str = "?"
-    label: str = "?"  # the paper's name of the row (plots)
-    policy_terms: List[str] = field(default_factory=list)
-    history: int = 1
-    se_feedback: bool = False
-    learner: str = "ppo"
+    name: str = MISSING
+    label: str = MISSING  # the paper's name of the row (plots)
+    policy_terms: List[str] = MISSING
+    history: int = MISSING
+    se_feedback: bool = MISSING
+    learner: str = MISSING
     teacher_variant: Optional[str] = None
     dagger: Optional[DaggerCfg] = None
     variable_stiffness: bool = False
@@ -101,7 +101,7 @@ class VariantCfg:
 
 @dataclass
 class RobotCfg:
-    name: str = "?"
+    name: str = MISSING
     mjcf: Optional[str] = None
     action_scale: float = 0.25
     decimation: int = 4
@@ -109,7 +109,7 @@ class RobotCfg:
     option: Dict[str, Any] = field(default_factory=dict)  # MuJoCo <option> attributes (checked by robot.py)
     floor_friction: float = 1.0
     max_qvel: float = 1000.0
-    joints: List[Any] = field(default_factory=list)
+    joints: List[Any] = MISSING
     default_pose: Dict[str, Any] = field(default_factory=dict)
     feet: List[str] = field(default_factory=list)
     fall_bodies: List[str] = field(default_factory=list)
@@ -117,31 +117,31 @@ class RobotCfg:
 
 @dataclass
 class PpoCfg:
-    name: str = "ppo"
-    steps_per_env: int = 24
-    num_epochs: int = 5
-    num_minibatches: int = 4
-    gamma: float = 0.99
-    lam: float = 0.95
-    clip: float = 0.2
-    entropy_coef: float = 0.001
-    value_coef: float = 1.0
-    max_grad_norm: float = 1.0
-    lr: float = 3e-4
-    schedule: str = "adaptive"
-    desired_kl: float = 0.015
-    adaptive_from: int = 1
-    min_lr: float = 1.0e-5
-    init_noise_std: Any = 1.0  # a number, or {body group or joint-name regex: std} (algos/ppo.py)
-    critic_warmup_iterations: int = 0
-    actor_hidden: List[int] = field(default_factory=lambda: [1024, 512, 256])
-    critic_hidden: List[int] = field(default_factory=lambda: [1024, 512, 256])
-    normalizer_eps: float = 1e-2
+    name: str = MISSING
+    steps_per_env: int = MISSING
+    num_epochs: int = MISSING
+    num_minibatches: int = MISSING
+    gamma: float = MISSING
+    lam: float = MISSING
+    clip: float = MISSING
+    entropy_coef: float = MISSING
+    value_coef: float = MISSING
+    max_grad_norm: float = MISSING
+    lr: float = MISSING
+    schedule: str = MISSING
+    desired_kl: float = MISSING
+    adaptive_from: int = MISSING
+    min_lr: float = MISSING
+    init_noise_std: Any = MISSING  # a number, or {body group or joint-name regex: std} (algos/ppo.py)
+    critic_warmup_iterations: int = MISSING
+    actor_hidden: List[int] = MISSING
+    critic_hidden: List[int] = MISSING
+    normalizer_eps: float = MISSING
 
 
 @dataclass
 class LoggerCfg:
-    name: str = "none"
+    name: str = MISSING
     mode: Optional[str] = None
     project: Optional[str] = None
     entity: Optional[str] = None
@@ -149,14 +149,14 @@ class LoggerCfg:
 
 @dataclass
 class TrainCfg:
-    seed: int = 0
-    runs_root: str = "runs"
-    run_dir: str = "?"
-    force: bool = False
-    teacher: Optional[str] = None
+    seed: int = MISSING
+    runs_root: str = MISSING
+    run_dir: str = MISSING
+    force: bool = MISSING
+    teacher: Optional[str] = MISSING
     init_from: Optional[str] = MISSING  # warm start (algos/warmstart.py): run dir, checkpoint, prior file or prior
     init_from_parts: List[str] = MISSING
-    device: str = "auto"
+    device: str = MISSING
     env: EnvCfg = field(default_factory=EnvCfg)
     train: TrainLoopCfg = field(default_factory=TrainLoopCfg)
     curriculum: CurriculumCfg = field(default_factory=CurriculumCfg)
@@ -172,12 +172,12 @@ class TrainCfg:
 @dataclass
 class EvaluateCfg:
     run: str = MISSING
-    checkpoint: Optional[str] = None
-    episodes: int = 4096
-    seed: int = 1000
-    max_envs: int = 4096
-    nthread: int = 0
-    out: Optional[str] = None
+    checkpoint: Optional[str] = MISSING
+    episodes: int = MISSING
+    seed: int = MISSING
+    max_envs: int = MISSING
+    nthread: int = MISSING
+    out: Optional[str] = MISSING
 
 
 @cache

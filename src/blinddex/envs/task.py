@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Callable, ClassVar, Dict, List, Mapping, Optional
 
 import torch
+from omegaconf import MISSING
 
 from blinddex.envs.state import SimState
 
@@ -37,32 +38,32 @@ Term = Callable[..., torch.Tensor]
 # ---------------------------------------------------------------------------- the config schema of every task
 @dataclass
 class InitCfg:
-    joint_pos_noise: float = 0.0  # rad, uniform around q_default
-    base_vel_noise: float = 0.0  # m/s and rad/s, uniform, all 6 base velocity components
+    joint_pos_noise: float = MISSING  # rad, uniform around q_default
+    base_vel_noise: float = MISSING  # m/s and rad/s, uniform, all 6 base velocity components
 
 
 @dataclass
 class DomainRandomizationCfg:
-    mass_scale: Optional[List[float]] = None  # [lo, hi]; null: off
-    friction: Optional[List[float]] = None
-    motor_strength: Optional[List[float]] = None
+    mass_scale: Optional[List[float]] = MISSING  # [lo, hi]; null: off
+    friction: Optional[List[float]] = MISSING
+    motor_strength: Optional[List[float]] = MISSING
 
 
 @dataclass
 class TaskCfg:
     """What every task's yaml holds; a task's `Config` subclass adds its own sections."""
 
-    name: str = "?"
-    episode_s: float = 1.0
-    train_episode_s: Optional[float] = None  # training episodes' time-out; None: episode_s
-    iterations: int = 1
-    soft_joint_limit: float = 0.9
+    name: str = MISSING
+    episode_s: float = MISSING
+    train_episode_s: Optional[float] = MISSING  # training episodes' time-out; None: episode_s
+    iterations: int = MISSING
+    soft_joint_limit: float = MISSING
     init: InitCfg = field(default_factory=InitCfg)
-    noise: Dict[str, float] = field(default_factory=dict)  # term -> half-width; the term names are checked
+    noise: Dict[str, float] = MISSING  # term -> half-width; the term names are checked
     domain_randomization: DomainRandomizationCfg = field(default_factory=DomainRandomizationCfg)
-    rewards: Dict[str, Any] = field(default_factory=dict)  # term -> {weight, **params}; names checked by the env
-    terminations: Dict[str, Any] = field(default_factory=dict)
-    soft_terminations: Any = None  # curriculum.soft_terminations: name -> entry (training only)
+    rewards: Dict[str, Any] = MISSING  # term -> {weight, **params}; names checked by the env
+    terminations: Dict[str, Any] = MISSING
+    soft_terminations: Any = MISSING  # curriculum.soft_terminations: name -> entry (training only)
     events: Dict[str, Any] = field(default_factory=dict)
 
 

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, List, Optional
 
 import torch
+from omegaconf import MISSING
 
 from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
@@ -32,31 +33,31 @@ BALL_BODY, BALL_GEOM, BALL_JOINT = "ball", "ball", "ball_joint"
 
 @dataclass
 class SpawnCfg:
-    x: List[float] = field(default_factory=lambda: [0.3, 0.3])
-    y: List[float] = field(default_factory=lambda: [0.0, 0.0])
-    first: Optional[List[float]] = None  # (x, y) inside the rectangle: where a spawn curriculum starts
-    ramp_iterations: Any = None  # [start, full] or null (the full rectangle from the start); Any: an interpolation
+    x: List[float] = MISSING
+    y: List[float] = MISSING
+    first: Optional[List[float]] = MISSING  # (x, y) inside the rectangle: where a spawn curriculum starts
+    ramp_iterations: Any = MISSING  # [start, full] or null (the full rectangle from the start); Any: an interpolation
 
 
 @dataclass
 class BallCfg:
-    radius: float = 0.11
-    mass: List[float] = field(default_factory=lambda: [0.43, 0.43])
-    friction: List[float] = field(default_factory=lambda: [0.6, 0.6])
-    torsional_friction: float = 0.005
-    rolling_friction: List[float] = field(default_factory=lambda: [0.003, 0.003])
-    solref_timeconst: float = 0.03
-    dampratio: List[float] = field(default_factory=lambda: [0.3, 0.3])
+    radius: float = MISSING
+    mass: List[float] = MISSING
+    friction: List[float] = MISSING
+    torsional_friction: float = MISSING
+    rolling_friction: List[float] = MISSING
+    solref_timeconst: float = MISSING
+    dampratio: List[float] = MISSING
     spawn: SpawnCfg = field(default_factory=SpawnCfg)
 
 
 @dataclass
 class FootballCfg(TaskCfg):
-    success_contact_s: float = 1.0
-    kick_foot: str = "right_ankle_roll_link"
-    support_foot: str = "left_ankle_roll_link"
-    torso_body: str = "torso_link"
-    sole_offset: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    success_contact_s: float = MISSING
+    kick_foot: str = MISSING
+    support_foot: str = MISSING
+    torso_body: str = MISSING
+    sole_offset: List[float] = MISSING
     ball: BallCfg = field(default_factory=BallCfg)
 
 

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from typing import List
 
 import torch
+from omegaconf import MISSING
 
 from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
@@ -20,10 +21,10 @@ from blinddex.envs.task import Task, TaskCfg
 
 @dataclass
 class CommandsCfg:
-    lin_vel_x: List[float] = field(default_factory=lambda: [0.0, 0.0])
-    lin_vel_y: List[float] = field(default_factory=lambda: [0.0, 0.0])
-    ang_vel_z: List[float] = field(default_factory=lambda: [0.0, 0.0])
-    standing_prob: float = 0.0
+    lin_vel_x: List[float] = MISSING
+    lin_vel_y: List[float] = MISSING
+    ang_vel_z: List[float] = MISSING
+    standing_prob: float = MISSING
 
 
 @dataclass

@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, List
 
 import torch
+from omegaconf import MISSING
 
 from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
@@ -171,16 +172,16 @@ BOARD_HINGES = tuple(f"{kind}_{t}" for t in TRUCKS for kind in ("steer", "tilt")
 
 @dataclass
 class BoardSpawnCfg:
-    x: List[float] = field(default_factory=lambda: [0.6, 0.8])
-    y: List[float] = field(default_factory=lambda: [-0.25, 0.25])
-    yaw_deg: float = 22.5
+    x: List[float] = MISSING
+    y: List[float] = MISSING
+    yaw_deg: float = MISSING
 
 
 @dataclass
 class BoardRandomCfg:
-    mass_scale: List[float] = field(default_factory=lambda: [1.0, 1.0])
-    deck_friction: List[float] = field(default_factory=lambda: [1.0, 1.0])
-    tilt_stiffness_scale: List[float] = field(default_factory=lambda: [1.0, 1.0])
+    mass_scale: List[float] = MISSING
+    deck_friction: List[float] = MISSING
+    tilt_stiffness_scale: List[float] = MISSING
 
 
 @dataclass
@@ -191,9 +192,9 @@ class BoardTaskCfg(BoardCfg):
 
 @dataclass
 class SkateboardCfg(TaskCfg):
-    success_mount_s: float = 2.0
-    torso_body: str = "torso_link"
-    sole_offset: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    success_mount_s: float = MISSING
+    torso_body: str = MISSING
+    sole_offset: List[float] = MISSING
     board: BoardTaskCfg = field(default_factory=BoardTaskCfg)
 
 
