@@ -128,10 +128,10 @@ def test_resets_place_the_case_on_the_table_inside_the_square_with_its_drawn_siz
         reach = (size[:, 0] / 2 * yaw.cos().abs() + size[:, 1] / 2 * yaw.sin().abs())
         assert torch.all(pos[:, 0] - reach > 0.26) and torch.all(pos[:, 0] + reach < 0.26 + 0.7)  # both edges
     x, y, yaw, top = torch.cat(xs), torch.cat(ys), torch.cat(yaws), torch.cat(tops)
-    assert x.min() >= 0.48 and x.max() <= 0.68 and y.min() >= -0.25 and y.max() <= -0.05
+    assert x.min() >= 0.48 and x.max() <= 0.68 and y.min() >= -0.15 and y.max() <= 0.05  # conf/task/suitcase.yaml
     assert x.max() - x.min() > 0.18 and y.max() - y.min() > 0.18
     assert yaw.abs().max() <= math.radians(45) + 1e-5 and yaw.max() > math.radians(38) and yaw.min() < -math.radians(38)
-    assert top.min() >= 0.45 and top.max() <= 0.55 and top.std() > 0.02
+    assert top.min() >= 0.50 and top.max() <= 0.55 and top.std() > 0.01
     masses = env.task._mass[:, env.task.case_body]
     assert masses.min() >= 2.0 and masses.max() <= 4.0
 
@@ -225,7 +225,7 @@ def test_each_termination_is_triggered_by_its_condition_only(make_suitcase_env):
     assert task.extras["airborne_s"][0] == 0.0  # landed
     s = _stub(env, 1)
     s.qd = torch.zeros(1, 29)
-    s.qd[0, 20] = 26.0
+    s.qd[0, 3] = 26.0  # the left knee (limit 25; the wrists', shoulders' and hip yaws' are higher)
     assert parts(s) == ["joint_velocity"]
     s = _stub(env, 1)
     a = task.case.qpos_adr

@@ -33,15 +33,23 @@ case:                      # src/blinddex/envs/tasks/suitcase.py: the geometry; 
   # The near limit: at 45° yaw the largest case reaches 0.205 m towards the robot from its centre; x >= 0.48
   # keeps it 1.5 cm inside the table's near edge (tested: never overhanging either edge, never touching the
   # robot).
+  # Reach (scripts/suitcase_reach.py; tests/test_suitcase_defects.py fails if any corner is out of reach): the
+  # pelvis and legs at the standing start, the waist and right arm solved to lay the plate flat at the centre
+  # of the gap under the bar. The square was y [-0.25, -0.05] (to the right of the right shoulder, y = -0.10)
+  # with tables from 0.45 m: its far corners were out of reach for low gaps: x 0.68, y -0.25, gap at 0.72 m by
+  # 9.6 cm; y -0.05 by 0.2 cm; gap at 0.77 m, y -0.25 by 3.9 cm. Moved 10 cm left (and table.height's low
+  # limit up 5 cm), the square keeps the paper's size and yaw and every corner is reached with >= 1.5 cm to
+  # spare (the tightest: x 0.68, y -0.15, gap at 0.77 m).
   spawn:
     x: [0.48, 0.68]
-    y: [-0.25, -0.05]
+    y: [-0.15, 0.05]       # was [-0.25, -0.05]
     yaw_deg: 45.0
 
 table:                     # a mocap body: its height is state, drawn at every reset
   # Heights: the standing G1's hands (elbows bent) hang at 0.6-0.75 m, 0.1-0.25 m ahead of the pelvis: a top at
-  # <= 0.55 m clears them; the handle ends up at 0.75-0.9 m (the hands' height, a lean forward away).
-  height: [0.45, 0.55]     # m, the top surface
+  # <= 0.55 m clears them; the handle ends up at 0.80-0.90 m (the hands' height, a lean forward away).
+  height: [0.50, 0.55]     # m, the top surface; was [0.45, 0.55]: from 0.45 m the gap under the bar (0.72 m)
+                           # was out of the right hand's reach at the spawn's far corner (case.spawn)
   near_edge_x: 0.26        # m ahead of the starting pelvis: the thighs reach 0.16 m standing; at 0.20 the
                            # knees of a sagging robot hit the edge in 90 % of the first episodes
   thickness: 0.04          # m, a slab without legs: the knees fit under it
@@ -65,11 +73,18 @@ terminations:              # paper: falls, both feet off the ground, foot slidin
   feet_off_ground: {max_s: 0.1}    # s with neither foot on the floor (a hop onto the toes is not a step)
   foot_slide: {max_speed: 1.0}     # m/s, a foot on the floor sliding (its frame's horizontal speed between two
                                    # steps in contact; random exploration at std 0.5 reaches 0.75 in 1 % of steps)
-  joint_velocity: {max_qd: 25.0}   # rad/s, any joint
+  # Joint velocity (rad/s): per_joint patterns (regular expressions over the joint names, first match) and
+  # max_qd for the rest. N(0, 1) actions (the initial exploration std) from standing, until another termination,
+  # 256 envs: the wrists (kp 10-20) reached 30 rad/s, the shoulders and elbows (kp 40) 30, the hip yaws 27, the
+  # other joints 26; one limit of 25 ended 10 % of those episodes (and 65-88 % of late training episodes, by the
+  # wrists). These limits (~1.5x those speeds; 25 elsewhere) end 0 of 64 (test) and 2 of 256.
+  joint_velocity:
+    max_qd: 25.0
+    per_joint: {'.*_wrist_.*': 45.0, '.*_(shoulder_.*|elbow)_joint': 45.0, '.*_hip_yaw_joint': 40.0}
   suitcase_tilt: {}                # tilted past tip_deg
   suitcase_drop: {}                # the case's centre below the table top (pushed off)
-  illegal_table_contact: {}        # any robot part but the hands touching the table
-  illegal_case_contact: {}         # any robot part but the hands touching the case
+  illegal_table_contact: {}        # any robot part but the hands (the wrist-pitch links and the plates, as in
+  illegal_case_contact: {}         # src/blinddex/envs/tasks/suitcase.py HAND_ROOTS) touching the table / case
   illegal_ground_contact: {}       # any robot part but the feet touching the floor
 
 noise:

@@ -22,7 +22,9 @@ thresholds live in conf/task/suitcase.yaml.
 
 from __future__ import annotations
 
+import functools
 import math
+import re
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, List
 
@@ -33,19 +35,27 @@ from blinddex.envs import mdp
 from blinddex.envs.state import SimState
 from blinddex.envs.task import Marker, Task, TaskCfg
 from blinddex.envs.math_utils import rotation_6d, rotation_angle_deg
+from blinddex.errors import ConfigError
 
 if TYPE_CHECKING:  # the simulator is imported where a scene is built, so the task registry loads without it
     import mujoco
+    import numpy as np
 
 CASE_BODY, CASE_JOINT, TABLE_BODY = "suitcase", "suitcase_joint", "table"
 CASE_GEOMS = ("case_lower", "case_end_left", "case_end_right", "case_bar")
-HANDS = ("left_wrist_yaw_link", "right_wrist_yaw_link")
+HANDS = ("left_wrist_yaw_link", "right_wrist_yaw_link")  # the plates' links: the bar contact, the hand frame
+# A hand, for the legal-contact tests (case, table): the wrist-pitch link and the plate below it. The plate
+# is 9 cm long; the wrist-pitch capsule (radius 3.5 cm) ends 6.1 cm behind the plate's centre, so with the
+# plate centred in the gap of a case over ~12 cm thick (the range is 10-13) the wrist presses the near broad
+# face: that is the hand touching the case, not an elbow. (Excluding or shortening the capsule instead would
+# let the wrist pass through the case.)
+HAND_ROOTS = ("left_wrist_pitch_link", "right_wrist_pitch_link")
 
 
 @dataclass
 class CaseSpawnCfg:
     x: List[float] = field(default_factory=lambda: [0.48, 0.68])
-    y: List[float] = field(default_factory=lambda: [-0.25, -0.05])
+    y: List[float] = field(default_factory=lambda: [-0.15, 0.05])
     yaw_deg: float = 45.0
 
 
@@ -65,7 +75,7 @@ class CaseCfg:
 
 @dataclass
 class TableCfg:
-    height: List[float] = field(default_factory=lambda: [0.45, 0.55])  # m, the top surface above the floor
+    height: List[float] = field(default_factory=lambda: [0.50, 0.55])  # m, the top surface above the floor
     near_edge_x: float = 0.26     # m ahead of the robot's starting pelvis
     thickness: float = 0.04       # m, the top slab
     depth: float = 0.7            # m, front to back
@@ -212,10 +222,22 @@ def hand_frame(s: SimState) -> tuple[torch.Tensor, torch.Tensor]:
     return s.body_pos[:, b] + mu.quat_rotate(q, ex["hand_offset"].expand(q.shape[0], 3)), q
 
 
+_BOTTOM_CORNERS = torch.tensor([[1.0, 1.0, -1.0], [1.0, -1.0, -1.0], [-1.0, 1.0, -1.0], [-1.0, -1.0, -1.0]])
+
+
+def case_bottom_corners_w(s: SimState) -> torch.Tensor:
+    """World positions of the four corners of the case's bottom face, (N, 4, 3)."""
+    n = s.qpos.shape[0]
+    local = _BOTTOM_CORNERS * (s.extras["case_size"] / 2)[:, None, :]  # case_size: extents along x, y, z
+    q = case_quat_w(s).float()[:, None, :].expand(n, 4, 4).reshape(-1, 4)
+    return case_pos_w(s).float()[:, None, :] + mu.quat_rotate(q, local.reshape(-1, 3)).reshape(n, 4, 3)
+
+
 def lift_height(s: SimState) -> torch.Tensor:
-    """How far the case's bottom is above the table top (m), (N,) (0 while it stands on it)."""
-    ex = s.extras
-    return case_pos_w(s)[:, 2].float() - ex["case_size"][:, 2] / 2 - ex["table_top"]
+    """How far the case's lowest bottom corner is above the table top (m), (N,): 0 while it stands on the table
+    and while it is tipped onto a bottom edge (the centre's height would pay for tilting: a 0.30 x 0.12 m case
+    tipped 20 deg raises its centre 1.1 cm)."""
+    return case_bottom_corners_w(s)[..., 2].min(-1).values - s.extras["table_top"]
 
 
 # ============================================================================ observation terms
@@ -252,8 +274,8 @@ def obs_feet_contact(s: SimState) -> torch.Tensor:
 
 
 def obs_hand_contacts(s: SimState) -> torch.Tensor:
-    """1 where: the right hand touches the bar, the right hand the case, the left hand the case, a hand the
-    table (privileged), (N, 4)."""
+    """1 where: the right hand's plate touches the bar, the right hand (wrist or plate) the case, the left hand
+    the case, a hand the table (privileged), (N, 4)."""
     c = s.contact_count
     return torch.stack([c["rhand_bar"] > 0, c["rhand_case"] > 0, c["lhand_case"] > 0,
                         (c["lhand_table"] + c["rhand_table"]) > 0], -1).float()
@@ -304,8 +326,8 @@ def rew_handle_contact(s: SimState) -> torch.Tensor:
 
 
 def rew_lift(s: SimState, target_m: float) -> torch.Tensor:
-    """While the right hand touches the bar: the case's bottom above the table, as a fraction of `target_m`
-    (clipped to [0, 1])."""
+    """While the right hand touches the bar: the case's lowest bottom corner above the table, as a fraction of
+    `target_m` (clipped to [0, 1]; tilting the case on an edge earns nothing)."""
     return (lift_height(s) / float(target_m)).clamp(0.0, 1.0) * (s.contact_count["rhand_bar"] > 0).float()
 
 
@@ -327,9 +349,33 @@ def term_foot_slide(s: SimState, max_speed: float) -> torch.Tensor:
     return s.extras["foot_slide_speed"] > float(max_speed)
 
 
-def term_joint_velocity(s: SimState, max_qd: float) -> torch.Tensor:
-    """A joint turns faster than `max_qd` (rad/s)."""
-    return s.qd.abs().max(-1).values > float(max_qd)
+def joint_velocity_limits(names, max_qd: float, per_joint=None) -> torch.Tensor:
+    """Each joint's velocity limit (rad/s), (J,): that of the first `per_joint` regular expression matching its
+    whole name (in order), else `max_qd`. A pattern that is not a regular expression or matches no joint is a
+    ConfigError. (Cached: the termination reads it every step.)"""
+    items = tuple((str(k), float(v)) for k, v in (per_joint or {}).items())
+    return _joint_velocity_limits(tuple(names), float(max_qd), items)
+
+
+@functools.lru_cache(maxsize=16)
+def _joint_velocity_limits(names: tuple[str, ...], max_qd: float, per_joint: tuple[tuple[str, float], ...]):
+    for pattern, _ in per_joint:
+        try:
+            matched = any(re.fullmatch(pattern, n) for n in names)
+        except re.error as exc:
+            raise ConfigError(f"task.terminations.joint_velocity.per_joint: {pattern!r} is not a regular "
+                              f"expression ({exc})") from None
+        if not matched:
+            raise ConfigError(f"task.terminations.joint_velocity.per_joint: {pattern!r} matches no joint; the "
+                              f"joints: {', '.join(names)}")
+    return torch.tensor([next((v for p, v in per_joint if re.fullmatch(p, n)), max_qd) for n in names])
+
+
+def term_joint_velocity(s: SimState, max_qd: float, per_joint=None) -> torch.Tensor:
+    """A joint turns faster than its limit (rad/s): `max_qd`, or that of the first `per_joint` pattern
+    (regular expression -> rad/s) its name matches (the light, low-gain wrists reach 25 rad/s under
+    exploration noise alone)."""
+    return (s.qd.abs() > joint_velocity_limits(s.extras["joint_names"], max_qd, per_joint)).any(-1)
 
 
 def term_suitcase_tilt(s: SimState) -> torch.Tensor:
@@ -343,13 +389,13 @@ def term_suitcase_drop(s: SimState) -> torch.Tensor:
 
 
 def term_illegal_table_contact(s: SimState) -> torch.Tensor:
-    """A robot part other than the hands touches the table."""
+    """A robot part other than the hands (wrist-pitch link and plate) touches the table."""
     c = s.contact_count
     return c["table_robot"] > c["lhand_table"] + c["rhand_table"]
 
 
 def term_illegal_case_contact(s: SimState) -> torch.Tensor:
-    """A robot part other than the hands touches the case."""
+    """A robot part other than the hands (wrist-pitch link and plate) touches the case."""
     c = s.contact_count
     return c["case_robot"] > c["lhand_case"] + c["rhand_case"]
 
@@ -357,6 +403,119 @@ def term_illegal_case_contact(s: SimState) -> torch.Tensor:
 def term_illegal_ground_contact(s: SimState) -> torch.Tensor:
     """A robot part other than the feet touches the floor."""
     return s.contact_count["robot_floor"] > sum(s.contact_count[f] for f in s.extras["feet"])
+
+
+# ============================================================================ reach (tests, scripts/suitcase_reach.py)
+# The joints that may move to put the right hand's plate in the gap with the pelvis and legs at the standing
+# start: the waist (leaning) and the right arm.
+REACH_JOINTS = ("waist_yaw_joint", "waist_roll_joint", "waist_pitch_joint",
+                *(f"right_{j}_joint" for j in ("shoulder_pitch", "shoulder_roll", "shoulder_yaw", "elbow",
+                                               "wrist_roll", "wrist_pitch", "wrist_yaw")))
+
+
+@dataclass
+class PlateFit:
+    """A solved pose: the model's qpos, the plate centre's distance from the target (m), the plate's thin axis
+    from vertical (deg) and its long axis from the asked direction (deg; 0 when none was asked)."""
+
+    qpos: np.ndarray
+    pos_err: float
+    flat_deg: float
+    across_deg: float
+
+
+def gap_centre(x: float, y: float, table_top: float, height: float, recess_depth: float, bar_radius: float):
+    """World position (3,) of the centre of the gap under the bar of an upright case whose centre stands at
+    (x, y) on a table top at `table_top` (yaw, thickness and length do not move it)."""
+    import numpy as np
+
+    return np.array([x, y, table_top + height - (recess_depth + 2 * bar_radius) / 2])
+
+
+def solve_plate_pose(model, data, target, hand_offset=(0.11, 0.0, 0.0), long_axis=None, joints=REACH_JOINTS,
+                     iters: int = 300, restarts: int = 4, damping: float = 0.03, seed: int = 0) -> PlateFit:
+    """Damped least squares on `model` from the pose in `data` (its other joints held): the right hand's plate
+    centre to `target` (3,), its thin axis vertical and, with `long_axis` (3,), its long axis along it. Joint
+    limits are kept by clamping; the best of the start pose and `restarts` random starts is returned."""
+    import mujoco
+    import numpy as np
+
+    def skew(v):
+        return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+    jid = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in joints]
+    qa, da = model.jnt_qposadr[jid], model.jnt_dofadr[jid]
+    lo, hi = model.jnt_range[jid].T
+    body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, HANDS[1])
+    off, up, target = np.asarray(hand_offset, float), np.array([0.0, 0.0, 1.0]), np.asarray(target, float)
+    axis = None if long_axis is None else np.asarray(long_axis, float) / np.linalg.norm(long_axis)
+    start = data.qpos.copy()
+    rng = np.random.default_rng(seed)
+    d = mujoco.MjData(model)
+    jp, jr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+    best = None
+    for attempt in range(restarts + 1):
+        d.qpos[:] = start
+        if attempt:
+            d.qpos[qa] = lo + rng.uniform(0.2, 0.8, len(jid)) * (hi - lo)
+        for _ in range(iters + 1):
+            mujoco.mj_kinematics(model, d)
+            mujoco.mj_comPos(model, d)
+            R = d.xmat[body].reshape(3, 3)
+            p = d.xpos[body] + R @ off
+            long, thin = R[:, 0], R[:, 1]
+            sign = 1.0 if thin @ up >= 0 else -1.0  # either face of the plate up
+            mujoco.mj_jac(model, d, jp, jr, p, body)
+            # residuals: plate centre (m), thin axis to vertical and long axis to `axis` (unit vectors, weighted
+            # 0.1 m per unit so that 1 cm weighs as ~6 deg); d(axis) = -skew(axis) J_rot dq
+            rows, errs = [jp[:, da]], [target - p]
+            rows.append(-0.1 * skew(thin) @ jr[:, da])
+            errs.append(0.1 * (sign * up - thin))
+            if axis is not None:
+                rows.append(-0.1 * skew(long) @ jr[:, da])
+                errs.append(0.1 * (axis - long))
+            J, e = np.vstack(rows), np.concatenate(errs)
+            dq = J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(len(e)), e)
+            dq *= min(1.0, 0.1 / max(np.abs(dq).max(), 1e-12))  # at most 0.1 rad a joint per iteration
+            d.qpos[qa] = np.clip(d.qpos[qa] + dq, lo, hi)
+        fit = PlateFit(d.qpos.copy(), float(np.linalg.norm(target - p)),
+                       math.degrees(math.acos(min(1.0, abs(float(thin @ up))))),
+                       0.0 if axis is None else math.degrees(math.acos(float(np.clip(long @ axis, -1.0, 1.0)))))
+        if best is None or fit.pos_err + 1e-3 * fit.flat_deg < best.pos_err + 1e-3 * best.flat_deg:
+            best = fit
+        if best.pos_err < 1e-3 and best.flat_deg < 1.0:
+            break
+    return best
+
+
+def spawn_reach(model, keyframe: int, cfg, tol_m: float = 0.005, tol_deg: float = 5.0) -> list[dict]:
+    """The right hand's reach at every corner of the configured spawn box (case x, y, yaw: its limits and 0;
+    table height; case height, thickness, length), the robot at `keyframe`: one row per corner with the
+    solved plate's shortfall `pos_err` (m), `flat_deg` and `reached` (within `tol_m` and `tol_deg`). The plate
+    is asked to lie flat at the centre of the gap; corners with the same gap centre share one solve."""
+    import itertools
+
+    import mujoco
+
+    c, t = cfg["case"], cfg["table"]
+    sp = c["spawn"]
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, keyframe)
+    yaw = float(sp["yaw_deg"])
+    solved: dict[tuple, PlateFit] = {}
+    rows = []
+    for x, y, yaw_deg, top, H, W, L in itertools.product(
+            sp["x"], sp["y"], (-yaw, 0.0, yaw), t["height"], c["height"], c["thickness"], c["length"]):
+        key = (float(x), float(y), round(float(top) + float(H), 9))
+        if key not in solved:
+            target = gap_centre(float(x), float(y), float(top), float(H), float(c["recess_depth"]),
+                                float(c["bar_radius"]))
+            solved[key] = solve_plate_pose(model, data, target, hand_offset=cfg["hand"]["pos"])
+        fit = solved[key]
+        rows.append({"x": float(x), "y": float(y), "yaw_deg": yaw_deg, "table_top": float(top), "height": float(H),
+                     "thickness": float(W), "length": float(L), "pos_err": fit.pos_err, "flat_deg": fit.flat_deg,
+                     "reached": fit.pos_err <= tol_m and fit.flat_deg <= tol_deg})
+    return rows
 
 
 class SuitcaseTask(Task):
@@ -430,9 +589,9 @@ class SuitcaseTask(Task):
 
         add_table_and_case(spec, cfg)
         replace_hands(spec, cfg)
-        for side, hand in zip(("lhand", "rhand"), HANDS):
-            add_contact_sensor(spec, f"contact_{side}_case", hand, other_body=CASE_BODY)
-            add_contact_sensor(spec, f"contact_{side}_table", hand, other_body=TABLE_BODY)
+        for side, root in zip(("lhand", "rhand"), HAND_ROOTS):  # the wrist and the plate (HAND_ROOTS)
+            add_contact_sensor(spec, f"contact_{side}_case", root, subtree=True, other_body=CASE_BODY)
+            add_contact_sensor(spec, f"contact_{side}_table", root, subtree=True, other_body=TABLE_BODY)
         add_contact_sensor(spec, "contact_rhand_bar", HANDS[1], "case_bar")
         add_contact_sensor(spec, "contact_case_robot", "pelvis", subtree=True, other_body=CASE_BODY)
         add_contact_sensor(spec, "contact_table_robot", "pelvis", subtree=True, other_body=TABLE_BODY)
@@ -468,6 +627,7 @@ class SuitcaseTask(Task):
             "hand_offset": torch.tensor([float(v) for v in cfg["hand"]["pos"]]),
             "feet": tuple(env.robot_cfg["feet"]),
             "feet_body": tuple(body(f) for f in env.robot_cfg["feet"]),
+            "joint_names": tuple(env.robot.joint_names),  # the joint-velocity limits' patterns match these
             "recess_depth": float(c["recess_depth"]),
             "bar_radius": float(c["bar_radius"]),
             **mdp.joint_extras(env, cfg["soft_joint_limit"]),
@@ -487,6 +647,9 @@ class SuitcaseTask(Task):
             "foot_slide_speed": torch.zeros(n),
             "airborne_s": torch.zeros(n),  # s with neither foot on the floor, continuing
         }
+        jv = (cfg.get("terminations") or {}).get("joint_velocity")
+        if jv:  # a bad per-joint pattern is refused when the env is built, not at the first step
+            joint_velocity_limits(self.extras["joint_names"], **jv)
         self._size = env.expanded("geom_size")
         self._gpos = env.expanded("geom_pos")
         self._mass = env.expanded("body_mass")
