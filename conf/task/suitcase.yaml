@@ -37,9 +37,9 @@ case:                      # src/blinddex/envs/tasks/suitcase.py: the geometry; 
   # pelvis and legs at the standing start, the waist and right arm solved to lay the plate flat at the centre
   # of the gap under the bar. The square was y [-0.25, -0.05] (to the right of the right shoulder, y = -0.10)
   # with tables from 0.45 m: its far corners were out of reach for low gaps: x 0.68, y -0.25, gap at 0.72 m by
-  # 9.6 cm; y -0.05 by 0.2 cm; gap at 0.77 m, y -0.25 by 3.9 cm. Moved 10 cm left (and table.height's low
-  # limit up 5 cm), the square keeps the paper's size and yaw and every corner is reached with >= 1.5 cm to
-  # spare (the tightest: x 0.68, y -0.15, gap at 0.77 m).
+  # 9.6 cm, gap at 0.77 m by 3.9 cm; x 0.68, y -0.05, gap at 0.72 m had nothing to spare. Moved 10 cm left (and
+  # table.height's low limit up 5 cm), the square keeps the paper's size and yaw and every corner is reached
+  # with >= 1.5 cm to spare (the tightest: x 0.68, y -0.15, gap at 0.77 m).
   spawn:
     x: [0.48, 0.68]
     y: [-0.15, 0.05]       # was [-0.25, -0.05]
