@@ -86,7 +86,7 @@ def test_the_critic_reads_the_actors_history_without_noise_and_the_privileged_st
     assert crit.dim == 5 * pol.frame_dim + sum(
         crit.layout[t].stop - crit.layout[t].start for t in crit.group.current_terms) + env.se_dim
     assert set(crit.group.current_terms) == {"object_state", "foot_ball_contact", "base_lin_vel", "base_height",
-                                              "feet_contact"}
+                                              "feet_contact", "support_foot_drift", "ball_drift"}
     # the newest frame of the critic is the actor's terms without noise
     clean = env.newest_frame("policy")
     lay = env.critic_layout

@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, List
 
 import torch
+from omegaconf import MISSING
 
 from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
@@ -54,47 +55,47 @@ HAND_ROOTS = ("left_wrist_pitch_link", "right_wrist_pitch_link")
 
 @dataclass
 class CaseSpawnCfg:
-    x: List[float] = field(default_factory=lambda: [0.48, 0.68])
-    y: List[float] = field(default_factory=lambda: [-0.15, 0.05])
-    yaw_deg: float = 45.0
+    x: List[float] = MISSING
+    y: List[float] = MISSING
+    yaw_deg: float = MISSING
 
 
 @dataclass
 class CaseCfg:
     # a slender hard drill case (no public asset; typical drill cases 0.38-0.45 x 0.30-0.35 x 0.10-0.13 m, 2-4 kg)
-    length: List[float] = field(default_factory=lambda: [0.38, 0.45])     # m, along the bar
-    height: List[float] = field(default_factory=lambda: [0.30, 0.35])     # m
-    thickness: List[float] = field(default_factory=lambda: [0.10, 0.13])  # m, front to back
-    mass: List[float] = field(default_factory=lambda: [2.0, 4.0])         # kg
-    recess_depth: float = 0.04    # m below the top surface (typical 30-40 mm)
-    recess_span: float = 0.11     # m along the bar (typical 100-120 mm)
-    bar_radius: float = 0.011     # m (a 22 mm bar; typical 20-25 mm), flush with the top surface
-    friction: float = 0.5         # hard plastic
+    length: List[float] = MISSING     # m, along the bar
+    height: List[float] = MISSING     # m
+    thickness: List[float] = MISSING  # m, front to back
+    mass: List[float] = MISSING         # kg
+    recess_depth: float = MISSING    # m below the top surface (typical 30-40 mm)
+    recess_span: float = MISSING     # m along the bar (typical 100-120 mm)
+    bar_radius: float = MISSING     # m (a 22 mm bar; typical 20-25 mm), flush with the top surface
+    friction: float = MISSING         # hard plastic
     spawn: CaseSpawnCfg = field(default_factory=CaseSpawnCfg)
 
 
 @dataclass
 class TableCfg:
-    height: List[float] = field(default_factory=lambda: [0.50, 0.55])  # m, the top surface above the floor
-    near_edge_x: float = 0.26     # m ahead of the robot's starting pelvis
-    thickness: float = 0.04       # m, the top slab
-    depth: float = 0.7            # m, front to back
-    width: float = 1.0            # m
-    friction: float = 0.5
+    height: List[float] = MISSING  # m, the top surface above the floor
+    near_edge_x: float = MISSING     # m ahead of the robot's starting pelvis
+    thickness: float = MISSING       # m, the top slab
+    depth: float = MISSING            # m, front to back
+    width: float = MISSING            # m
+    friction: float = MISSING
 
 
 @dataclass
 class HandCfg:
-    half_size: List[float] = field(default_factory=lambda: [0.045, 0.006, 0.03])  # m: long, thin, wide
-    pos: List[float] = field(default_factory=lambda: [0.11, 0.0, 0.0])  # in the wrist-yaw link's frame
+    half_size: List[float] = MISSING  # m: long, thin, wide
+    pos: List[float] = MISSING  # in the wrist-yaw link's frame
 
 
 @dataclass
 class SuitcaseCfg(TaskCfg):
-    success_lift_m: float = 0.03     # the case's bottom this far above the table top, not touching it ...
-    success_hold_s: float = 0.5      # ... for this long without a break
-    tip_deg: float = 30.0            # a case tilted more than this from upright has tipped
-    torso_body: str = "torso_link"
+    success_lift_m: float = MISSING     # the case's bottom this far above the table top, not touching it ...
+    success_hold_s: float = MISSING      # ... for this long without a break
+    tip_deg: float = MISSING            # a case tilted more than this from upright has tipped
+    torso_body: str = MISSING
     case: CaseCfg = field(default_factory=CaseCfg)
     table: TableCfg = field(default_factory=TableCfg)
     hand: HandCfg = field(default_factory=HandCfg)
