@@ -7,8 +7,12 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-import torch
+# MuJoCo picks its OpenGL platform when it is first imported: choose headless EGL before any test imports it, so
+# that the in-process render tests (tests/test_render.py) can make a context whatever test ran first
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import pytest  # noqa: E402
+import torch  # noqa: E402
 from tensordict import TensorDict
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf

@@ -227,22 +227,6 @@ def non_negative_int(text: str) -> int:
     return value
 
 
-def key_value_args(argv: list[str] | None, positional: tuple[str, ...] = ()) -> list[str]:
-    """Let a hand-built argparse parser take the key=value style too: `key=value` becomes `--key value`
-    (underscores as dashes; `key=true` a bare `--key` switch), or just `value` for a positional argument called
-    `key` (`plot run=R`). An argument that names an existing path (a Hydra sweep directory `seed=1`) stays as it is.
-    (`ArgumentParser.parse` does this knowing the parser's keys, and names an unknown one.)"""
-    out = []
-    for arg in sys.argv[1:] if argv is None else argv:
-        key, sep, value = arg.partition("=")
-        if sep and not arg.startswith("-") and key.isidentifier() and not Path(arg).exists():  # a dir `seed=1`
-            flag = f"--{key.replace('_', '-')}"
-            out += [value] if key in positional else [flag] if value.lower() == "true" else [flag, value]
-        else:
-            out.append(arg)
-    return out
-
-
 _INT_RANGE = re.compile(r"^(\d+)-(\d+)$")
 
 

@@ -358,4 +358,6 @@ class Runner:
                  torch.get_num_threads())
         log.info("network precision %s (%s)", self.precision, self.precision_reason)
         if c.get("init_from"):
-            log.info("%s", describe_init_from(c, resumed=mode == "resume"))
+            # a "resume" without a checkpoint (killed before its first one) starts over and is warm-started
+            resumed = mode == "resume" and (self.run_dir / "checkpoint.pt").exists()
+            log.info("%s", describe_init_from(c, resumed=resumed))

@@ -5,7 +5,8 @@ layouts (each term's columns in the network's input, as checkpoints record them)
 
     first layer     the columns of every term both inputs hold are copied (a stacked term: into its newest frame;
                     its older frames, like every term only this run has, get zero columns, so at the start the
-                    network reads exactly what the source read)
+                    network reads what the source read from its newest frame; a source with a history of
+                    several frames loses its older frames' weights, which its recorded layout does not place)
     constants       a source term this run lacks whose value is known here (`ABSENT_INPUTS`: walking's velocity
                     command, zero for a robot standing at an object) is folded into the first layer's bias: the
                     source normalized it to z = (c - mean) / (std + eps), so the bias gains W[:, cols] @ z
@@ -141,7 +142,7 @@ def load_source(path: Path) -> Source:
     cfg = _run_config_beside(path)
     layouts: dict[str, Any] = {"actor": ckpt.policy_layout, "critic": ckpt.extra.get("critic_layout")}
     if layouts["critic"] is None and cfg is not None:
-        layouts["critic"] = critic_layout_of_config(cfg)
+        layouts["critic"] = critic_layout_of_config(cfg, ckpt.dims.get("critic"))
     commit = None
     git = path.parent / "git.txt"
     if git.is_file():
@@ -165,9 +166,10 @@ def _run_config_beside(path: Path) -> dict[str, Any] | None:
         return None
 
 
-def critic_layout_of_config(cfg: Mapping[str, Any]) -> dict[str, list[int]] | None:
+def critic_layout_of_config(cfg: Mapping[str, Any], dim: int | None = None) -> dict[str, list[int]] | None:
     """The critic's input layout of a run's config (checkpoints written before the layout was recorded): one
-    environment of that config is built and asked; None where this blinddex cannot build it any more."""
+    environment of that config is built and asked; None where this blinddex cannot build it any more, or builds
+    a critic input of another width than the checkpoint's `dim` (the task's critic terms changed since)."""
     from blinddex.checkpoint import layout_record
     from blinddex.envs import make_env
     from blinddex.errors import BlindDexError
@@ -177,6 +179,8 @@ def critic_layout_of_config(cfg: Mapping[str, Any]) -> dict[str, list[int]] | No
     except (BlindDexError, KeyError, TypeError, ValueError):
         return None
     try:
+        if dim is not None and int(env.observation_spec["critic"].shape[-1]) != int(dim):
+            return None
         return layout_record(env.critic_layout)
     finally:
         env.close()
@@ -230,6 +234,11 @@ def map_network(net: nn.Module, src_state: Mapping[str, torch.Tensor], src: Inpu
     if int(src_state[f"{first}.weight"].shape[1]) != src.dim:
         raise ConfigError(f"init_from={origin}: its {part} reads {src_state[f'{first}.weight'].shape[1]} inputs, "
                           f"its recorded layout {src.dim}")
+    inputs = int(src_state[f"{first}.weight"].shape[1])
+    beyond = [t for t, (_, stop) in src.terms.items() if stop > inputs]
+    if beyond:
+        raise ConfigError(f"init_from={origin}: its {part} reads {inputs} inputs, but its layout places "
+                          f"{', '.join(beyond)} beyond them")
     shared = [t for t in dst.terms if t in src.terms]
     for t in shared:
         wd, ws = dst.terms[t][1] - dst.terms[t][0], src.terms[t][1] - src.terms[t][0]

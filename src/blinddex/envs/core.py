@@ -4,8 +4,9 @@ No Python loop over environments: actions, observations, rewards and resets are 
 the whole batch (or over the rows being reset). The task class (passed in by `blinddex.envs.make_env`) supplies
 term tables; this class owns the simulation, the observation groups (`groups.ObsGroup`), the terminations and
 the step; one module each holds what it delegates: domain randomization (`randomization`), the interval
-events and ramps (`events`), the term tables (`terms`), the episode statistics (`episodes`). Tasks write simulation state only through the small state API below
-(`root`, `free_joint`, `set_joint_positions`, `body_positions`, `step_count`).
+events and ramps (`events`), the term tables (`terms`), the episode statistics (`episodes`). Tasks write
+simulation state only through the small state API below (`root`, `free_joint`, `set_joint_positions`,
+`body_positions`, `step_count`).
 """
 
 from __future__ import annotations
