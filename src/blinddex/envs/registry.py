@@ -1,4 +1,4 @@
-"""The task registry: every module of `blinddex.envs.tasks` that defines a `Task` subclass is a task.
+"""The task registry: every module of `blinddex.envs.tasks` that defines a `Task` subclass with a `name` is a task.
 
 Nothing central lists task names: a new task is a new module there (plus its yaml and tests).
 """
@@ -21,7 +21,9 @@ def all_tasks() -> dict[str, type[Task]]:
     for info in sorted(pkgutil.iter_modules(_tasks_pkg.__path__), key=lambda m: m.name):
         module = importlib.import_module(f"{_tasks_pkg.__name__}.{info.name}")
         for obj in vars(module).values():
-            if isinstance(obj, type) and issubclass(obj, Task) and obj is not Task and obj.__module__ == module.__name__:
+            # a class without a `name` is a base (as `ObjectTask`), not a task
+            if (isinstance(obj, type) and issubclass(obj, Task) and obj.__module__ == module.__name__
+                    and "name" in vars(obj)):
                 if obj.name in found:
                     raise RuntimeError(f"two tasks are called {obj.name!r}: {found[obj.name]} and {obj}")
                 found[obj.name] = obj

@@ -21,8 +21,10 @@ from omegaconf import MISSING
 from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
 from blinddex.envs.events import parse_ramp, ramp_scale
+from blinddex.envs.object_task import (ObjectTask, body_point, obs_feet_contact, object_obs_terms,  # noqa: F401
+                                       object_plot_panels, object_reward_terms, term_illegal_ground_contact)
 from blinddex.envs.state import SimState
-from blinddex.envs.task import Marker, Task, TaskCfg
+from blinddex.envs.task import Marker, TaskCfg
 from blinddex.errors import ConfigError
 
 if TYPE_CHECKING:  # the simulator is imported where a scene is built, so the task registry loads without it
@@ -81,9 +83,7 @@ def ball_ang_vel_w(s: SimState) -> torch.Tensor:
     return mu.quat_rotate(quat / quat.norm(dim=-1, keepdim=True), s.qvel[:, a + 3 : a + 6])
 
 
-def _torso(s: SimState) -> tuple[torch.Tensor, torch.Tensor]:
-    b = s.extras["torso_body"]
-    return s.body_pos[:, b], s.body_quat[:, b]
+_torso = mdp.torso_pose
 
 
 def ball_pos_torso(s: SimState) -> torch.Tensor:
@@ -94,8 +94,7 @@ def ball_pos_torso(s: SimState) -> torch.Tensor:
 
 def kick_foot_point(s: SimState) -> torch.Tensor:
     """Centre of the kicking foot's sole in the world, (N, 3)."""
-    b = s.extras["kick_foot_body"]
-    return s.body_pos[:, b] + mu.quat_rotate(s.body_quat[:, b], s.extras["sole_offset"].expand(s.qpos.shape[0], 3))
+    return body_point(s, s.extras["kick_foot_body"], s.extras["sole_offset"])
 
 
 # ---------------------------------------------------------------------------- observation terms
@@ -113,11 +112,6 @@ def obs_ball_pos(s: SimState) -> torch.Tensor:
 def obs_foot_ball_contact(s: SimState) -> torch.Tensor:
     """1 while the kicking foot touches the ball (privileged), (N, 1)."""
     return s.extras["foot_ball_contact"].float()[:, None]
-
-
-def obs_feet_contact(s: SimState) -> torch.Tensor:
-    """1 where a foot touches the floor (privileged), (N, 2)."""
-    return torch.stack([s.contact_count[f] > 0 for f in s.extras["feet"]], dim=-1).float()
 
 
 def obs_support_foot_drift(s: SimState) -> torch.Tensor:
@@ -170,11 +164,6 @@ def term_illegal_ball_contact(s: SimState) -> torch.Tensor:
     return s.contact_count["ball_robot"] > s.contact_count["ball_kick_foot"]
 
 
-def term_illegal_ground_contact(s: SimState) -> torch.Tensor:
-    """A robot part other than the feet touches the floor."""
-    return s.contact_count["robot_floor"] > sum(s.contact_count[f] for f in s.extras["feet"])
-
-
 def term_ball_displacement(s: SimState, max_distance: float) -> torch.Tensor:
     """The ball's centre moved more than `max_distance` (m, horizontal) from where it was placed (kicked away)."""
     return (ball_pos_w(s)[:, :2] - s.extras["ball_spawn_xy"]).norm(dim=-1) > float(max_distance)
@@ -191,36 +180,31 @@ def term_support_foot_motion(s: SimState, max_distance: float) -> torch.Tensor:
     return (s.body_pos[:, ex["support_foot_body"], :2] - ex["support_foot_start_xy"]).norm(dim=-1) > float(max_distance)
 
 
-class FootballTask(Task):
+class FootballTask(ObjectTask):
     """Find the ball by touch and trap it under the right foot, from standing; 6 s episodes."""
 
     name = "football"
     Config = FootballCfg
     variants = ("privileged", "distilled", "blind_nose", "blind_se")
-    obs_terms = {
-        **mdp.PROPRIOCEPTION,
-        "object_state": obs_object_state,
-        "base_lin_vel": mdp.obs_base_lin_vel,
-        "base_height": mdp.obs_base_height,
-        "feet_contact": obs_feet_contact,
+    object_name, object_joint = "ball", BALL_JOINT
+    termination_edit = staticmethod(edit_termination_references)
+    object_edit = ("ball_pose_and_velocity", edit_ball_pose_and_velocity)
+    obs_terms = object_obs_terms(obs_object_state, {
         "foot_ball_contact": obs_foot_ball_contact,
         "ball_pos": obs_ball_pos,
         "support_foot_drift": obs_support_foot_drift,
         "ball_drift": obs_ball_drift,
-    }
+    })
     # the critic's extra state; the last two are what terminations measure against (start and spawn points)
     privileged_terms = ("object_state", "foot_ball_contact", "base_lin_vel", "base_height", "feet_contact",
                         "support_foot_drift", "ball_drift")
     estimator_target_terms = ("ball_pos",)
     estimator_units = {"ball_pos": ("ball_pos_cm", 100.0)}  # the paper reports localization error in cm
-    reward_terms = {
+    reward_terms = object_reward_terms({
         "foot_above_ball": rew_foot_above_ball,
         "foot_ball_contact": rew_foot_ball_contact,
         "support_foot_motion": rew_support_foot_motion,
-        **mdp.BALANCE_AND_SMOOTHNESS,
-        "termination": mdp.rew_termination,
-        "alive": mdp.rew_alive,
-    }
+    })
     termination_terms = {
         "fall": mdp.term_fall,
         "illegal_ball_contact": term_illegal_ball_contact,
@@ -231,22 +215,12 @@ class FootballTask(Task):
     }
     metric_names = ("foot_ball_dist",)
     episode_metric_names = ("contact_time", "success", "first_contact_s", "first_touch_s")
-    success_metrics = ("success",)
-    changes_mass = True
-    object_contact_key = "object_contact"
     camera = {"lookat": (0.25, -0.1, 0.4), "distance": 2.3, "elevation": -28.0, "azimuth": 145.0}
-    estimate_unit = "cm"
     progress_keys = {"success": "episode/success", "contact_s": "episode/contact_time"}
-    plot_panels = (
-        ("mean_reward", "mean reward per step"),
-        ("episode/length", "episode length (steps)"),
-        ("episode/success", "success (fraction of finished episodes)"),
+    plot_panels = object_plot_panels((
         ("episode/contact_time", "right-foot-ball contact (s per episode)"),
         ("episode/foot_ball_dist", "right sole to ball, horizontal (m)"),
-        ("episode/ended_by/", "why episodes ended (fraction)"),
-        ("estimator/rmse_ball_pos_cm", "estimator: ball position RMS error (cm)"),
-        ("lr_mean", "learning rate (mean over minibatches)"),
-    )
+    ), estimator=("estimator/rmse_ball_pos_cm", "estimator: ball position RMS error (cm)"))
     figure_keys = ("episode/success", "episode/contact_time", "episode/length", "estimator/rmse_ball_pos_cm")
 
     @classmethod
@@ -278,49 +252,31 @@ class FootballTask(Task):
         add_contact_sensor(spec, "contact_ball_robot", "pelvis", BALL_GEOM, subtree=True)
         add_contact_sensor(spec, "contact_robot_floor", "pelvis", "floor", subtree=True)
 
-    @classmethod
-    def privileged_edits(cls, variant):
-        edits = {"termination_references": edit_termination_references}
-        if "object_state" not in variant["policy_terms"]:  # the privileged actor reads the ball
-            edits["ball_pose_and_velocity"] = edit_ball_pose_and_velocity
-        return edits
-
     def __init__(self, env, cfg):
         import mujoco
 
         super().__init__(env, cfg)
-        n, m = self.num_envs, env.model
-        body = lambda name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)  # noqa: E731
-        self.ball_body = body(BALL_BODY)
-        self.ball_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, BALL_GEOM)
-        self.ball = env.free_joint(BALL_JOINT)
+        n = self.num_envs
+        self.ball = self.object
+        self.ball_body = self.body_id(BALL_BODY)
+        self.ball_geom = mujoco.mj_name2id(env.model, mujoco.mjtObj.mjOBJ_GEOM, BALL_GEOM)
         self.ball_qpos_adr, self.ball_qvel_adr = self.ball.qpos_adr, self.ball.qvel_adr
-        feet = tuple(env.robot_cfg["feet"])
+        feet = self.extras["feet"]
         if cfg["kick_foot"] not in feet or cfg["support_foot"] not in feet:
             raise ValueError(f"football kick_foot / support_foot must be among robot.feet {feet}")
-        self.extras = {
-            "ball_qpos_adr": self.ball_qpos_adr,
-            "ball_qvel_adr": self.ball_qvel_adr,
-            "torso_body": body(cfg["torso_body"]),
-            "kick_foot_body": body(cfg["kick_foot"]),
-            "support_foot_body": body(cfg["support_foot"]),
-            "feet": feet,
+        self.extras.update({
+            "kick_foot_body": self.body_id(cfg["kick_foot"]),
+            "support_foot_body": self.body_id(cfg["support_foot"]),
             "sole_offset": torch.tensor(cfg["sole_offset"], dtype=torch.float32),
-            **mdp.joint_extras(env, cfg["soft_joint_limit"]),
             "terminated": torch.zeros(n, dtype=torch.bool),
             "foot_ball_contact": torch.zeros(n, dtype=torch.bool),
-            "object_contact": torch.zeros(n, dtype=torch.bool),  # any robot part touches the ball
             "contact_time": torch.zeros(n),  # s of kicking-foot-ball contact this episode
             "first_contact_s": torch.full((n,), math.nan),  # first kicking-foot-ball contact
-            "first_touch_s": torch.full((n,), math.nan),  # first robot-ball contact (contact timing)
             "ball_spawn_xy": torch.zeros(n, 2),
             "support_foot_start_xy": torch.zeros(n, 2),
             "support_foot_prev_xy": torch.zeros(n, 2),
             "support_foot_speed_sq": torch.zeros(n),
-        }
-        self._mass = env.expanded("body_mass")
-        self._inertia = env.expanded("body_inertia")
-        self._friction = env.expanded("geom_friction")
+        })
         self._solref = env.expanded("geom_solref")
         spawn = cfg["ball"]["spawn"]
         self._spawn_ramp = parse_ramp(spawn.get("ramp_iterations"), "task.ball.spawn.ramp_iterations")
@@ -367,12 +323,9 @@ class FootballTask(Task):
         self._solref[ids, self.ball_geom, 0] = float(b["solref_timeconst"])
         self._solref[ids, self.ball_geom, 1] = self._uniform(k, b["dampratio"])
 
-    def reset(self, ids: torch.Tensor) -> None:
-        """Robot standing (heading +x, small joint noise), ball at rest inside the spawn rectangle (as the
-        curriculum has grown it, during training)."""
-        env, init = self.env, self.cfg["init"]
+    def place(self, ids: torch.Tensor) -> None:
+        """The ball at rest inside the spawn rectangle (as the curriculum has grown it, during training)."""
         k = len(ids)
-        mdp.reset_joints_and_base_velocity(env, ids, init["joint_pos_noise"], init["base_vel_noise"])
         bx, by = self.spawn_bounds()
         xy = torch.stack([self._uniform(k, bx), self._uniform(k, by)], dim=-1)
         z = torch.full((k, 1), float(self.cfg["ball"]["radius"]), dtype=torch.float64)
@@ -380,24 +333,20 @@ class FootballTask(Task):
         self.ball.set_velocity(ids, lin=torch.zeros(3), ang=torch.zeros(3))
         ex = self.extras
         ex["ball_spawn_xy"][ids] = xy.float()
-        for key in ("foot_ball_contact", "object_contact"):
-            ex[key][ids] = False
+        ex["foot_ball_contact"][ids] = False
         ex["contact_time"][ids] = 0.0
         ex["first_contact_s"][ids] = math.nan
-        ex["first_touch_s"][ids] = math.nan
         ex["support_foot_speed_sq"][ids] = 0.0
 
     def post_physics(self, s: SimState) -> None:
         """Contact state, contact time and first-contact times, support-foot speed; once per control step."""
         ex = self.extras
         foot_ball = s.contact_count["ball_kick_foot"] > 0
-        touch = s.contact_count["ball_robot"] > 0
         t = s.step.float() * s.dt
         ex["foot_ball_contact"] = foot_ball
-        ex["object_contact"] = touch
+        self.track_touch(s, s.contact_count["ball_robot"] > 0)
         ex["contact_time"] += foot_ball.float() * s.dt
         ex["first_contact_s"] = torch.where(foot_ball & ex["first_contact_s"].isnan(), t, ex["first_contact_s"])
-        ex["first_touch_s"] = torch.where(touch & ex["first_touch_s"].isnan(), t, ex["first_touch_s"])
         xy = s.body_pos[:, ex["support_foot_body"], :2]
         ex["support_foot_speed_sq"] = mu.l2((xy - ex["support_foot_prev_xy"]) / s.dt)
         ex["support_foot_prev_xy"] = xy.clone()

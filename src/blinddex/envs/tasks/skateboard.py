@@ -37,8 +37,11 @@ from omegaconf import MISSING
 from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
 from blinddex.envs.math_utils import matrix_from_6d, rotation_6d, rotation_angle_deg  # noqa: F401 (re-exported)
+from blinddex.envs.object_task import (ObjectTask, obs_feet_contact, object_obs_terms,  # noqa: F401 (re-exported)
+                                       object_plot_panels, object_reward_terms, sole_points,
+                                       term_illegal_ground_contact)
 from blinddex.envs.state import SimState
-from blinddex.envs.task import Marker, Task, TaskCfg
+from blinddex.envs.task import Marker, TaskCfg
 
 if TYPE_CHECKING:  # the simulator is imported where a scene is built, so the task registry loads without it
     import mujoco
@@ -225,16 +228,6 @@ def bolt_points(s: SimState) -> torch.Tensor:
     return torch.stack(pts, dim=1)
 
 
-def sole_points(s: SimState) -> torch.Tensor:
-    """World positions of the two soles' centres (left, right), (N, 2, 3)."""
-    ex = s.extras
-    n = s.qpos.shape[0]
-    out = []
-    for b in ex["feet_body"]:
-        out.append(s.body_pos[:, b] + mu.quat_rotate(s.body_quat[:, b], ex["sole_offset"].expand(n, 3)))
-    return torch.stack(out, dim=1)
-
-
 # ---------------------------------------------------------------------------- observation terms
 def obs_object_state(s: SimState) -> torch.Tensor:
     """Board position, 6-D rotation, linear and angular velocity in the torso frame (privileged), (N, 15)."""
@@ -254,11 +247,6 @@ def obs_board_pos(s: SimState) -> torch.Tensor:
 def obs_board_rot6d(s: SimState) -> torch.Tensor:
     """Board orientation in the torso frame as the 6-D representation, (N, 6): estimator target."""
     return rotation_6d(board_in_torso(s)[1])
-
-
-def obs_feet_contact(s: SimState) -> torch.Tensor:
-    """1 where a foot touches the floor (privileged), (N, 2)."""
-    return torch.stack([s.contact_count[f] > 0 for f in s.extras["feet"]], dim=-1).float()
 
 
 def obs_feet_on_deck(s: SimState) -> torch.Tensor:
@@ -331,11 +319,6 @@ def term_illegal_board_contact(s: SimState) -> torch.Tensor:
     return s.contact_count["board_robot"] > sum(s.contact_count[f"boardall_{f}"] for f in s.extras["feet"])
 
 
-def term_illegal_ground_contact(s: SimState) -> torch.Tensor:
-    """A robot part other than the feet touches the floor."""
-    return s.contact_count["robot_floor"] > sum(s.contact_count[f] for f in s.extras["feet"])
-
-
 def term_board_force(s: SimState, max_force: float) -> torch.Tensor:
     """A foot presses on the deck with more than `max_force` (N): a stamp, not a step."""
     return torch.stack([s.contact_force[f"board_{f}"] for f in s.extras["feet"]], -1).max(-1).values > float(max_force)
@@ -371,40 +354,35 @@ def term_board_tilt(s: SimState, max_tilt_deg: float) -> torch.Tensor:
     return g[:, 2] > -math.cos(math.radians(float(max_tilt_deg)))
 
 
-class SkateboardTask(Task):
+class SkateboardTask(ObjectTask):
     """Find the board by feel and mount it with both feet over the bolts; 12 s episodes."""
 
     name = "skateboard"
     Config = SkateboardCfg
     variants = ("privileged", "distilled", "blind_nose", "blind_se")
-    obs_terms = {
-        **mdp.PROPRIOCEPTION,
-        "object_state": obs_object_state,
-        "base_lin_vel": mdp.obs_base_lin_vel,
-        "base_height": mdp.obs_base_height,
-        "feet_contact": obs_feet_contact,
+    object_name, object_joint = "board", BOARD_JOINT
+    termination_edit = staticmethod(edit_termination_references)
+    object_edit = ("board_pose_and_velocity", edit_board_pose_and_velocity)
+    obs_terms = object_obs_terms(obs_object_state, {
         "feet_on_deck": obs_feet_on_deck,
         "board_pos": obs_board_pos,
         "board_rot6d": obs_board_rot6d,
         "episode_time": mdp.obs_episode_time,
         "board_drift": obs_board_drift,
         "touch_state": obs_touch_state,
-    }
+    })
     # the critic's extra state; the last three are what terminations read (time, timers, the spawn point)
     privileged_terms = ("object_state", "feet_on_deck", "base_lin_vel", "base_height", "feet_contact",
                         "episode_time", "board_drift", "touch_state")
     estimator_target_terms = ("board_pos", "board_rot6d")
     estimator_units = {"board_pos": ("board_pos_cm", 100.0), "board_rot6d": ("board_rot6d", 1.0)}
-    reward_terms = {
+    reward_terms = object_reward_terms({
         "feet_on_bolts": rew_feet_on_bolts,
         "feet_near_bolts": rew_feet_on_bolts,  # the same kernel, wider: a gradient from where the robot starts
         "torso_over_board": rew_torso_over_board,
         "feet_on_deck": rew_feet_on_deck,
         "deck_level": rew_deck_level,
-        **mdp.BALANCE_AND_SMOOTHNESS,
-        "termination": mdp.rew_termination,
-        "alive": mdp.rew_alive,
-    }
+    })
     termination_terms = {
         "fall": mdp.term_fall,
         "illegal_board_contact": term_illegal_board_contact,
@@ -418,22 +396,12 @@ class SkateboardTask(Task):
     }
     metric_names = ("feet_bolt_dist",)
     episode_metric_names = ("mount_time", "success", "first_touch_s")
-    success_metrics = ("success",)
-    changes_mass = True
-    object_contact_key = "object_contact"
     camera = {"lookat": (0.5, 0.0, 0.4), "distance": 2.6, "elevation": -25.0, "azimuth": 150.0}
-    estimate_unit = "cm"
     progress_keys = {"success": "episode/success", "mount_s": "episode/mount_time"}
-    plot_panels = (
-        ("mean_reward", "mean reward per step"),
-        ("episode/length", "episode length (steps)"),
-        ("episode/success", "success (fraction of finished episodes)"),
+    plot_panels = object_plot_panels((
         ("episode/mount_time", "longest time with both feet on the deck (s)"),
         ("episode/feet_bolt_dist", "soles to bolts (m, mean)"),
-        ("episode/ended_by/", "why episodes ended (fraction)"),
-        ("estimator/rmse_board_pos_cm", "estimator: board position RMS error (cm)"),
-        ("lr_mean", "learning rate (mean over minibatches)"),
-    )
+    ), estimator=("estimator/rmse_board_pos_cm", "estimator: board position RMS error (cm)"))
     figure_keys = ("episode/success", "episode/mount_time", "episode/length", "estimator/rmse_board_pos_cm")
 
     @classmethod
@@ -451,23 +419,16 @@ class SkateboardTask(Task):
                            other_subtree=True)
         add_contact_sensor(spec, "contact_robot_floor", "pelvis", "floor", subtree=True)
 
-    @classmethod
-    def privileged_edits(cls, variant):
-        edits = {"termination_references": edit_termination_references}
-        if "object_state" not in variant["policy_terms"]:  # the privileged actor reads the board
-            edits["board_pose_and_velocity"] = edit_board_pose_and_velocity
-        return edits
-
     def __init__(self, env, cfg):
         import mujoco
 
         super().__init__(env, cfg)
         n, m = self.num_envs, env.model
-        body = lambda name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)  # noqa: E731
-        feet = tuple(env.robot_cfg["feet"])
+        body = self.body_id
+        feet = self.extras["feet"]
         if feet != ("left_ankle_roll_link", "right_ankle_roll_link"):
             raise ValueError(f"the skateboard task expects robot.feet = left/right ankle roll links, not {feet}")
-        self.board = env.free_joint(BOARD_JOINT)
+        self.board = self.object
         b = cfg["board"]
         self.board_bodies = [body(BOARD_BODY)] + [body(f"truck_{t}") for t in TRUCKS] + [
             body(f"wheel_{t}_{s}") for t in TRUCKS for s in ("left", "right")]
@@ -476,21 +437,14 @@ class SkateboardTask(Task):
                             for t in TRUCKS for side in ("left", "right")]
         self.tilt_joints = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"tilt_{t}") for t in TRUCKS]
         top = float(b["thickness"]) / 2
-        self.extras = {
-            "board_qpos_adr": self.board.qpos_adr,
-            "board_qvel_adr": self.board.qvel_adr,
-            "torso_body": body(cfg["torso_body"]),
-            "feet": feet,
+        self.extras.update({
             "feet_body": tuple(body(f) for f in feet),
             "sole_offset": torch.tensor(cfg["sole_offset"], dtype=torch.float32),
             "bolt_offsets": torch.tensor([[float(b["wheelbase"]) / 2, 0.0, top], [-float(b["wheelbase"]) / 2, 0.0, top]]),
-            **mdp.joint_extras(env, cfg["soft_joint_limit"]),
             "feet_on_deck": torch.zeros(n, 2, dtype=torch.bool),
             "feet_on_floor": torch.zeros(n, 2, dtype=torch.bool),
-            "object_contact": torch.zeros(n, dtype=torch.bool),
             "mount_run": torch.zeros(n),  # s with both feet on the deck, continuing
             "mount_time": torch.zeros(n),  # the longest such run this episode
-            "first_touch_s": torch.full((n,), math.nan),
             "flight_s": torch.zeros(n),  # s with neither foot on the floor nor on the board, continuing
             "soles_in_board": torch.zeros(n, 2, 3),  # the soles' centres in the board's frame, last step
             "deck_slip": torch.zeros(n),  # m/s, the faster sole's slide over the deck since the last step
@@ -498,10 +452,7 @@ class SkateboardTask(Task):
             # the contact-timing termination's deadline (s; the episode's length when that termination is off)
             "contact_deadline_s": torch.tensor(float((cfg["terminations"].get("contact_timing") or
                                                       {"max_first_touch_s": cfg["episode_s"]})["max_first_touch_s"])),
-        }
-        self._mass = env.expanded("body_mass")
-        self._inertia = env.expanded("body_inertia")
-        self._friction = env.expanded("geom_friction")
+        })
         self._stiffness = env.expanded("jnt_stiffness")
         self._nominal_mass = torch.as_tensor(m.body_mass[self.board_bodies]).clone()
         self._nominal_inertia = torch.as_tensor(m.body_inertia[self.board_bodies]).clone()
@@ -522,11 +473,10 @@ class SkateboardTask(Task):
         for j in self.tilt_joints:
             self._stiffness[ids, j] = stiff
 
-    def reset(self, ids: torch.Tensor) -> None:
-        """Robot standing (heading +x), board at rest on its wheels inside the spawn rectangle, yaw in range."""
-        env, init, b = self.env, self.cfg["init"], self.cfg["board"]
+    def place(self, ids: torch.Tensor) -> None:
+        """The board at rest on its wheels inside the spawn rectangle, yaw in range."""
+        env, b = self.env, self.cfg["board"]
         k = len(ids)
-        mdp.reset_joints_and_base_velocity(env, ids, init["joint_pos_noise"], init["base_vel_noise"])
         sp = b["spawn"]
         xy = torch.stack([self._uniform(k, sp["x"]), self._uniform(k, sp["y"])], dim=-1)
         yaw = self._uniform(k, [-math.radians(float(sp["yaw_deg"])), math.radians(float(sp["yaw_deg"]))])
@@ -537,13 +487,12 @@ class SkateboardTask(Task):
         env.reset_passive_joints(ids, BOARD_HINGES)
         ex = self.extras
         ex["board_spawn_xy"][ids] = xy.float()
-        for key in ("feet_on_deck", "feet_on_floor", "object_contact"):
+        for key in ("feet_on_deck", "feet_on_floor"):
             ex[key][ids] = False
         for key in ("flight_s", "deck_slip"):
             ex[key][ids] = 0.0
         ex["mount_run"][ids] = 0.0
         ex["mount_time"][ids] = 0.0
-        ex["first_touch_s"][ids] = math.nan
 
     def post_physics(self, s: SimState) -> None:
         """Which feet are on the deck and the floor, the running and longest two-foot mount, first touch."""
@@ -562,13 +511,10 @@ class SkateboardTask(Task):
         ex["feet_on_floor"] = on_floor
         airborne = ~(on_board | on_floor).any(-1)
         ex["flight_s"] = torch.where(airborne, ex["flight_s"] + s.dt, torch.zeros_like(ex["flight_s"]))
-        touch = s.contact_count["board_robot"] > 0
-        ex["object_contact"] = touch
+        self.track_touch(s, s.contact_count["board_robot"] > 0)
         both = on_deck.all(-1)
         ex["mount_run"] = torch.where(both, ex["mount_run"] + s.dt, torch.zeros_like(ex["mount_run"]))
         ex["mount_time"] = torch.maximum(ex["mount_time"], ex["mount_run"])
-        t = s.step.float() * s.dt
-        ex["first_touch_s"] = torch.where(touch & ex["first_touch_s"].isnan(), t, ex["first_touch_s"])
 
     # -------------------------------------------------------------------- metrics
     def estimate_marker(self, s: SimState, estimate: torch.Tensor) -> list[Marker]:

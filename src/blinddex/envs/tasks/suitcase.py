@@ -33,8 +33,11 @@ from omegaconf import MISSING
 
 from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
+from blinddex.envs.object_task import (ObjectTask, body_point, obs_feet_contact,  # noqa: F401 (re-exported)
+                                       object_obs_terms, object_plot_panels, object_reward_terms,
+                                       term_illegal_ground_contact)
 from blinddex.envs.state import SimState
-from blinddex.envs.task import Marker, Task, TaskCfg
+from blinddex.envs.task import Marker, TaskCfg
 from blinddex.envs.math_utils import rotation_6d, rotation_angle_deg
 from blinddex.errors import ConfigError
 
@@ -217,10 +220,8 @@ def handle_gap_point(s: SimState) -> torch.Tensor:
 
 def hand_frame(s: SimState) -> tuple[torch.Tensor, torch.Tensor]:
     """(centre (N, 3), orientation (N, 4)) of the right hand's plate in the world."""
-    ex = s.extras
-    b = ex["right_hand_body"]
-    q = s.body_quat[:, b]
-    return s.body_pos[:, b] + mu.quat_rotate(q, ex["hand_offset"].expand(q.shape[0], 3)), q
+    b = s.extras["right_hand_body"]
+    return body_point(s, b, s.extras["hand_offset"]), s.body_quat[:, b]
 
 
 _BOTTOM_CORNERS = torch.tensor([[1.0, 1.0, -1.0], [1.0, -1.0, -1.0], [-1.0, 1.0, -1.0], [-1.0, -1.0, -1.0]])
@@ -267,11 +268,6 @@ def obs_case_rot6d(s: SimState) -> torch.Tensor:
 def obs_case_size(s: SimState) -> torch.Tensor:
     """Case extents along its own x (thickness), y (length), z (height) axes (m), (N, 3): estimator target."""
     return s.extras["case_size"]
-
-
-def obs_feet_contact(s: SimState) -> torch.Tensor:
-    """1 where a foot touches the floor (privileged), (N, 2)."""
-    return torch.stack([s.contact_count[f] > 0 for f in s.extras["feet"]], dim=-1).float()
 
 
 def obs_hand_contacts(s: SimState) -> torch.Tensor:
@@ -401,11 +397,6 @@ def term_illegal_case_contact(s: SimState) -> torch.Tensor:
     return c["case_robot"] > c["lhand_case"] + c["rhand_case"]
 
 
-def term_illegal_ground_contact(s: SimState) -> torch.Tensor:
-    """A robot part other than the feet touches the floor."""
-    return s.contact_count["robot_floor"] > sum(s.contact_count[f] for f in s.extras["feet"])
-
-
 # ============================================================================ reach (tests, scripts/suitcase_reach.py)
 # The joints that may move to put the right hand's plate in the gap with the pelvis and legs at the standing
 # start: the waist (leaning) and the right arm.
@@ -519,40 +510,35 @@ def spawn_reach(model, keyframe: int, cfg, tol_m: float = 0.005, tol_deg: float 
     return rows
 
 
-class SuitcaseTask(Task):
+class SuitcaseTask(ObjectTask):
     """Find the case by touch, insert the right hand under its handle bar and lift it clear; 8 s episodes."""
 
     name = "suitcase"
     Config = SuitcaseCfg
     variants = ("privileged", "distilled", "blind_nose", "blind_se", "blind_vs_nose", "blind_vs_se")
-    obs_terms = {
-        **mdp.PROPRIOCEPTION,
-        "object_state": obs_object_state,
-        "base_lin_vel": mdp.obs_base_lin_vel,
-        "base_height": mdp.obs_base_height,
-        "feet_contact": obs_feet_contact,
+    object_name, object_joint = "case", CASE_JOINT
+    termination_edit = staticmethod(edit_termination_references)
+    object_edit = ("case_pose_velocity_and_table_height", edit_case_and_table)  # the privileged actor reads both
+    obs_terms = object_obs_terms(obs_object_state, {
         "hand_contacts": obs_hand_contacts,
         "case_pos": obs_case_pos,
         "case_rot6d": obs_case_rot6d,
         "case_size": obs_case_size,
         "feet_timers": obs_feet_timers,
-    }
+    })
     # the critic's extra state; `feet_timers` is what the feet terminations read
     privileged_terms = ("object_state", "hand_contacts", "base_lin_vel", "base_height", "feet_contact", "feet_timers")
     estimator_target_terms = ("case_pos", "case_rot6d", "case_size")
     estimator_units = {"case_pos": ("case_pos_cm", 100.0), "case_rot6d": ("case_rot6d", 1.0),
                        "case_size": ("case_size_cm", 100.0)}
-    reward_terms = {
+    reward_terms = object_reward_terms({
         "hand_to_handle": rew_hand_to_handle,
         "hand_in_gap": rew_hand_to_handle,  # the same kernel, narrow: the insertion itself
         "hand_alignment": rew_hand_alignment,
         "handle_contact": rew_handle_contact,
         "lift": rew_lift,
         "case_upright": rew_case_upright,
-        **mdp.BALANCE_AND_SMOOTHNESS,
-        "termination": mdp.rew_termination,
-        "alive": mdp.rew_alive,
-    }
+    })
     termination_terms = {
         "fall": mdp.term_fall,
         "feet_off_ground": term_feet_off_ground,
@@ -566,22 +552,12 @@ class SuitcaseTask(Task):
     }
     metric_names = ("hand_gap_dist",)
     episode_metric_names = ("success", "tipped", "lift_time", "max_lift", "first_touch_s", "first_handle_s")
-    success_metrics = ("success",)
-    changes_mass = True
-    object_contact_key = "object_contact"
     camera = {"lookat": (0.35, -0.1, 0.75), "distance": 2.2, "elevation": -20.0, "azimuth": 140.0}
-    estimate_unit = "cm"
     progress_keys = {"success": "episode/success", "tipped": "episode/tipped"}
-    plot_panels = (
-        ("mean_reward", "mean reward per step"),
-        ("episode/length", "episode length (steps)"),
-        ("episode/success", "success (fraction of finished episodes)"),
+    plot_panels = object_plot_panels((
         ("episode/tipped", "tipped (fraction of finished episodes)"),
         ("episode/hand_gap_dist", "right hand to the handle gap (m, mean)"),
-        ("episode/ended_by/", "why episodes ended (fraction)"),
-        ("estimator/rmse_case_pos_cm", "estimator: case position RMS error (cm)"),
-        ("lr_mean", "learning rate (mean over minibatches)"),
-    )
+    ), estimator=("estimator/rmse_case_pos_cm", "estimator: case position RMS error (cm)"))
     figure_keys = ("episode/success", "episode/tipped", "episode/length", "estimator/rmse_case_pos_cm")
 
     @classmethod
@@ -599,63 +575,46 @@ class SuitcaseTask(Task):
         add_contact_sensor(spec, "contact_case_table", CASE_BODY, other_body=TABLE_BODY)
         add_contact_sensor(spec, "contact_robot_floor", "pelvis", "floor", subtree=True)
 
-    @classmethod
-    def privileged_edits(cls, variant):
-        edits = {"termination_references": edit_termination_references}
-        if "object_state" not in variant["policy_terms"]:  # the privileged actor reads the case and the table
-            edits["case_pose_velocity_and_table_height"] = edit_case_and_table
-        return edits
-
     def __init__(self, env, cfg):
         import mujoco
 
         super().__init__(env, cfg)
         n, m = self.num_envs, env.model
-        body = lambda name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)  # noqa: E731
+        body = self.body_id
         geom = lambda name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, name)  # noqa: E731
-        self.case = env.free_joint(CASE_JOINT)
+        self.case = self.object
         self.case_body = body(CASE_BODY)
         self.case_geoms = {g: geom(g) for g in CASE_GEOMS}
         self.table_mocap = int(m.body_mocapid[body(TABLE_BODY)])
         self.table_half_z = float(m.geom_size[geom("table_top"), 2])
         self.mocap_pos = env.mocap_positions()
         c = cfg["case"]
-        self.extras = {
-            "case_qpos_adr": self.case.qpos_adr,
-            "case_qvel_adr": self.case.qvel_adr,
-            "torso_body": body(cfg["torso_body"]),
+        self.extras.update({
             "right_hand_body": body(HANDS[1]),
             "hand_offset": torch.tensor([float(v) for v in cfg["hand"]["pos"]]),
-            "feet": tuple(env.robot_cfg["feet"]),
             "feet_body": tuple(body(f) for f in env.robot_cfg["feet"]),
             "joint_names": tuple(env.robot.joint_names),  # the joint-velocity limits' patterns match these
             "recess_depth": float(c["recess_depth"]),
             "bar_radius": float(c["bar_radius"]),
-            **mdp.joint_extras(env, cfg["soft_joint_limit"]),
             "case_size": torch.zeros(n, 3),  # extents along the case's x (thickness), y (length), z (height)
             "table_top": torch.zeros(n),
             "case_rest_z": torch.zeros(n),
-            "object_contact": torch.zeros(n, dtype=torch.bool),
             "tipped_now": torch.zeros(n, dtype=torch.bool),
             "tipped": torch.zeros(n, dtype=torch.bool),
             "lift_run": torch.zeros(n),
             "lift_time": torch.zeros(n),  # the longest unbroken time held clear this episode
             "max_lift": torch.zeros(n),
-            "first_touch_s": torch.full((n,), math.nan),
             "first_handle_s": torch.full((n,), math.nan),
             "feet_prev_xy": torch.zeros(n, 2, 2),
             "feet_on_floor": torch.zeros(n, 2, dtype=torch.bool),
             "foot_slide_speed": torch.zeros(n),
             "airborne_s": torch.zeros(n),  # s with neither foot on the floor, continuing
-        }
+        })
         jv = (cfg.get("terminations") or {}).get("joint_velocity")
         if jv:  # a bad per-joint pattern is refused when the env is built, not at the first step
             joint_velocity_limits(self.extras["joint_names"], **jv)
         self._size = env.expanded("geom_size")
         self._gpos = env.expanded("geom_pos")
-        self._mass = env.expanded("body_mass")
-        self._inertia = env.expanded("body_inertia")
-        self._friction = env.expanded("geom_friction")
 
     def randomize(self, ids: torch.Tensor) -> None:
         """Per-env case: size (geoms resized and moved), mass and the inertia of a solid box of that size; the
@@ -677,12 +636,11 @@ class SuitcaseTask(Task):
         self._inertia[ids, self.case_body] = box_inertia(mass, L, H, W)
         self.extras["case_size"][ids] = torch.stack([W, L, H], -1).float()
 
-    def reset(self, ids: torch.Tensor) -> None:
-        """Robot standing; table top at a random height; the case upright on it, inside the spawn square, yaw
-        in range, at rest."""
-        env, init, c, t = self.env, self.cfg["init"], self.cfg["case"], self.cfg["table"]
+    def place(self, ids: torch.Tensor) -> None:
+        """Table top at a random height; the case upright on it, inside the spawn square, yaw in range, at
+        rest."""
+        c, t = self.cfg["case"], self.cfg["table"]
         k = len(ids)
-        mdp.reset_joints_and_base_velocity(env, ids, init["joint_pos_noise"], init["base_vel_noise"])
         top = self._uniform(k, t["height"])
         self.mocap_pos[ids, self.table_mocap, 2] = top - self.table_half_z
         sp = c["spawn"]
@@ -695,11 +653,10 @@ class SuitcaseTask(Task):
         ex = self.extras
         ex["table_top"][ids] = top.float()
         ex["case_rest_z"][ids] = z.float()
-        for key in ("object_contact", "tipped_now", "tipped", "feet_on_floor"):
+        for key in ("tipped_now", "tipped", "feet_on_floor"):
             ex[key][ids] = False
         for key in ("lift_run", "lift_time", "max_lift", "foot_slide_speed", "airborne_s"):
             ex[key][ids] = 0.0
-        ex["first_touch_s"][ids] = math.nan
         ex["first_handle_s"][ids] = math.nan
 
     def after_reset(self, ids: torch.Tensor) -> None:
@@ -710,9 +667,7 @@ class SuitcaseTask(Task):
         """Contacts, tipping, the held-clear timer, first touches, the feet's sliding."""
         ex, c, cfg = self.extras, s.contact_count, self.cfg
         t = s.step.float() * s.dt
-        touch = (c["case_robot"] > 0) | (c["lhand_table"] + c["rhand_table"] > 0)
-        ex["object_contact"] = touch
-        ex["first_touch_s"] = torch.where(touch & ex["first_touch_s"].isnan(), t, ex["first_touch_s"])
+        self.track_touch(s, (c["case_robot"] > 0) | (c["lhand_table"] + c["rhand_table"] > 0))
         handle = c["rhand_bar"] > 0
         ex["first_handle_s"] = torch.where(handle & ex["first_handle_s"].isnan(), t, ex["first_handle_s"])
         tipped = case_tilt_cos(s) < math.cos(math.radians(float(cfg["tip_deg"])))
