@@ -342,3 +342,26 @@ def test_a_paper_sized_walking_prior_fits_in_8_mb(smoke_runs):
     buf = io.BytesIO()
     torch.save({"states": {"actor": nets.actor.state_dict(), "critic": nets.critic.state_dict()}}, buf)
     assert len(buf.getvalue()) <= priors.MAX_BYTES
+
+
+def test_the_committed_walking_prior_matches_its_record_and_warm_starts_every_object_task(tmp_path):
+    """priors/g1_walking.pt is the file its yaml describes (sha256), and it still maps onto the privileged actor
+    and critic of football, skateboard and suitcase (the prior is replaced when a layout change breaks this)."""
+    import hashlib
+
+    import yaml
+
+    from blinddex import priors
+
+    pt = priors.PRIORS_DIR / "g1_walking.pt"
+    record = yaml.safe_load((priors.PRIORS_DIR / "g1_walking.yaml").read_text())
+    assert hashlib.sha256(pt.read_bytes()).hexdigest() == record["sha256"]
+    assert record["task"] == "locomotion" and record["evaluation"]["episodes"] == 4096
+    for task in ("football", "skateboard", "suitcase"):
+        cfg = compose_train(f"task={task}", "variant=privileged", "init_from=prior", "env.num_envs=2",
+                            "algo.actor_hidden=[1024,512,256]", "algo.critic_hidden=[1024,512,256]",
+                            f"run_dir={tmp_path / task}")
+        with _set_up(cfg) as runner:
+            got = runner.cfg["init_from_resolved"]
+            assert got["task"] == "locomotion" and "q_rel" in got["actor"]["copied"], got
+            assert got["actor"]["folded"] == ["command"]
