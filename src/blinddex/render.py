@@ -154,7 +154,6 @@ def render_video(run: Path | None, task: str, seconds: float, frames: int, out_p
     s), "estimate_err" (per control step, the estimator's error averaged over the envs, in the task's units, if
     the run has an estimator)}.
     """
-    os.environ.setdefault("MUJOCO_GL", "egl")
     import mujoco
     import torch
     from torchrl.envs.utils import ExplorationType, set_exploration_type
