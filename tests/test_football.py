@@ -219,6 +219,9 @@ def test_object_state_and_foot_above_ball_by_hand(make_football_env):
     s.body_pos[0, ex["kick_foot_body"]] = torch.tensor([0.3, -0.1, 0.3])
     s.qpos[0, a : a + 3] = torch.tensor([0.40, -0.02, 0.11])
     assert fb.rew_foot_above_ball(s, std=0.1).item() == pytest.approx(math.exp(-1.0), rel=1e-4)
+    # the linear kernel (a lever: `task.rewards.foot_above_ball.kernel=linear`): 1 - tanh(0.1 / 0.1)
+    assert fb.rew_foot_above_ball(s, std=0.1, kernel="linear").item() == pytest.approx(1.0 - math.tanh(1.0), rel=1e-4)
+    assert fb.rew_foot_above_ball(s, std=0.2, kernel="linear").item() == pytest.approx(1.0 - math.tanh(0.5), rel=1e-4)
 
 
 def test_estimator_target_is_the_ball_in_the_torso_frame(make_football_env):

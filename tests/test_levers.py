@@ -16,6 +16,7 @@ from blinddex.algos.ppo import PPO, action_std_per_joint, init_action_std, make_
 from blinddex.config.schema import validated
 from blinddex.envs import mdp
 from blinddex.envs.soft_terminations import SoftTerminations, parse_soft_terminations
+from blinddex.envs.terms import CHOICES
 from blinddex.errors import ConfigError
 from blinddex.runs import config_differences
 
@@ -243,6 +244,20 @@ def test_distance_kernels_and_reward_staging_against_hand_arithmetic():
     assert math.isclose(float(mdp.kernel_gaussian(torch.tensor([0.3]), 0.3)), math.exp(-1.0), rel_tol=1e-6)
     with pytest.raises(ConfigError, match="kernel='tanh' is not a distance kernel; kernels: gaussian, linear"):
         mdp.distance_kernel(d, 0.1, kernel="tanh")
+    assert CHOICES["kernel"] == tuple(mdp.DISTANCE_KERNELS)  # what the config check accepts
+
+
+def test_a_term_kernel_is_checked_before_a_run_starts(tmp_path):
+    proc = call("blinddex.train", "task=football", "variant=privileged", "scale=smoke", "logger=none",
+                "+task.rewards.foot_above_ball.kernel=tanh", f"run_dir={tmp_path / 'run'}", cwd=tmp_path)
+    assert_clean_error(proc, "task.rewards.foot_above_ball.kernel='tanh' is not one of gaussian, linear")
+    assert not (tmp_path / "run").exists()
+    # a parameter the yaml leaves at its default, given without '+': the error says how to add it
+    proc = call("blinddex.train", "task=football", "variant=privileged", "scale=smoke", "logger=none",
+                "task.rewards.foot_above_ball.kernel=linear", f"run_dir={tmp_path / 'run'}", cwd=tmp_path)
+    assert_clean_error(proc, "task.rewards.foot_above_ball.kernel is an optional parameter",
+                       "+task.rewards.foot_above_ball.kernel=<value>")
+    assert not (tmp_path / "run").exists()
     # reach x (1 + lift): nothing without the reach, the lift doubles a full reach
     reach, lift = torch.tensor([0.0, 0.5, 1.0, 1.0]), torch.tensor([1.0, 0.5, 0.0, 1.0])
     assert mdp.staged_reward(reach, lift).tolist() == pytest.approx([0.0, 0.75, 1.0, 2.0])

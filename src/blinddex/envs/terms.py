@@ -20,6 +20,8 @@ POSITIONAL = {"rewards": 1, "terminations": 1, "events": 2}
 # parameters the environment supplies itself when a term takes them (an event's curriculum strength)
 SUPPLIED = {"rewards": (), "terminations": (), "events": ("scale",)}
 REQUIRED_ENV_KEYS = {"rewards": ("weight",), "terminations": (), "events": ("interval_s",)}
+# parameters that take one of a few names, whichever term takes them (`mdp.DISTANCE_KERNELS` for the kernel)
+CHOICES = {"kernel": ("gaussian", "linear")}
 
 
 def term_params(kind: str, fn: Callable) -> tuple[list[str], list[str], bool]:
@@ -58,6 +60,9 @@ def check_entry(kind: str, task: str, name: str, fn: Callable, entry: Mapping[st
     if missing:
         raise ConfigError(f"{where} misses {', '.join(map(repr, missing))}: term {name!r} of task {task!r} takes "
                           f"{describe_params(kind, fn)}")
+    for k, choices in CHOICES.items():
+        if k in entry and entry[k] not in choices:
+            raise ConfigError(f"{where}.{k}={entry[k]!r} is not one of {', '.join(choices)}")
 
 
 def term_table(kind: str, terms: Mapping[str, Callable], cfg: Mapping[str, Any] | None, task: str,
@@ -106,5 +111,10 @@ def term_key_error(task_cls, dotted_key: str) -> str | None:
     if name not in terms:
         return (f"task.{kind} has no term called {name!r} (task {task_cls.name!r} defines: "
                 f"{', '.join(terms) or 'none'})")
+    _, optional, _ = term_params(kind, terms[name])
+    if param in optional:  # a parameter the yaml leaves at its default: Hydra adds a new key with '+'
+        return (f"task.{kind}.{name}.{param} is an optional parameter the task's yaml does not set: add it with "
+                f"+{dotted_key}=<value> (term {name!r} of task {task_cls.name!r} takes "
+                f"{describe_params(kind, terms[name])})")
     return (f"task.{kind}.{name} has no parameter {param!r}: term {name!r} of task {task_cls.name!r} takes "
             f"{describe_params(kind, terms[name])}")

@@ -142,10 +142,13 @@ def edit_ball_pose_and_velocity(env) -> None:
 
 
 # ---------------------------------------------------------------------------- reward terms
-def rew_foot_above_ball(s: SimState, std: float) -> torch.Tensor:
-    """exp(-d^2 / std^2), d the horizontal distance from the kicking foot's sole centre to the ball centre."""
+def rew_foot_above_ball(s: SimState, std: float, kernel: str = "gaussian") -> torch.Tensor:
+    """The distance kernel (`mdp.distance_kernel`: "gaussian" exp(-d^2 / std^2), "linear" 1 - tanh(d / std)) of
+    d, the horizontal distance from the kicking foot's sole centre to the ball centre."""
     d = kick_foot_point(s)[:, :2] - ball_pos_w(s)[:, :2]
-    return mu.exp_tracking(mu.l2(d), std)
+    if kernel == "gaussian":  # from the squared distance, as the task has always computed it
+        return mu.exp_tracking(mu.l2(d), std)
+    return mdp.distance_kernel(d.norm(dim=-1), std, kernel)
 
 
 def rew_foot_ball_contact(s: SimState) -> torch.Tensor:
