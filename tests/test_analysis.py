@@ -221,6 +221,39 @@ def test_plot_compares_several_runs(tmp_path):
         assert proc.returncode == 2 and says in proc.stderr and proc.stderr.count("\n") == 1, proc.stderr
 
 
+def test_probe_table_puts_runs_side_by_side_over_their_last_iterations(tmp_path):
+    """`plot A B probe=true window=2`: one row per run, episode-weighted means over its last 2 iterations up to
+    the last iteration both reached, and why episodes ended (a termination that never fired has no column)."""
+    from conftest import call
+
+    def rows(success, fell):
+        # iterations 1-3 with 1, 2, 2 finished episodes
+        return [{"iteration": i + 1, "frames": 6144 * (i + 1), "episodes": n, "collect_s": 60.0, "update_s": 60.0,
+                 "episode/length": ln, "episode/success": sc, "episode/contact_time": 0.5 * sc,
+                 "episode/ended_by/fall": f, "episode/ended_by/ball_force": 0.0}
+                for i, (n, ln, sc, f) in enumerate(zip((1, 2, 2), (100.0, 200.0, 300.0), success, fell))]
+
+    runs = []
+    for name, lr, success, fell in (("a", 3e-4, (0.0, 0.5, 1.0), (1.0, 0.5, 0.0)), ("b", 1e-4, (0.0, 0.0, 0.5),
+                                                                                     (1.0, 1.0, 0.5))):
+        run = tmp_path / name
+        run.mkdir()
+        (run / "config.yaml").write_text(yaml.safe_dump({"task": {"name": "football"}, "algo": {"lr": lr}}))
+        body = rows(success, fell)[: 3 if name == "a" else 2]  # b stopped after iteration 2
+        (run / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in body))
+        runs.append(str(run))
+    proc = call("blinddex.plot", *runs, "probe=true", "window=2", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    out = proc.stdout.splitlines()
+    # football's foot_ball_dist is not in these metrics: no column for it
+    assert out[0] == "| run | iterations | frames (M) | minutes | length | success (%) | contact_time | fall (%) |"
+    # up to iteration 2 (b's last): a = (1*100 + 2*200)/3 = 166.7, success (0*1 + 0.5*2)/3 = 33.3 %, fall 66.7 %
+    assert out[2] == "| algo.lr=0.0003 | 1–2 | 0.01 | 4 | 167 | 33.3 | 0.167 | 66.7 |"
+    assert out[3] == "| algo.lr=0.0001 | 1–2 | 0.01 | 4 | 167 | 0.0 | 0.000 | 100.0 |"
+    proc = call("blinddex.plot", runs[0], "probe=true", "window=2", cwd=tmp_path)  # a alone: iterations 2-3
+    assert proc.stdout.splitlines()[2] == "| " + runs[0] + " | 2–3 | 0.02 | 6 | 250 | 75.0 | 0.375 | 25.0 |"
+
+
 def test_compare_loads_a_cut_run_and_every_tasks_metrics(tmp_path, capsys):
     """A writer killed mid-line leaves a cut last line: the run still loads, without it (a cut line elsewhere is
     an error naming it); a comparison's panels are the union of its runs' tasks' metrics."""

@@ -5,10 +5,14 @@
     python -m blinddex.plot RUN_A RUN_B [...] --out ab.png     # several runs: one comparison figure
     python -m blinddex.plot run=RUN table=true every=100       # the same keys as key=value; --help lists them
 
+    python -m blinddex.plot RUN_A RUN_B [...] probe=true window=20         # one row per run, last 20 iterations
+
 `--table` prints, every `--every` iterations, the episode-weighted rolling means (over `--window` iterations)
 of the training episodes' length, survival and the task's metrics, with the frames and the minutes spent
 (summed collection + update time of the iterations: checkpoints, evaluations and pauses are not counted),
-and the first iteration at which rolling survival reaches 50 % and 90 %.
+and the first iteration at which rolling survival (and success, for a task with one) reaches 50 % and 90 %.
+`probe=true` prints one row per run: the means over its last `window` iterations (up to `upto`) of the length,
+the task's metrics and the share of episodes each termination ended.
 
 With several runs (an A/B of a recipe change, seeds side by side), one figure overlays their rolling means
 against frames, each run labelled by the config values in which it differs from the others (`algo.adaptive_from=400`)
@@ -108,23 +112,75 @@ def curve_table(rows: list[dict], cfg: dict | None, every: int = 100, window: in
         lines.append("| " + " | ".join(cells) + " |")
     lines.append(f"(episode-weighted rolling means over {window} iterations of the training episodes; minutes = "
                  "summed collection + update time)")
-    for th in (0.5, 0.9):
-        hit = first_reaching(rows, "episode/survived", th, window)
-        if hit["iteration"] is not None:
-            lines.append(f"first reaches {th:.0%} survival: iteration {hit['iteration']}, "
-                         f"{hit['frames'] / 1e6:.2f} M frames, {hit['minutes']:.0f} min")
-        elif hit["best"] is not None:
-            lines.append(f"first reaches {th:.0%} survival: not reached (best {hit['best']:.1%} at iteration "
-                         f"{hit['best_iteration']})")
-        else:
-            lines.append(f"first reaches {th:.0%} survival: not reached (no episode finished)")
+    milestones = [("episode/survived", "survival")]
+    if any("episode/success" in r for r in rows):
+        milestones.append(("episode/success", "success"))
+    for key, what in milestones:
+        for th in (0.5, 0.9):
+            hit = first_reaching(rows, key, th, window)
+            if hit["iteration"] is not None:
+                lines.append(f"first reaches {th:.0%} {what}: iteration {hit['iteration']}, "
+                             f"{hit['frames'] / 1e6:.2f} M frames, {hit['minutes']:.0f} min")
+            elif hit["best"] is not None:
+                lines.append(f"first reaches {th:.0%} {what}: not reached (best {hit['best']:.1%} at iteration "
+                             f"{hit['best_iteration']})")
+            else:
+                lines.append(f"first reaches {th:.0%} {what}: not reached (no episode finished)")
+    return "\n".join(lines)
+
+
+def window_mean(rows: list[dict], key: str, last: int) -> float | None:
+    """The episode-weighted mean of `key` over the episodes that finished in the last `last` iterations of
+    `rows` (None where none did)."""
+    rolled = rolling_mean(rows[-last:], key, last)
+    return rolled[-1] if rolled else None
+
+
+def probe_table(runs: list[tuple[list[dict], dict | None]], labels: list[str], last: int = 20,
+                upto: int | None = None) -> str:
+    """Several runs side by side, one row each: the episode-weighted means over the training episodes that
+    finished in iterations (upto - last, upto] (upto: the last iteration all runs reached) of the episode
+    length, the task's success and per-step metrics, the contact time where the task logs one, and the share
+    of episodes each termination ended (`ended_by/*`, %; `time_out` is the rest)."""
+    if upto is None:
+        upto = min(rows[-1]["iteration"] for rows, _ in runs if rows)
+    cut = [[r for r in rows if r["iteration"] <= upto] for rows, _ in runs]
+    keys = ["episode/length"]
+    for k in ("episode/success", "episode/survived", "episode/contact_time"):
+        if any(k in r for rows in cut for r in rows):
+            keys.append(k)
+    for rows, cfg in runs:
+        keys += [k for k, *_ in compare_keys(cfg) if k not in keys and any(k in r for r in rows)]
+    ended = sorted({k for rows in cut for r in rows for k in r if k.startswith("episode/ended_by/")})
+    ended = [k for k in ended if any(float(r.get(k) or 0.0) > 0 for rows in cut for r in rows)]
+    pct = ("episode/success", "episode/survived")
+    head = ["run", "iterations", "frames (M)", "minutes", *(k[len("episode/"):] + (" (%)" if k in pct else "")
+                                                           for k in keys),
+            *(k[len("episode/ended_by/"):] + " (%)" for k in ended)]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for rows, label in zip(cut, labels):
+        if not rows:
+            lines.append("| " + " | ".join([label] + ["–"] * (len(head) - 1)) + " |")
+            continue
+        cells = [label, f"{rows[-1]['iteration'] - min(last, len(rows)) + 1}–{rows[-1]['iteration']}",
+                 f"{rows[-1]['frames'] / 1e6:.2f}", f"{minutes_spent(rows)[-1]:.0f}"]
+        for k in keys:
+            v = window_mean(rows, k, last)
+            cells.append("–" if v is None else f"{100 * v:.1f}" if k in pct else
+                         f"{v:.0f}" if k == "episode/length" else f"{v:.3f}")
+        for k in ended:
+            v = window_mean(rows, k, last)
+            cells.append("–" if v is None else f"{100 * v:.1f}")
+        lines.append("| " + " | ".join(cells) + " |")
+    lines.append(f"(episode-weighted means over the training episodes that finished in each run's last {last} "
+                 f"iterations up to {upto}; minutes = summed collection + update time)")
     return "\n".join(lines)
 
 
 # config keys that differ between runs without changing what they learn (a prefix ending in "." covers a group)
 _LABEL_IGNORED = ("runs_root", "run_dir", "force", "device", "device_resolved", "logger.", "eval.", "env.nthread",
                   "train.iterations", "train.checkpoint_every", "train.torch_threads", "train.video_every",
-                  "train.video_seconds", "train.precision_resolved")
+                  "train.video_seconds", "train.precision_resolved", "init_from_resolved.path")
 
 
 def _ignored(key: str) -> bool:
@@ -293,7 +349,12 @@ def main(argv: list[str] | None = None) -> None:
         cli.Key("table", False, "print the curve as a markdown table with the 50 %% / 90 %% survival milestones "
                                 "instead of plotting", switch=True),
         cli.Key("every", 100, "table: one row every N iterations", type=cli.positive(int)),
-        cli.Key("window", 25, "iterations in each rolling mean of the table and of a comparison",
+        cli.Key("probe", False, "print one row per run (probes of a recipe side by side): the means over each "
+                                "run's last `window` iterations up to `upto` of the episode length, the task's "
+                                "metrics and why episodes ended", switch=True),
+        cli.Key("upto", None, "probe: the last iteration of the window (default: the last one every run reached)",
+                type=cli.positive(int)),
+        cli.Key("window", 25, "iterations in each rolling mean of the table, of a comparison and of a probe row",
                 type=cli.positive(int)))
     missing = [str(r) for r in args.run if not (r / "metrics.jsonl").is_file()]
     if missing:
@@ -303,6 +364,11 @@ def main(argv: list[str] | None = None) -> None:
         raise ConfigError(f"run {', '.join(twice)} given more than once")
     if args.out is not None and not args.table and (args.out.is_dir() or args.out.suffix.lower() not in FIGURE_SUFFIXES):
         raise ConfigError(f"out={args.out} must be a file ending in {' / '.join(FIGURE_SUFFIXES)}")
+    if args.probe:
+        runs = [_load_run(r) for r in args.run]
+        labels = run_labels([c for _, c in runs], [str(r) for r in args.run])
+        print(probe_table(runs, labels, args.window, args.upto))
+        return
     if args.table:
         runs = [_load_run(r) for r in args.run]
         labels = run_labels([c for _, c in runs], [str(r) for r in args.run])
