@@ -22,7 +22,7 @@ def make_state(n=1, nbody=32, nq=36, nv=35, **kw) -> SimState:
     quat = kw.pop("base_quat", torch.tensor([[1.0, 0, 0, 0]]).repeat(n, 1))
     lin_w = kw.pop("base_lin_vel_w", z3.clone())
     ang_b = kw.pop("base_ang_vel_b", z3.clone())
-    extras = {"command": torch.zeros(n, 3), "terminated": torch.zeros(n, dtype=torch.bool)}
+    extras = {"terminated": torch.zeros(n, dtype=torch.bool)}
     extras.update(kw.pop("extras", {}))
     body_quat = torch.zeros(n, nbody, 4)
     body_quat[..., 0] = 1.0
@@ -37,3 +37,13 @@ def make_state(n=1, nbody=32, nq=36, nv=35, **kw) -> SimState:
     for key, value in kw.items():
         setattr(s, key, value)
     return s
+
+
+def walking_state(n: int, **fields):
+    """A walking task's memory (`LocomotionState`) of n envs, its allocation fills with `fields` replaced."""
+    from blinddex.envs.tasks.locomotion import LocomotionState
+
+    st = LocomotionState.allocate(n)
+    for key, value in fields.items():
+        setattr(st, key, value)
+    return st

@@ -20,7 +20,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 # each command's keys, in --help's order (the documented interface: a renamed or lost key fails here)
 KEYS = {
-    "plot": ["run", "out", "table", "every", "window"],
+    "plot": ["run", "out", "table", "every", "probe", "upto", "window"],
     "sweep": ["sweep", "seeds", "variants", "dry_run", "wait"],
     "figures": ["root", "out", "task"],
     "play": ["run", "onnx", "episodes", "seed", "export", "video"],

@@ -100,7 +100,7 @@ def test_football_spawn_curriculum_grows_the_rectangle_from_its_first_point():
         def placed(iteration):
             env.set_training_iteration(iteration)
             env.reset()
-            return env.task.extras["ball_spawn_xy"].double()
+            return env.task.state.ball_spawn_xy.double()
 
         xy = placed(1)  # before the ramp: every ball at the first point
         assert env.curriculum() == {"curriculum/ball_spawn": 0.0}

@@ -8,6 +8,7 @@ import pytest
 import torch
 from states import make_state, quat_axis_angle
 
+from blinddex.envs import math_utils as mu
 from blinddex.envs.tasks import football as fb
 
 G = 9.81
@@ -131,7 +132,7 @@ def test_contact_sensors_see_the_right_foot_and_illegal_parts(make_football_env)
 
 def _constructed(env, **kw):
     m = env.model
-    s = make_state(n=1, nbody=m.nbody, nq=m.nq, nv=m.nv, extras=env.task.extras, **kw)
+    s = make_state(n=1, nbody=m.nbody, nq=m.nq, nv=m.nv, extras=env.task.extras, task_state=env.task.state, **kw)
     feet = env.task.extras["feet"]
     s.contact_count = {feet[0]: torch.tensor([4.0]), feet[1]: torch.tensor([4.0]), "robot_floor": torch.tensor([8.0]),
                        "ball_kick_foot": torch.tensor([0.0]), "ball_robot": torch.tensor([0.0])}
@@ -139,8 +140,8 @@ def _constructed(env, **kw):
     a = env.task.ball_qpos_adr
     s.qpos[0, a : a + 3] = torch.tensor([0.3, -0.1, 0.11])
     s.qpos[0, a + 3] = 1.0
-    env.task.extras["ball_spawn_xy"][:] = torch.tensor([0.3, -0.1])
-    env.task.extras["support_foot_start_xy"][:] = torch.tensor([0.0, 0.12])
+    env.task.state.ball_spawn_xy[:] = torch.tensor([0.3, -0.1])
+    env.task.state.support_foot_start_xy[:] = torch.tensor([0.0, 0.12])
     s.body_pos[0, env.task.extras["support_foot_body"]] = torch.tensor([0.0, 0.12, 0.04])
     return s
 
@@ -189,7 +190,7 @@ def test_contact_time_accounting_against_a_scripted_contact(make_football_env):
     on = {0: range(21, 81), 1: range(21, 61), 2: range(0)}  # 60 steps = 1.2 s, 40 steps = 0.8 s, never
     m = env.model
     for step in range(1, 101):
-        s = make_state(n=3, nbody=m.nbody, nq=m.nq, nv=m.nv, extras=task.extras)
+        s = make_state(n=3, nbody=m.nbody, nq=m.nq, nv=m.nv, extras=task.extras, task_state=task.state)
         c = torch.tensor([float(step in on[i]) for i in range(3)])
         s.contact_count = {"ball_kick_foot": c, "ball_robot": c}
         s.step = torch.full((3,), step)
@@ -200,7 +201,7 @@ def test_contact_time_accounting_against_a_scripted_contact(make_football_env):
     assert ep["first_contact_s"][:2].tolist() == pytest.approx([21 * dt, 21 * dt])
     assert math.isnan(ep["first_contact_s"][2])
     task.reset(torch.tensor([0]))  # a new episode starts from zero
-    assert task.extras["contact_time"][0] == 0 and math.isnan(task.extras["first_contact_s"][0])
+    assert task.state.contact_time[0] == 0 and math.isnan(task.state.first_contact_s[0])
 
 
 def test_object_state_and_foot_above_ball_by_hand(make_football_env):
@@ -230,7 +231,7 @@ def test_estimator_target_is_the_ball_in_the_torso_frame(make_football_env):
     s = env.state()
     t = env.task.extras["torso_body"]
     world = fb.ball_pos_w(s)
-    back = s.body_pos[:, t] + fb.mu.quat_rotate(s.body_quat[:, t], td["estimator_target"])
+    back = s.body_pos[:, t] + mu.quat_rotate(s.body_quat[:, t], td["estimator_target"])
     assert torch.allclose(back, world, atol=1e-5)
     assert env.estimator_error_groups == {"ball_pos_cm": (slice(0, 3), 100.0)}
 

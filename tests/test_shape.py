@@ -3,6 +3,7 @@ Hydra's output directories."""
 
 from __future__ import annotations
 
+import importlib
 import json
 import shutil
 import subprocess
@@ -20,12 +21,80 @@ def test_the_registry_finds_every_task_module_by_itself():
     from blinddex.envs import tasks
     from blinddex.envs.registry import all_tasks
 
-    modules = sorted(p.stem for p in (REPO / "src" / "blinddex" / "envs" / "tasks").glob("*.py") if p.stem != "__init__")
+    root = REPO / "src" / "blinddex" / "envs" / "tasks"
+    packages = sorted(p.name for p in root.iterdir() if (p / "__init__.py").is_file())
+    assert not [p.name for p in root.glob("*.py") if p.name != "__init__.py"], "a task is a package, not a module"
     found = all_tasks()
-    assert sorted(found) == sorted(modules) == ["football", "locomotion", "skateboard", "suitcase"]
+    assert sorted(found) == packages == ["football", "locomotion", "skateboard", "suitcase"]
     for name, cls in found.items():
-        assert cls.__module__ == f"{tasks.__name__}.{name}"
+        assert cls.__module__.startswith(f"{tasks.__name__}.{name}.")
+        # the package exports its task class; the scene (an MjSpec edit) lives apart from the terms
+        assert getattr(importlib.import_module(f"{tasks.__name__}.{name}"), cls.__name__) is cls
+        if "edit_spec" in vars(cls):
+            assert (root / name / "scene.py").is_file() and (root / name / "terms.py").is_file()
         assert cls.variants and cls.plot_panels and cls.figure_keys and cls.progress_keys
+
+
+def test_task_state_allocates_its_fields_and_resets_only_the_resettable_rows():
+    """A task's memory: each `per_env` field allocated (num_envs, *shape) with its fill; `reset(ids)` writes the
+    fill into rows ids of every field that resets and leaves the other rows and `reset=False` fields alone."""
+    import math
+    from dataclasses import dataclass
+
+    from blinddex.envs.state import NAN, TaskState, per_env
+
+    @dataclass
+    class Memory(TaskState):
+        timer: torch.Tensor = per_env()
+        first: torch.Tensor = per_env(fill=NAN)
+        start: torch.Tensor = per_env(2)
+        touching: torch.Tensor = per_env(dtype=torch.bool, fill=True)
+        size: torch.Tensor = per_env(3, reset=False)  # drawn by the task's randomization before its reset
+
+    m = Memory.allocate(3)
+    assert m.start.shape == (3, 2) and m.size.shape == (3, 3) and m.touching.dtype == torch.bool
+    assert m.touching.all() and m.first.isnan().all() and not m.timer.any()
+    m.timer += 1.5
+    m.first[:] = 0.2
+    m.start[:] = torch.tensor([0.3, -0.1])
+    m.touching = torch.tensor([False, False, False])  # a term's state may be replaced, not only written into
+    m.size[:] = 0.4
+    m.reset(torch.tensor([1]))
+    assert m.timer.tolist() == [1.5, 0.0, 1.5] and math.isnan(m.first[1]) and m.first[0] == pytest.approx(0.2)
+    assert torch.allclose(m.start, torch.tensor([[0.3, -0.1], [0.0, 0.0], [0.3, -0.1]]))
+    assert m.touching.tolist() == [False, True, False] and (m.size == 0.4).all()
+
+
+def test_every_object_tasks_memory_is_typed_state_not_extras():
+    """What a task writes at reset or in its step hooks is a field of its `State`: after steps, a reset and more
+    steps, `extras` holds the same keys and the same constants as after the first reset (the env's per-step
+    `terminated` aside)."""
+    from blinddex.envs import make_env
+    from blinddex.envs.object_task import ObjectTaskState
+    from blinddex.envs.registry import all_tasks
+
+    for name, cls in all_tasks().items():
+        assert cls.State is not None, name
+        if name != "locomotion":
+            assert issubclass(cls.State, ObjectTaskState), name
+        env = make_env(compose_train(f"task={name}", "variant=privileged" if name != "locomotion" else "variant=imu_pe"),
+                       num_envs=2, seed=0, nthread=1)
+        try:
+            env.reset()
+            before = {k: (v.clone() if isinstance(v, torch.Tensor) else v) for k, v in env.task.extras.items()}
+            td = env.reset()
+            for _ in range(5):
+                td["action"] = torch.full(env.action_spec.shape, 0.3)
+                td, _ = env.step_and_maybe_reset(td)
+            env.task.reset(torch.tensor([0]))
+            after = env.task.extras
+            assert sorted(set(after) - {"terminated"}) == sorted(set(before) - {"terminated"}), name
+            for k, v in before.items():
+                if k != "terminated":
+                    same = torch.equal(v, after[k]) if isinstance(v, torch.Tensor) else v == after[k]
+                    assert same, f"{name}: extras[{k!r}] changed during an episode: memory belongs in the state"
+        finally:
+            env.close()
 
 
 def test_every_module_imports_first_without_an_import_cycle():
@@ -69,12 +138,12 @@ def test_the_command_event_fires_every_10_s(make_walking_env):
     env.reset()
     event = next(e for e in env._events if e.name == "resample_command")
     assert event.remaining.tolist() == [500, 500]  # 10 s at 50 Hz
-    before = env.task.extras["command"].clone()
+    before = env.task.state.command.clone()
     for _ in range(499):
         event.tick(env)
-    assert torch.equal(env.task.extras["command"], before)
+    assert torch.equal(env.task.state.command, before)
     event.tick(env)
-    assert not torch.equal(env.task.extras["command"], before) and event.remaining.tolist() == [500, 500]
+    assert not torch.equal(env.task.state.command, before) and event.remaining.tolist() == [500, 500]
 
 
 def test_the_critic_reads_the_actors_history_without_noise_and_the_privileged_state(make_football_env):

@@ -52,7 +52,7 @@ def test_feet_on_deck_are_seen_by_the_contact_sensors(make_skateboard_env):
 
 def _stub(env, n, **kw):
     m = env.model
-    s = make_state(n=n, nbody=m.nbody, nq=m.nq, nv=m.nv, extras=env.task.extras, **kw)
+    s = make_state(n=n, nbody=m.nbody, nq=m.nq, nv=m.nv, extras=env.task.extras, task_state=env.task.state, **kw)
     feet = env.task.extras["feet"]
     z = torch.zeros(n)
     s.contact_count = {feet[0]: z + 4, feet[1]: z + 4, "robot_floor": z + 8, f"board_{feet[0]}": z.clone(),
@@ -62,7 +62,7 @@ def _stub(env, n, **kw):
     a = env.task.board.qpos_adr
     s.qpos[:, a : a + 3] = torch.tensor([0.7, 0.0, 0.1075])
     s.qpos[:, a + 3] = 1.0
-    env.task.extras["board_spawn_xy"][:] = torch.tensor([0.7, 0.0])
+    env.task.state.board_spawn_xy[:] = torch.tensor([0.7, 0.0])
     return s
 
 
@@ -87,7 +87,7 @@ def test_success_needs_both_feet_on_the_deck_together_for_two_seconds(make_skate
     assert ep["success"].tolist() == [1.0, 0.0, 0.0, 0.0]  # the longest unbroken two-foot run counts
     assert ep["first_touch_s"].tolist() == pytest.approx([10 * dt] * 4)
     task.reset(torch.tensor([0]))
-    assert task.extras["mount_time"][0] == 0 and math.isnan(task.extras["first_touch_s"][0])
+    assert task.state.mount_time[0] == 0 and math.isnan(task.state.first_touch_s[0])
 
 
 def test_each_termination_is_triggered_by_its_condition_only(make_skateboard_env):
@@ -126,17 +126,17 @@ def test_each_termination_is_triggered_by_its_condition_only(make_skateboard_env
     only("board_tilt", s)
     s.qpos[0, a : a + 4] = quat_axis_angle([1, 0, 0], math.radians(25))[0].double()
     assert not env._terminated(s)
-    ex = task.extras
+    st = task.state
     for key, value, name in (("deck_slip", 0.51, "board_slip"), ("flight_s", 0.12, "foot_lift")):
-        ex[key][:] = value
+        getattr(st, key)[:] = value
         only(name, _stub(env, 1))
-        ex[key][:] = 0.0
+        getattr(st, key)[:] = 0.0
     s = _stub(env, 1, step=torch.tensor([200]))  # 4.0 s without touching the board
     only("contact_timing", s)
-    ex["first_touch_s"][:] = 1.2
+    st.first_touch_s[:] = 1.2
     assert not env._terminated(s)
     s.step = torch.tensor([199])
-    ex["first_touch_s"][:] = math.nan
+    st.first_touch_s[:] = math.nan
     assert not env._terminated(s)
 
 
@@ -144,8 +144,8 @@ def test_flight_and_deck_slip_are_accounted_from_contacts_and_sole_motion(make_s
     env = make_skateboard_env(num_envs=2)
     env.reset()
     task = env.task
-    ex, feet = task.extras, task.extras["feet"]
-    lf, rf = ex["feet_body"]
+    st, feet = task.state, task.extras["feet"]
+    lf, rf = task.extras["feet_body"]
     # row 0 jumps: both feet off everything for 6 steps (0.12 s); row 1 lifts one foot only
     for step in range(1, 8):
         s = _stub(env, 2)
@@ -154,11 +154,11 @@ def test_flight_and_deck_slip_are_accounted_from_contacts_and_sole_motion(make_s
             s.contact_count[feet[1]] = torch.tensor([0.0, 4.0])
         task.post_physics(s)
         if step == 5:
-            assert ex["flight_s"].tolist() == pytest.approx([0.1, 0.0])
+            assert st.flight_s.tolist() == pytest.approx([0.1, 0.0])
             assert not env.termination_parts(_stub(env, 2))["foot_lift"].any()  # 0.1 s is allowed
         if step == 6:
             assert env.termination_parts(_stub(env, 2))["foot_lift"].tolist() == [True, False]
-    assert ex["flight_s"].tolist() == [0.0, 0.0]  # landed
+    assert st.flight_s.tolist() == [0.0, 0.0]  # landed
     # slip: the left sole on the deck moves 1.2 cm across it in one step (0.6 m/s); row 1's moves with the board
     def on_deck(shift0, board_dx1):
         s = _stub(env, 2)
@@ -169,12 +169,12 @@ def test_flight_and_deck_slip_are_accounted_from_contacts_and_sole_motion(make_s
         s.qpos[1, task.board.qpos_adr] += board_dx1
         task.post_physics(s)
     on_deck(0.0, 0.0)
-    assert ex["deck_slip"].tolist() == [0.0, 0.0]  # the first step on the deck has nothing to compare with
+    assert st.deck_slip.tolist() == [0.0, 0.0]  # the first step on the deck has nothing to compare with
     on_deck(0.012, 0.05)
-    assert ex["deck_slip"].tolist() == pytest.approx([0.6, 0.0], abs=1e-4)
+    assert st.deck_slip.tolist() == pytest.approx([0.6, 0.0], abs=1e-4)
     assert env.termination_parts(_stub(env, 2))["board_slip"].tolist() == [True, False]
     task.reset(torch.tensor([0]))
-    assert ex["deck_slip"][0] == 0 and ex["flight_s"][0] == 0
+    assert st.deck_slip[0] == 0 and st.flight_s[0] == 0
 
 
 def test_rotation_6d_by_hand():

@@ -102,15 +102,15 @@ def test_resets_place_the_case_on_the_table_inside_the_square_with_its_drawn_siz
     for _ in range(6):
         env.reset()
         s = env.state()
-        ex = env.task.extras
+        st = env.task.state
         pos = sc.case_pos_w(s).float()
         xs.append(pos[:, 0])
         ys.append(pos[:, 1])
         yaws.append(mu.yaw_of_quat(sc.case_quat_w(s)))
-        tops.append(ex["table_top"].clone())
+        tops.append(st.table_top.clone())
         assert torch.all(s.contact_count["case_robot"] == 0) and torch.all(s.contact_count["table_robot"] == 0)
-        assert torch.allclose(pos[:, 2], ex["table_top"] + ex["case_size"][:, 2] / 2, atol=1e-5)  # on the top
-        size = ex["case_size"]
+        assert torch.allclose(pos[:, 2], st.table_top + st.case_size[:, 2] / 2, atol=1e-5)  # on the top
+        size = st.case_size
         assert size[:, 0].min() >= 0.10 and size[:, 0].max() <= 0.13 and size[:, 1].min() >= 0.38
         assert size[:, 2].max() <= 0.35 and size.std(0).min() > 0.005
         # the simulated geometry is the drawn one: the lower body's half-extents follow the size
@@ -184,16 +184,17 @@ def test_fixed_stiffness_variants_keep_29_actions_and_nominal_gains(make_suitcas
 
 def _stub(env, n, **kw):
     m = env.model
-    s = make_state(n=n, nbody=m.nbody, nq=m.nq, nv=m.nv, extras=env.task.extras, **kw)
+    s = make_state(n=n, nbody=m.nbody, nq=m.nq, nv=m.nv, extras=env.task.extras, task_state=env.task.state,
+                   **kw)
     feet = env.task.extras["feet"]
     z = torch.zeros(n)
     s.contact_count = {feet[0]: z + 4, feet[1]: z + 4, "robot_floor": z + 8, "lhand_case": z.clone(),
                        "rhand_case": z.clone(), "lhand_table": z.clone(), "rhand_table": z.clone(),
                        "rhand_bar": z.clone(), "case_robot": z.clone(), "table_robot": z.clone(),
                        "case_table": z + 4}
-    ex = env.task.extras
-    ex["table_top"][:] = 0.5
-    ex["case_size"][:] = torch.tensor([0.12, 0.4, 0.32])
+    st = env.task.state
+    st.table_top[:] = 0.5
+    st.case_size[:] = torch.tensor([0.12, 0.4, 0.32])
     a = env.task.case.qpos_adr
     s.qpos[:, a : a + 3] = torch.tensor([0.5, -0.1, 0.5 + 0.16])
     s.qpos[:, a + 3] = 1.0
@@ -206,13 +207,9 @@ def test_each_termination_is_triggered_by_its_condition_only(make_suitcase_env):
     task = env.task
     feet = task.extras["feet"]
 
-    def parts(s):
+    def parts(s):  # the terms read the task's state as post_physics left it
         task.post_physics(s)
-        return [k for k, v in env.termination_parts(_copy(s)).items() if bool(v)]
-
-    def _copy(s):  # the terms read the task's extras as post_physics left them
-        s.extras = task.extras
-        return s
+        return [k for k, v in env.termination_parts(s).items() if bool(v)]
 
     assert parts(_stub(env, 1)) == []
     assert parts(_stub(env, 1, base_quat=quat_axis_angle([0, 1, 0], math.radians(50)))) == ["fall"]
@@ -222,7 +219,7 @@ def test_each_termination_is_triggered_by_its_condition_only(make_suitcase_env):
         s.contact_count["robot_floor"] = torch.tensor([0.0])
         assert parts(s) == ([] if step < 5 else ["feet_off_ground"]), step
     parts(_stub(env, 1))
-    assert task.extras["airborne_s"][0] == 0.0  # landed
+    assert task.state.airborne_s[0] == 0.0  # landed
     s = _stub(env, 1)
     s.qd = torch.zeros(1, 29)
     s.qd[0, 3] = 26.0  # the left knee (limit 25; the wrists', shoulders' and hip yaws' are higher)
@@ -251,18 +248,18 @@ def test_each_termination_is_triggered_by_its_condition_only(make_suitcase_env):
     assert parts(s) == ["illegal_ground_contact"]
     # foot sliding: a foot on the floor moves 1.2 cm, then 2.4 cm, between two steps (0.6, 1.2 m/s)
     lf = task.extras["feet_body"][0]
-    task.extras["feet_prev_xy"][0, 0] = torch.tensor([0.0, 0.1])
+    task.state.feet_prev_xy[0, 0] = torch.tensor([0.0, 0.1])
     s = _stub(env, 1)
     s.body_pos[0, lf] = torch.tensor([0.0, 0.1, 0.03])
     assert parts(s) == []
     s = _stub(env, 1)
     s.body_pos[0, lf] = torch.tensor([0.012, 0.1, 0.03])
     assert parts(s) == []  # 0.6 m/s: under the 1 m/s limit
-    assert task.extras["foot_slide_speed"][0].item() == pytest.approx(0.6, abs=1e-4)
+    assert task.state.foot_slide_speed[0].item() == pytest.approx(0.6, abs=1e-4)
     s = _stub(env, 1)
     s.body_pos[0, lf] = torch.tensor([0.036, 0.1, 0.03])
     assert parts(s) == ["foot_slide"]  # 1.2 m/s
-    assert task.extras["foot_slide_speed"][0].item() == pytest.approx(1.2, abs=1e-4)
+    assert task.state.foot_slide_speed[0].item() == pytest.approx(1.2, abs=1e-4)
 
 
 def test_success_needs_the_case_held_clear_for_half_a_second_and_tipping_is_remembered(make_suitcase_env):
@@ -302,7 +299,7 @@ def test_the_estimator_target_is_the_case_pose_and_size_in_the_torso_frame(make_
     assert torch.allclose(sc.obs_case_pos(s), mu.quat_rotate_inverse(quat, sc.case_pos_w(s).float() - pos), atol=1e-6)
     target = env.newest_frame("estimator_target")
     assert target.shape[-1] == 12
-    assert torch.allclose(target[:, 9:12], env.task.extras["case_size"])
+    assert torch.allclose(target[:, 9:12], env.task.state.case_size)
     layout = env.estimator_target_layout
     est = target.clone()
     est[:, 0] += 0.03

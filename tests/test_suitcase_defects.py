@@ -23,7 +23,7 @@ def _place(env, rows, pos, quat, table_top):
     t.case.set_pose(ids, pos=torch.as_tensor(pos, dtype=torch.float64), quat=torch.as_tensor(quat, dtype=torch.float64))
     t.case.set_velocity(ids, lin=torch.zeros(3), ang=torch.zeros(3))
     t.mocap_pos[ids, t.table_mocap, 2] = table_top - t.table_half_z
-    t.extras["table_top"][ids] = table_top
+    t.state.table_top[ids] = table_top
     env.sim.forward()
     env._state = None
     return env.state()
@@ -48,7 +48,7 @@ def test_a_case_tipped_on_its_bottom_edge_earns_no_lift_and_one_lifted_level_doe
     env.reset()
     _sized(env, [0, 1], height=0.30, thickness=0.12)
     top, tilt = 0.5, math.radians(20.0)
-    W, _, H = env.task.extras["case_size"].double().unbind(-1)
+    W, _, H = env.task.state.case_size.double().unbind(-1)
     x0 = 0.55
     # the far bottom edge (x0 + W/2, table top) is the pivot: centre = pivot - R_y(tilt) (W/2, 0, -H/2)
     tipped = [x0 + W[0] / 2 - (W[0] / 2 * math.cos(tilt) - H[0] / 2 * math.sin(tilt)), -0.1,
@@ -97,7 +97,7 @@ def test_a_centred_insertion_with_the_real_arm_is_a_legal_hand_contact_over_the_
     s = env.state()
     centre = sc.hand_frame(s)[0]
     assert torch.allclose(centre, sc.handle_gap_point(s), atol=3e-3)  # the env sees the plate in the gap
-    assert torch.equal(env.task.extras["case_size"][:, 0], torch.tensor(THICKNESSES, dtype=torch.float32))
+    assert torch.equal(env.task.state.case_size[:, 0], torch.tensor(THICKNESSES, dtype=torch.float32))
     # the physical contacts of each row: which robot geoms touch the case
     wrist = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "right_wrist_collision")
     case_geoms = set(env.task.case_geoms.values())

@@ -10,7 +10,7 @@ import torch
 from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
 from blinddex.envs.tasks import locomotion as loco
-from states import make_state, quat_axis_angle
+from states import make_state, quat_axis_angle, walking_state
 
 
 def test_rotations_and_projected_gravity():
@@ -31,7 +31,7 @@ def test_velocity_tracking_rewards():
     q90 = quat_axis_angle([0, 0, 1], math.pi / 2)
     s = make_state(base_quat=q90, base_lin_vel_w=torch.tensor([[0.0, 0.6, 0.1]]),
                    base_ang_vel_b=torch.tensor([[0.0, 0.0, 0.3]]),
-                   extras={"command": torch.tensor([[1.0, 0.0, 0.5]])})
+                   task_state=walking_state(1, command=torch.tensor([[1.0, 0.0, 0.5]])))
     # heading-frame velocity (0.6, 0): error^2 = 0.4^2
     assert loco.rew_track_lin_vel_xy(s, std=0.5).item() == pytest.approx(math.exp(-0.16 / 0.25), rel=1e-5)
     assert loco.rew_track_ang_vel_z(s, std=0.5).item() == pytest.approx(math.exp(-0.04 / 0.25), rel=1e-5)
@@ -57,9 +57,9 @@ def test_penalty_terms():
 
 
 def test_feet_air_time_counts_at_touchdown_only_when_moving():
-    s = make_state(n=2, extras={"command": torch.tensor([[0.5, 0, 0], [0.0, 0, 0]]),
-                                "air_time_at_touchdown": torch.tensor([[0.6, 0.0], [0.6, 0.0]]),
-                                "touchdown": torch.tensor([[1.0, 0.0], [1.0, 0.0]])})
+    s = make_state(n=2, task_state=walking_state(2, command=torch.tensor([[0.5, 0, 0], [0.0, 0, 0]]),
+                                                 air_time_at_touchdown=torch.tensor([[0.6, 0.0], [0.6, 0.0]]),
+                                                 touchdown=torch.tensor([[1.0, 0.0], [1.0, 0.0]])))
     out = loco.rew_feet_air_time(s, threshold=0.4)
     assert out.tolist() == pytest.approx([0.2, 0.0])  # standing command: no air-time reward
 

@@ -19,7 +19,7 @@ success_lift_m: 0.03
 success_hold_s: 0.5
 tip_deg: 30.0              # tilted past this from upright = tipped (tipping_pct; the suitcase_tilt termination)
 
-case:                      # src/blinddex/envs/tasks/suitcase.py: the geometry; the ranges: typical drill cases
+case:                      # src/blinddex/envs/tasks/suitcase/scene.py: the geometry; the ranges: typical drill cases
   length: [0.38, 0.45]     # m along the handle's bar, uniform per environment at every reset
   height: [0.30, 0.35]     # m
   thickness: [0.10, 0.13]  # m, front to back: the case is slender and tips easily towards or away from the robot
@@ -84,7 +84,7 @@ terminations:              # paper: falls, both feet off the ground, foot slidin
   suitcase_tilt: {}                # tilted past tip_deg
   suitcase_drop: {}                # the case's centre below the table top (pushed off)
   illegal_table_contact: {}        # any robot part but the hands (the wrist-pitch links and the plates, as in
-  illegal_case_contact: {}         # src/blinddex/envs/tasks/suitcase.py HAND_ROOTS) touching the table / case
+  illegal_case_contact: {}         # src/blinddex/envs/tasks/suitcase/scene.py HAND_ROOTS) touching the table / case
   illegal_ground_contact: {}       # any robot part but the feet touching the floor
 
 noise:

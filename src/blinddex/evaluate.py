@@ -97,7 +97,7 @@ def run_episodes(env, actor, episodes: int, estimator=None, record_steps: bool =
                     group_sum[g] = group_sum.get(g, torch.zeros(n)) + e * active
                 if record_steps:
                     t = env.state().step.float() * env.dt
-                    touching = (env.state().extras[contact_key] if contact_key is not None
+                    touching = (getattr(env.state().task_state, contact_key) if contact_key is not None
                                 else torch.zeros(n, dtype=torch.bool))
                     rows = active.nonzero().squeeze(-1)
                     record.setdefault("episode", []).append(rows.to(torch.int32))

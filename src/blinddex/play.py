@@ -246,7 +246,7 @@ def _step_physics(model, data, nstep: int, max_qvel: float) -> bool:
 
 
 def _command(referee) -> np.ndarray | None:
-    cmd = referee.task.extras.get("command")
+    cmd = getattr(referee.task.state, "command", None)  # a walking task's velocity command
     return None if cmd is None else cmd[0].double().numpy()
 
 

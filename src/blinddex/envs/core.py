@@ -340,6 +340,7 @@ class BlindDexEnv(EnvBase):
             step=self._step_count,
             dt=self.dt,
             extras=self.task.extras,
+            task_state=self.task.state,
         )
 
     def _frame(self, terms: tuple[str, ...]) -> dict[str, torch.Tensor]:

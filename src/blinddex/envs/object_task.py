@@ -8,20 +8,20 @@ terminations measure from, and the object's pose for actors that do not read `ob
 functions and table builders below give every object task the same observation head, illegal ground contact,
 reward tail and learning-curve panels, so that a task module keeps only its scene, its own terms and hooks.
 
-This module lives beside `task.py`, not in `envs/tasks/`: every module there is a task.
+This module lives beside `task.py`, not in `envs/tasks/`: every package there is a task.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import torch
 
 from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
-from blinddex.envs.state import SimState
+from blinddex.envs.state import NAN, SimState, TaskState, per_env
 from blinddex.envs.task import Task, Term
 
 if TYPE_CHECKING:
@@ -91,13 +91,22 @@ def object_plot_panels(own: tuple[tuple[str, str], ...], estimator: tuple[str, s
 
 
 # ---------------------------------------------------------------------------- the base class
+@dataclass
+class ObjectTaskState(TaskState):
+    """What every object task remembers: whether the robot touches its object this step, and when it first did."""
+
+    object_contact: torch.Tensor = per_env(dtype=torch.bool, fill=False)  # any robot part touches the object
+    first_touch_s: torch.Tensor = per_env(fill=NAN)  # episode time of the first such contact (contact timing)
+
+
 class ObjectTask(Task):
     """Base of the tasks with one free object in front of a standing robot. It has no `name`: the registry
     registers its subclasses only.
 
     A subclass sets `object_name` (the key prefix of the object's qpos / qvel addresses in `extras`, as
     `mdp.object_pos_w` reads them), `object_joint` (its free joint), `termination_edit` and `object_edit`, and
-    implements `place(ids)` (the object's reset) and `post_physics` (calling `track_touch`)."""
+    implements `place(ids)` (the object's reset) and `post_physics` (calling `track_touch`). Its memory is a
+    subclass of `ObjectTaskState` (`State`)."""
 
     object_name: ClassVar[str]
     object_joint: ClassVar[str]
@@ -105,6 +114,7 @@ class ObjectTask(Task):
     termination_edit: ClassVar[Callable[[BlindDexEnv], None]]
     # (name, edit): moves the object, which an actor that does not read `object_state` must not observe
     object_edit: ClassVar[tuple[str, Callable[[BlindDexEnv], None]]]
+    State: ClassVar[type[ObjectTaskState]] = ObjectTaskState
     success_metrics = ("success",)
     changes_mass = True
     object_contact_key = "object_contact"
@@ -112,7 +122,6 @@ class ObjectTask(Task):
 
     def __init__(self, env: BlindDexEnv, cfg: Mapping[str, Any]):
         super().__init__(env, cfg)
-        n = self.num_envs
         self.object = env.free_joint(self.object_joint)
         self.extras = {
             f"{self.object_name}_qpos_adr": self.object.qpos_adr,
@@ -120,8 +129,6 @@ class ObjectTask(Task):
             "torso_body": self.body_id(cfg["torso_body"]),
             "feet": tuple(env.robot_cfg["feet"]),
             **mdp.joint_extras(env, cfg["soft_joint_limit"]),
-            "object_contact": torch.zeros(n, dtype=torch.bool),  # any robot part touches the object
-            "first_touch_s": torch.full((n,), math.nan),  # the first such contact this episode (contact timing)
         }
         self._mass = env.expanded("body_mass")
         self._inertia = env.expanded("body_inertia")
@@ -141,22 +148,22 @@ class ObjectTask(Task):
         return edits
 
     def reset(self, ids: torch.Tensor) -> None:
-        """Robot standing (heading +x, small joint noise), then the task places its object (`place`); no touch
-        yet."""
+        """Robot standing (heading +x, small joint noise), the task's memory reset (no touch yet), then the task
+        places its object (`place`)."""
         init = self.cfg["init"]
         mdp.reset_joints_and_base_velocity(self.env, ids, init["joint_pos_noise"], init["base_vel_noise"])
+        self.state.reset(ids)
         self.place(ids)
-        self.extras["object_contact"][ids] = False
-        self.extras["first_touch_s"][ids] = math.nan
 
     def place(self, ids: torch.Tensor) -> None:
-        """Write the object's initial state of simulations `ids` and reset the task's own memory."""
+        """Write the object's initial state of simulations `ids` and record what the task measures from it (its
+        memory is reset already)."""
         raise NotImplementedError
 
     def track_touch(self, s: SimState, touch: torch.Tensor) -> None:
         """Record this step's robot-object contact `touch` (N,) bool: `object_contact`, and `first_touch_s` (the
         episode time of the first contact)."""
-        ex = self.extras
-        ex["object_contact"] = touch
+        st = self.state
+        st.object_contact = touch
         t = s.step.float() * s.dt
-        ex["first_touch_s"] = torch.where(touch & ex["first_touch_s"].isnan(), t, ex["first_touch_s"])
+        st.first_touch_s = torch.where(touch & st.first_touch_s.isnan(), t, st.first_touch_s)

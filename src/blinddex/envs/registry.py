@@ -1,6 +1,7 @@
-"""The task registry: every module of `blinddex.envs.tasks` that defines a `Task` subclass with a `name` is a task.
+"""The task registry: every package (or module) of `blinddex.envs.tasks` that defines a `Task` subclass with a
+`name` is a task.
 
-Nothing central lists task names: a new task is a new module there (plus its yaml and tests).
+Nothing central lists task names: a new task is a new package there (plus its yaml and tests).
 """
 
 from __future__ import annotations
@@ -16,14 +17,14 @@ from blinddex.errors import ConfigError
 
 @cache
 def all_tasks() -> dict[str, type[Task]]:
-    """name -> Task class of every task module (imported once)."""
+    """name -> Task class of every task package (imported once; the package exports its class)."""
     found: dict[str, type[Task]] = {}
     for info in sorted(pkgutil.iter_modules(_tasks_pkg.__path__), key=lambda m: m.name):
         module = importlib.import_module(f"{_tasks_pkg.__name__}.{info.name}")
         for obj in vars(module).values():
             # a class without a `name` is a base (as `ObjectTask`), not a task
-            if (isinstance(obj, type) and issubclass(obj, Task) and obj.__module__ == module.__name__
-                    and "name" in vars(obj)):
+            if (isinstance(obj, type) and issubclass(obj, Task) and "name" in vars(obj)
+                    and (obj.__module__ == module.__name__ or obj.__module__.startswith(module.__name__ + "."))):
                 if obj.name in found:
                     raise RuntimeError(f"two tasks are called {obj.name!r}: {found[obj.name]} and {obj}")
                 found[obj.name] = obj

@@ -5,7 +5,9 @@ This module imports nothing from the rest of blinddex, so term functions, tasks 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any
 
 import torch
 
@@ -35,4 +37,32 @@ class SimState:
     qvel: torch.Tensor  # (N, nv)
     step: torch.Tensor  # (N,) control steps since the episode started
     dt: float  # control period (s)
-    extras: dict[str, torch.Tensor] = field(default_factory=dict)  # task-owned state (commands, ...)
+    extras: dict[str, Any] = field(default_factory=dict)  # the task's constants (body ids, addresses, masks)
+    task_state: Any = None  # the task's memory (a `TaskState`: commands, timers, start points), or None
+
+
+def per_env(*shape: int, dtype: torch.dtype = torch.float32, fill: float | bool = 0.0, reset: bool = True) -> Any:
+    """A field of a `TaskState`: one tensor (num_envs, *shape) of `dtype`, filled with `fill` when allocated and,
+    with `reset`, in the rows of every environment that resets (`math.nan` for a time not reached yet)."""
+    return field(default=None, metadata={"shape": shape, "dtype": dtype, "fill": fill, "reset": reset})
+
+
+NAN = math.nan
+
+
+@dataclass
+class TaskState:
+    """A task's memory across the control steps of an episode (start points, timers, first touches), as typed
+    per-environment tensors: a subclass declares each with `per_env`. `allocate(n)` builds it; `reset(ids)`
+    writes every resettable field's fill into rows `ids` (a task's reset then records what it measures, as a
+    spawn point). A term reads it as `state.task_state.<field>`."""
+
+    @classmethod
+    def allocate(cls, num_envs: int) -> TaskState:
+        return cls(**{f.name: torch.full((num_envs, *f.metadata["shape"]), f.metadata["fill"], dtype=f.metadata["dtype"])
+                      for f in fields(cls)})
+
+    def reset(self, ids: torch.Tensor) -> None:
+        for f in fields(self):
+            if f.metadata["reset"]:
+                getattr(self, f.name)[ids] = f.metadata["fill"]

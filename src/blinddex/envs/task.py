@@ -1,6 +1,7 @@
 """The Task base class: what one task defines on top of the robot, as term tables and a few hooks.
 
-A task is one module in `blinddex/envs/tasks/` (found by `blinddex.envs.registry`) plus `conf/task/<name>.yaml`.
+A task is one package in `blinddex/envs/tasks/<name>/` (found by `blinddex.envs.registry`: its scene, its episode
+memory as a `TaskState`, its terms, its Task class) plus `conf/task/<name>.yaml`.
 Term functions are pure and vectorized over the batch:
 
 - observation terms   `fn(state) -> (N, d)`; a variant picks the actor's subset (`obs_terms`);
@@ -25,7 +26,7 @@ from typing import TYPE_CHECKING, Any, Callable, ClassVar, Dict, List, Mapping, 
 import torch
 from omegaconf import MISSING
 
-from blinddex.envs.state import SimState
+from blinddex.envs.state import SimState, TaskState
 
 if TYPE_CHECKING:  # for annotations only: the registry and the task classes load without the simulator
     import mujoco
@@ -96,7 +97,9 @@ class Task:
     episode_metric_names: ClassVar[tuple[str, ...]] = ()  # per-episode values from `episode_metrics`
     success_metrics: ClassVar[tuple[str, ...]] = ()  # episode metrics that a diverged simulation sets to 0
     changes_mass: ClassVar[bool] = False  # randomize() writes body masses or inertias (mj_setConst must follow)
-    # a (N,) bool in `extras` that is true while the robot touches the task's object (for contact timing)
+    # the task's memory across an episode's steps (a `TaskState` subclass), allocated as `self.state`; None: none
+    State: ClassVar[type[TaskState] | None] = None
+    # a (N,) bool field of the task's state that is true while the robot touches its object (contact timing)
     object_contact_key: ClassVar[str | None] = None
     # rendering: the camera (tracking the pelvis, or fixed on `lookat`), and the unit of the estimate's error
     camera: ClassVar[Mapping[str, Any]] = {"distance": 2.6, "elevation": -15.0, "azimuth": 135.0}
@@ -111,7 +114,8 @@ class Task:
         self.env = env
         self.cfg = cfg
         self.num_envs = env.num_envs
-        self.extras: dict[str, Any] = {}
+        self.extras: dict[str, Any] = {}  # constants the terms read (body ids, addresses, masks)
+        self.state: TaskState | None = self.State.allocate(self.num_envs) if self.State is not None else None
 
     def _uniform(self, k: int, bounds) -> torch.Tensor:
         """k float64 draws from U[bounds[0], bounds[1]] on the environment's generator (its reset randomness)."""

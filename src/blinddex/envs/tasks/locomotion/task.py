@@ -1,8 +1,4 @@
-"""IMU-free walking with push recovery: velocity-command tracking on flat ground, random impulse pushes.
-
-Terms follow the G1 velocity-task practice of Isaac Lab / mjlab; every weight and range
-lives in conf/task/locomotion.yaml.
-"""
+"""The walking task: its config schema and `LocomotionTask` (term tables, commands, reset, metrics)."""
 
 from __future__ import annotations
 
@@ -17,6 +13,10 @@ from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
 from blinddex.envs.state import SimState
 from blinddex.envs.task import Task, TaskCfg
+from blinddex.envs.tasks.locomotion.state import LocomotionState
+from blinddex.envs.tasks.locomotion.terms import (_vel_heading, edit_base_lin_vel, edit_base_orientation_and_ang_vel,
+                                                  event_resample_command, obs_command, obs_feet_contact,
+                                                  rew_feet_air_time, rew_track_ang_vel_z, rew_track_lin_vel_xy)
 
 
 @dataclass
@@ -32,63 +32,12 @@ class LocomotionCfg(TaskCfg):
     commands: CommandsCfg = field(default_factory=CommandsCfg)
 
 
-# ---------------------------------------------------------------------------- observation terms
-def obs_command(s: SimState) -> torch.Tensor:
-    """Velocity command (vx, vy in the heading frame, yaw rate), (N, 3): the user's input, not a sensor."""
-    return s.extras["command"]
-
-
-def obs_feet_contact(s: SimState) -> torch.Tensor:
-    """1 where a foot touches the floor (privileged), (N, 2)."""
-    return s.extras["feet_contact"].float()
-
-
-# ---------------------------------------------------------------------------- privileged-state edits
-def edit_base_lin_vel(env) -> None:
-    """Add a linear velocity to the pelvis (privileged for every walking variant)."""
-    env.root.add_velocity(lin=torch.tensor([0.7, -0.4, 0.3]))
-
-
-def edit_base_orientation_and_ang_vel(env) -> None:
-    """Tilt and turn the pelvis and change its angular velocity (what the IMU measures)."""
-    quat = torch.tensor([0.9, 0.3, -0.2, 0.24], dtype=torch.float64)
-    env.root.set_pose(quat=quat / quat.norm())
-    env.root.add_velocity(ang=torch.tensor([0.5, -1.0, 0.8]))
-
-
-# ---------------------------------------------------------------------------- events
-def event_resample_command(env, ids: torch.Tensor) -> None:
-    """Draw new velocity commands for rows `ids` (from `commands`)."""
-    env.task.sample_commands(ids)
-
-
-# ---------------------------------------------------------------------------- reward terms
-def _vel_heading(s: SimState) -> torch.Tensor:
-    return mu.heading_frame_velocity(s.base_quat, s.base_lin_vel_w)
-
-
-def rew_track_lin_vel_xy(s: SimState, std: float) -> torch.Tensor:
-    """exp(-|v_cmd,xy - v_xy|^2 / std^2), velocity in the heading frame."""
-    return mu.exp_tracking(mu.l2(s.extras["command"][:, :2] - _vel_heading(s)[:, :2]), std)
-
-
-def rew_track_ang_vel_z(s: SimState, std: float) -> torch.Tensor:
-    """exp(-(w_cmd - w_z)^2 / std^2), yaw rate about the world z axis."""
-    wz = mu.quat_rotate(s.base_quat, s.base_ang_vel_b)[:, 2]
-    return mu.exp_tracking((s.extras["command"][:, 2] - wz) ** 2, std)
-
-
-def rew_feet_air_time(s: SimState, threshold: float) -> torch.Tensor:
-    """At each touchdown, (air time - threshold) summed over feet; only while a motion is commanded."""
-    moving = s.extras["command"].norm(dim=-1) > 0.1
-    return torch.sum((s.extras["air_time_at_touchdown"] - threshold) * s.extras["touchdown"], dim=-1) * moving
-
-
 class LocomotionTask(Task):
     """Velocity tracking with pushes on flat ground. Variants decide whether the actor sees the IMU and a_{t-1}."""
 
     name = "locomotion"
     Config = LocomotionCfg
+    State = LocomotionState
     variants = ("imu_pe", "noimu_pe", "noimu_nope")
     obs_terms = {
         **mdp.PROPRIOCEPTION,
@@ -136,15 +85,9 @@ class LocomotionTask(Task):
 
     def __init__(self, env, cfg):
         super().__init__(env, cfg)
-        n = self.num_envs
         self.extras = {
-            "command": torch.zeros(n, 3),
             **mdp.joint_extras(env, cfg["soft_joint_limit"]),
-            "feet_contact": torch.zeros(n, 2, dtype=torch.bool),
-            "air_time": torch.zeros(n, 2),
-            "air_time_at_touchdown": torch.zeros(n, 2),
-            "touchdown": torch.zeros(n, 2),
-            "terminated": torch.zeros(n, dtype=torch.bool),
+            "terminated": torch.zeros(self.num_envs, dtype=torch.bool),  # written by the env at every step
         }
         self.feet = tuple(env.robot_cfg["feet"])
 
@@ -163,28 +106,26 @@ class LocomotionTask(Task):
             dim=-1,
         )
         standing = torch.rand(k, generator=g) < float(c["standing_prob"])
-        self.extras["command"][ids] = cmd * (~standing)[:, None]
+        self.state.command[ids] = cmd * (~standing)[:, None]
 
     def reset(self, ids: torch.Tensor) -> None:
         env, init = self.env, self.cfg["init"]
         yaw = (2.0 * torch.rand(len(ids), generator=env.generator) - 1.0) * math.pi
         env.root.set_pose(ids, quat=mu.yaw_quat(yaw))
         mdp.reset_joints_and_base_velocity(env, ids, init["joint_pos_noise"], init["base_vel_noise"])
+        self.state.reset(ids)  # feet on the floor, no air time
         self.sample_commands(ids)
-        for key in ("air_time", "air_time_at_touchdown", "touchdown"):
-            self.extras[key][ids] = 0.0
-        self.extras["feet_contact"][ids] = True
 
     def post_physics(self, s: SimState) -> None:
         """Feet contact state and air time, advanced once per control step."""
         contact = torch.stack([s.contact_force[f] > 1.0 for f in self.feet], dim=-1)
-        ex = self.extras
-        touchdown = contact & ~ex["feet_contact"]
-        ex["air_time"] += s.dt
-        ex["air_time_at_touchdown"] = ex["air_time"] * touchdown
-        ex["air_time"] = ex["air_time"] * (~contact)
-        ex["touchdown"] = touchdown.float()
-        ex["feet_contact"] = contact
+        st = self.state
+        touchdown = contact & ~st.feet_contact
+        st.air_time += s.dt
+        st.air_time_at_touchdown = st.air_time * touchdown
+        st.air_time = st.air_time * (~contact)
+        st.touchdown = touchdown.float()
+        st.feet_contact = contact
 
     def step_metrics(self, s: SimState) -> dict[str, torch.Tensor]:
-        return {"lin_vel_err": (s.extras["command"][:, :2] - _vel_heading(s)[:, :2]).norm(dim=-1)}
+        return {"lin_vel_err": (s.task_state.command[:, :2] - _vel_heading(s)[:, :2]).norm(dim=-1)}

@@ -1,17 +1,7 @@
-"""Football trapping (paper: "Active Football Localization and Trapping").
-
-A size-5 ball is placed at random in a rectangle in front of the standing robot; the robot must find it by
-touch and trap it under its right foot. An episode succeeds when the right foot has touched the ball for more
-than 1 s in total. Every weight, range and threshold lives in conf/task/football.yaml.
-
-Contacts come from MuJoCo contact sensors (read one physics substep, 5 ms, before the end of a control step):
-the kicking foot and the ball, the whole robot and the ball, the whole robot and the floor, each foot and the
-floor. "Illegal" contacts are counted as a subtree sensor's matches minus the allowed body's matches.
-"""
+"""The football task: its config schema and `FootballTask` (term tables, reset, curriculum, metrics)."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, List, Optional
 
@@ -21,16 +11,22 @@ from omegaconf import MISSING
 from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
 from blinddex.envs.events import parse_ramp, ramp_scale
-from blinddex.envs.object_task import (ObjectTask, body_point, obs_feet_contact, object_obs_terms,  # noqa: F401
-                                       object_plot_panels, object_reward_terms, term_illegal_ground_contact)
+from blinddex.envs.object_task import (ObjectTask, object_obs_terms, object_plot_panels, object_reward_terms,
+                                       term_illegal_ground_contact)
 from blinddex.envs.state import SimState
 from blinddex.envs.task import Marker, TaskCfg
+from blinddex.envs.tasks.football import scene
+from blinddex.envs.tasks.football.state import FootballState
+from blinddex.envs.tasks.football.terms import (_torso, ball_pos_w, edit_ball_pose_and_velocity,
+                                                edit_termination_references, kick_foot_point, obs_ball_drift,
+                                                obs_ball_pos, obs_foot_ball_contact, obs_object_state,
+                                                obs_support_foot_drift, rew_foot_above_ball, rew_foot_ball_contact,
+                                                rew_support_foot_motion, term_ball_displacement, term_ball_force,
+                                                term_illegal_ball_contact, term_support_foot_motion)
 from blinddex.errors import ConfigError
 
-if TYPE_CHECKING:  # the simulator is imported where a scene is built, so the task registry loads without it
+if TYPE_CHECKING:
     import mujoco
-
-BALL_BODY, BALL_GEOM, BALL_JOINT = "ball", "ball", "ball_joint"
 
 
 @dataclass
@@ -63,133 +59,14 @@ class FootballCfg(TaskCfg):
     ball: BallCfg = field(default_factory=BallCfg)
 
 
-# ---------------------------------------------------------------------------- ball state
-def ball_pos_w(s: SimState) -> torch.Tensor:
-    """Ball centre in the world, (N, 3) (from the ball's free joint: always current)."""
-    a = s.extras["ball_qpos_adr"]
-    return s.qpos[:, a : a + 3]
-
-
-def ball_vel_w(s: SimState) -> torch.Tensor:
-    """Ball linear velocity in the world, (N, 3)."""
-    a = s.extras["ball_qvel_adr"]
-    return s.qvel[:, a : a + 3]
-
-
-def ball_ang_vel_w(s: SimState) -> torch.Tensor:
-    """Ball angular velocity in the world, (N, 3) (a free joint's qvel holds it in the ball's frame)."""
-    a, q = s.extras["ball_qvel_adr"], s.extras["ball_qpos_adr"] + 3
-    quat = s.qpos[:, q : q + 4]
-    return mu.quat_rotate(quat / quat.norm(dim=-1, keepdim=True), s.qvel[:, a + 3 : a + 6])
-
-
-_torso = mdp.torso_pose
-
-
-def ball_pos_torso(s: SimState) -> torch.Tensor:
-    """Ball centre relative to the torso, in the torso frame (m), (N, 3): the estimator's target."""
-    pos, quat = _torso(s)
-    return mu.quat_rotate_inverse(quat, ball_pos_w(s) - pos)
-
-
-def kick_foot_point(s: SimState) -> torch.Tensor:
-    """Centre of the kicking foot's sole in the world, (N, 3)."""
-    return body_point(s, s.extras["kick_foot_body"], s.extras["sole_offset"])
-
-
-# ---------------------------------------------------------------------------- observation terms
-def obs_object_state(s: SimState) -> torch.Tensor:
-    """Ball position and linear velocity in the torso frame (privileged), (N, 6)."""
-    _, quat = _torso(s)
-    return torch.cat([ball_pos_torso(s), mu.quat_rotate_inverse(quat, ball_vel_w(s))], dim=-1)
-
-
-def obs_ball_pos(s: SimState) -> torch.Tensor:
-    """Ball position in the torso frame (m), (N, 3)."""
-    return ball_pos_torso(s)
-
-
-def obs_foot_ball_contact(s: SimState) -> torch.Tensor:
-    """1 while the kicking foot touches the ball (privileged), (N, 1)."""
-    return s.extras["foot_ball_contact"].float()[:, None]
-
-
-def obs_support_foot_drift(s: SimState) -> torch.Tensor:
-    """The support foot's horizontal displacement from where it started (m, world frame), (N, 2): what the
-    support-foot termination reads (privileged: critic only)."""
-    ex = s.extras
-    return s.body_pos[:, ex["support_foot_body"], :2] - ex["support_foot_start_xy"]
-
-
-def obs_ball_drift(s: SimState) -> torch.Tensor:
-    """The ball's horizontal displacement from where it was placed (m, world frame), (N, 2): what the
-    ball-displacement termination reads (privileged: critic only)."""
-    return ball_pos_w(s)[:, :2] - s.extras["ball_spawn_xy"]
-
-
-# ---------------------------------------------------------------------------- privileged-state edits
-def edit_termination_references(env) -> None:
-    """Move the references the terminations measure from (the support foot's start, the ball's spawn point):
-    state no actor may observe, and the critic must."""
-    env.task.extras["support_foot_start_xy"] += torch.tensor([0.04, -0.03])
-    env.task.extras["ball_spawn_xy"] += torch.tensor([-0.05, 0.06])
-
-
-def edit_ball_pose_and_velocity(env) -> None:
-    """Move the ball and set it rolling (what a blind actor must not observe directly)."""
-    env.task.ball.translate(delta=torch.tensor([0.12, -0.07]))
-    env.task.ball.set_velocity(lin=torch.tensor([0.8, -0.3, 0.0]), ang=torch.tensor([2.0, 7.0, 0.5]))
-
-
-# ---------------------------------------------------------------------------- reward terms
-def rew_foot_above_ball(s: SimState, std: float, kernel: str = "gaussian") -> torch.Tensor:
-    """The distance kernel (`mdp.distance_kernel`: "gaussian" exp(-d^2 / std^2), "linear" 1 - tanh(d / std)) of
-    d, the horizontal distance from the kicking foot's sole centre to the ball centre."""
-    d = kick_foot_point(s)[:, :2] - ball_pos_w(s)[:, :2]
-    if kernel == "gaussian":  # from the squared distance, as the task has always computed it
-        return mu.exp_tracking(mu.l2(d), std)
-    return mdp.distance_kernel(d.norm(dim=-1), std, kernel)
-
-
-def rew_foot_ball_contact(s: SimState) -> torch.Tensor:
-    """1 while the kicking foot touches the ball."""
-    return s.extras["foot_ball_contact"].float()
-
-
-def rew_support_foot_motion(s: SimState) -> torch.Tensor:
-    """Squared horizontal speed (m^2/s^2) of the support foot: it should stay planted."""
-    return s.extras["support_foot_speed_sq"]
-
-
-# ---------------------------------------------------------------------------- terminations
-def term_illegal_ball_contact(s: SimState) -> torch.Tensor:
-    """A robot part other than the kicking foot touches the ball (subtree matches > the foot's matches)."""
-    return s.contact_count["ball_robot"] > s.contact_count["ball_kick_foot"]
-
-
-def term_ball_displacement(s: SimState, max_distance: float) -> torch.Tensor:
-    """The ball's centre moved more than `max_distance` (m, horizontal) from where it was placed (kicked away)."""
-    return (ball_pos_w(s)[:, :2] - s.extras["ball_spawn_xy"]).norm(dim=-1) > float(max_distance)
-
-
-def term_ball_force(s: SimState, max_force: float) -> torch.Tensor:
-    """The kicking foot presses on the ball with more than `max_force` (N)."""
-    return s.contact_force["ball_kick_foot"] > float(max_force)
-
-
-def term_support_foot_motion(s: SimState, max_distance: float) -> torch.Tensor:
-    """The support foot moved more than `max_distance` (m, horizontal) from where it started."""
-    ex = s.extras
-    return (s.body_pos[:, ex["support_foot_body"], :2] - ex["support_foot_start_xy"]).norm(dim=-1) > float(max_distance)
-
-
 class FootballTask(ObjectTask):
     """Find the ball by touch and trap it under the right foot, from standing; 6 s episodes."""
 
     name = "football"
     Config = FootballCfg
     variants = ("privileged", "distilled", "blind_nose", "blind_se")
-    object_name, object_joint = "ball", BALL_JOINT
+    State = FootballState
+    object_name, object_joint = "ball", scene.BALL_JOINT
     termination_edit = staticmethod(edit_termination_references)
     object_edit = ("ball_pose_and_velocity", edit_ball_pose_and_velocity)
     obs_terms = object_obs_terms(obs_object_state, {
@@ -228,41 +105,15 @@ class FootballTask(ObjectTask):
 
     @classmethod
     def edit_spec(cls, spec: mujoco.MjSpec, cfg) -> None:
-        """Add the ball (a free body at the origin; reset places it) and the contact sensors."""
-        import mujoco
-        from blinddex.robot import add_contact_sensor
-
-        b = cfg["ball"]
-        r = float(b["radius"])
-        body = spec.worldbody.add_body(name=BALL_BODY, pos=[0.0, 0.0, r])
-        body.add_freejoint(name=BALL_JOINT)
-        body.add_geom(
-            name=BALL_GEOM,
-            type=mujoco.mjtGeom.mjGEOM_SPHERE,
-            size=[r, 0.0, 0.0],
-            mass=float(sum(b["mass"]) / 2.0),
-            typeinertia=mujoco.mjtGeomInertia.mjINERTIA_SHELL,  # a hollow ball: I = 2/3 m r^2
-            condim=6,  # sliding, torsional and rolling friction
-            priority=1,  # the ball's friction and solref govern all of its contacts
-            friction=[float(sum(b["friction"]) / 2.0), float(b["torsional_friction"]),
-                      float(sum(b["rolling_friction"]) / 2.0)],
-            solref=[float(b["solref_timeconst"]), float(sum(b["dampratio"]) / 2.0)],
-            contype=1,
-            conaffinity=3,
-            rgba=[0.85, 0.1, 0.1, 1.0],  # the paper draws the true ball red
-        )
-        add_contact_sensor(spec, "contact_ball_kick_foot", cfg["kick_foot"], BALL_GEOM)
-        add_contact_sensor(spec, "contact_ball_robot", "pelvis", BALL_GEOM, subtree=True)
-        add_contact_sensor(spec, "contact_robot_floor", "pelvis", "floor", subtree=True)
+        scene.add_ball(spec, cfg)
 
     def __init__(self, env, cfg):
         import mujoco
 
         super().__init__(env, cfg)
-        n = self.num_envs
         self.ball = self.object
-        self.ball_body = self.body_id(BALL_BODY)
-        self.ball_geom = mujoco.mj_name2id(env.model, mujoco.mjtObj.mjOBJ_GEOM, BALL_GEOM)
+        self.ball_body = self.body_id(scene.BALL_BODY)
+        self.ball_geom = mujoco.mj_name2id(env.model, mujoco.mjtObj.mjOBJ_GEOM, scene.BALL_GEOM)
         self.ball_qpos_adr, self.ball_qvel_adr = self.ball.qpos_adr, self.ball.qvel_adr
         feet = self.extras["feet"]
         if cfg["kick_foot"] not in feet or cfg["support_foot"] not in feet:
@@ -271,14 +122,7 @@ class FootballTask(ObjectTask):
             "kick_foot_body": self.body_id(cfg["kick_foot"]),
             "support_foot_body": self.body_id(cfg["support_foot"]),
             "sole_offset": torch.tensor(cfg["sole_offset"], dtype=torch.float32),
-            "terminated": torch.zeros(n, dtype=torch.bool),
-            "foot_ball_contact": torch.zeros(n, dtype=torch.bool),
-            "contact_time": torch.zeros(n),  # s of kicking-foot-ball contact this episode
-            "first_contact_s": torch.full((n,), math.nan),  # first kicking-foot-ball contact
-            "ball_spawn_xy": torch.zeros(n, 2),
-            "support_foot_start_xy": torch.zeros(n, 2),
-            "support_foot_prev_xy": torch.zeros(n, 2),
-            "support_foot_speed_sq": torch.zeros(n),
+            "terminated": torch.zeros(self.num_envs, dtype=torch.bool),  # written by the env at every step
         })
         self._solref = env.expanded("geom_solref")
         spawn = cfg["ball"]["spawn"]
@@ -327,38 +171,34 @@ class FootballTask(ObjectTask):
         self._solref[ids, self.ball_geom, 1] = self._uniform(k, b["dampratio"])
 
     def place(self, ids: torch.Tensor) -> None:
-        """The ball at rest inside the spawn rectangle (as the curriculum has grown it, during training)."""
+        """The ball at rest inside the spawn rectangle (as the curriculum has grown it, during training), its
+        spawn point recorded."""
         k = len(ids)
         bx, by = self.spawn_bounds()
         xy = torch.stack([self._uniform(k, bx), self._uniform(k, by)], dim=-1)
         z = torch.full((k, 1), float(self.cfg["ball"]["radius"]), dtype=torch.float64)
         self.ball.set_pose(ids, pos=torch.cat([xy, z], -1), quat=torch.tensor([1.0, 0.0, 0.0, 0.0]))
         self.ball.set_velocity(ids, lin=torch.zeros(3), ang=torch.zeros(3))
-        ex = self.extras
-        ex["ball_spawn_xy"][ids] = xy.float()
-        ex["foot_ball_contact"][ids] = False
-        ex["contact_time"][ids] = 0.0
-        ex["first_contact_s"][ids] = math.nan
-        ex["support_foot_speed_sq"][ids] = 0.0
+        self.state.ball_spawn_xy[ids] = xy.float()
 
     def post_physics(self, s: SimState) -> None:
         """Contact state, contact time and first-contact times, support-foot speed; once per control step."""
-        ex = self.extras
+        st = self.state
         foot_ball = s.contact_count["ball_kick_foot"] > 0
         t = s.step.float() * s.dt
-        ex["foot_ball_contact"] = foot_ball
+        st.foot_ball_contact = foot_ball
         self.track_touch(s, s.contact_count["ball_robot"] > 0)
-        ex["contact_time"] += foot_ball.float() * s.dt
-        ex["first_contact_s"] = torch.where(foot_ball & ex["first_contact_s"].isnan(), t, ex["first_contact_s"])
-        xy = s.body_pos[:, ex["support_foot_body"], :2]
-        ex["support_foot_speed_sq"] = mu.l2((xy - ex["support_foot_prev_xy"]) / s.dt)
-        ex["support_foot_prev_xy"] = xy.clone()
+        st.contact_time += foot_ball.float() * s.dt
+        st.first_contact_s = torch.where(foot_ball & st.first_contact_s.isnan(), t, st.first_contact_s)
+        xy = s.body_pos[:, self.extras["support_foot_body"], :2]
+        st.support_foot_speed_sq = mu.l2((xy - st.support_foot_prev_xy) / s.dt)
+        st.support_foot_prev_xy = xy.clone()
 
     def after_reset(self, ids: torch.Tensor) -> None:
         """Record where the support foot starts, once the reset state has been forwarded."""
         xy = self.env.body_positions(ids)[:, self.extras["support_foot_body"], :2]
-        self.extras["support_foot_start_xy"][ids] = xy
-        self.extras["support_foot_prev_xy"][ids] = xy
+        self.state.support_foot_start_xy[ids] = xy
+        self.state.support_foot_prev_xy[ids] = xy
 
     # -------------------------------------------------------------------- metrics
     def estimate_marker(self, s: SimState, estimate: torch.Tensor) -> list[Marker]:
@@ -372,13 +212,13 @@ class FootballTask(ObjectTask):
         return {"foot_ball_dist": d}
 
     def episode_metrics(self, rows: torch.Tensor) -> dict[str, torch.Tensor]:
-        ex = self.extras
-        contact = ex["contact_time"][rows].clone()
+        st = self.state
+        contact = st.contact_time[rows].clone()
         return {
             "contact_time": contact,
             "success": (contact > float(self.cfg["success_contact_s"])).float(),
-            "first_contact_s": ex["first_contact_s"][rows].clone(),
-            "first_touch_s": ex["first_touch_s"][rows].clone(),
+            "first_contact_s": st.first_contact_s[rows].clone(),
+            "first_touch_s": st.first_touch_s[rows].clone(),
         }
 
     @classmethod

@@ -1,0 +1,135 @@
+"""Football's observation, reward and termination terms and its privileged-state edits: pure functions of the
+batch state (`SimState`; the task's memory is `state.task_state`, a `FootballState`).
+
+Contacts come from MuJoCo contact sensors (read one physics substep, 5 ms, before the end of a control step):
+the kicking foot and the ball, the whole robot and the ball, the whole robot and the floor, each foot and the
+floor. "Illegal" contacts are counted as a subtree sensor's matches minus the allowed body's matches.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from blinddex.envs import math_utils as mu
+from blinddex.envs import mdp
+from blinddex.envs.object_task import body_point
+from blinddex.envs.state import SimState
+
+
+# ---------------------------------------------------------------------------- ball state
+def ball_pos_w(s: SimState) -> torch.Tensor:
+    """Ball centre in the world, (N, 3) (from the ball's free joint: always current)."""
+    a = s.extras["ball_qpos_adr"]
+    return s.qpos[:, a : a + 3]
+
+
+def ball_vel_w(s: SimState) -> torch.Tensor:
+    """Ball linear velocity in the world, (N, 3)."""
+    a = s.extras["ball_qvel_adr"]
+    return s.qvel[:, a : a + 3]
+
+
+def ball_ang_vel_w(s: SimState) -> torch.Tensor:
+    """Ball angular velocity in the world, (N, 3) (a free joint's qvel holds it in the ball's frame)."""
+    a, q = s.extras["ball_qvel_adr"], s.extras["ball_qpos_adr"] + 3
+    quat = s.qpos[:, q : q + 4]
+    return mu.quat_rotate(quat / quat.norm(dim=-1, keepdim=True), s.qvel[:, a + 3 : a + 6])
+
+
+_torso = mdp.torso_pose
+
+
+def ball_pos_torso(s: SimState) -> torch.Tensor:
+    """Ball centre relative to the torso, in the torso frame (m), (N, 3): the estimator's target."""
+    pos, quat = _torso(s)
+    return mu.quat_rotate_inverse(quat, ball_pos_w(s) - pos)
+
+
+def kick_foot_point(s: SimState) -> torch.Tensor:
+    """Centre of the kicking foot's sole in the world, (N, 3)."""
+    return body_point(s, s.extras["kick_foot_body"], s.extras["sole_offset"])
+
+
+# ---------------------------------------------------------------------------- observation terms
+def obs_object_state(s: SimState) -> torch.Tensor:
+    """Ball position and linear velocity in the torso frame (privileged), (N, 6)."""
+    _, quat = _torso(s)
+    return torch.cat([ball_pos_torso(s), mu.quat_rotate_inverse(quat, ball_vel_w(s))], dim=-1)
+
+
+def obs_ball_pos(s: SimState) -> torch.Tensor:
+    """Ball position in the torso frame (m), (N, 3)."""
+    return ball_pos_torso(s)
+
+
+def obs_foot_ball_contact(s: SimState) -> torch.Tensor:
+    """1 while the kicking foot touches the ball (privileged), (N, 1)."""
+    return s.task_state.foot_ball_contact.float()[:, None]
+
+
+def obs_support_foot_drift(s: SimState) -> torch.Tensor:
+    """The support foot's horizontal displacement from where it started (m, world frame), (N, 2): what the
+    support-foot termination reads (privileged: critic only)."""
+    return s.body_pos[:, s.extras["support_foot_body"], :2] - s.task_state.support_foot_start_xy
+
+
+def obs_ball_drift(s: SimState) -> torch.Tensor:
+    """The ball's horizontal displacement from where it was placed (m, world frame), (N, 2): what the
+    ball-displacement termination reads (privileged: critic only)."""
+    return ball_pos_w(s)[:, :2] - s.task_state.ball_spawn_xy
+
+
+# ---------------------------------------------------------------------------- privileged-state edits
+def edit_termination_references(env) -> None:
+    """Move the references the terminations measure from (the support foot's start, the ball's spawn point):
+    state no actor may observe, and the critic must."""
+    env.task.state.support_foot_start_xy += torch.tensor([0.04, -0.03])
+    env.task.state.ball_spawn_xy += torch.tensor([-0.05, 0.06])
+
+
+def edit_ball_pose_and_velocity(env) -> None:
+    """Move the ball and set it rolling (what a blind actor must not observe directly)."""
+    env.task.ball.translate(delta=torch.tensor([0.12, -0.07]))
+    env.task.ball.set_velocity(lin=torch.tensor([0.8, -0.3, 0.0]), ang=torch.tensor([2.0, 7.0, 0.5]))
+
+
+# ---------------------------------------------------------------------------- reward terms
+def rew_foot_above_ball(s: SimState, std: float, kernel: str = "gaussian") -> torch.Tensor:
+    """The distance kernel (`mdp.distance_kernel`: "gaussian" exp(-d^2 / std^2), "linear" 1 - tanh(d / std)) of
+    d, the horizontal distance from the kicking foot's sole centre to the ball centre."""
+    d = kick_foot_point(s)[:, :2] - ball_pos_w(s)[:, :2]
+    if kernel == "gaussian":  # from the squared distance, as the task has always computed it
+        return mu.exp_tracking(mu.l2(d), std)
+    return mdp.distance_kernel(d.norm(dim=-1), std, kernel)
+
+
+def rew_foot_ball_contact(s: SimState) -> torch.Tensor:
+    """1 while the kicking foot touches the ball."""
+    return s.task_state.foot_ball_contact.float()
+
+
+def rew_support_foot_motion(s: SimState) -> torch.Tensor:
+    """Squared horizontal speed (m^2/s^2) of the support foot: it should stay planted."""
+    return s.task_state.support_foot_speed_sq
+
+
+# ---------------------------------------------------------------------------- terminations
+def term_illegal_ball_contact(s: SimState) -> torch.Tensor:
+    """A robot part other than the kicking foot touches the ball (subtree matches > the foot's matches)."""
+    return s.contact_count["ball_robot"] > s.contact_count["ball_kick_foot"]
+
+
+def term_ball_displacement(s: SimState, max_distance: float) -> torch.Tensor:
+    """The ball's centre moved more than `max_distance` (m, horizontal) from where it was placed (kicked away)."""
+    return (ball_pos_w(s)[:, :2] - s.task_state.ball_spawn_xy).norm(dim=-1) > float(max_distance)
+
+
+def term_ball_force(s: SimState, max_force: float) -> torch.Tensor:
+    """The kicking foot presses on the ball with more than `max_force` (N)."""
+    return s.contact_force["ball_kick_foot"] > float(max_force)
+
+
+def term_support_foot_motion(s: SimState, max_distance: float) -> torch.Tensor:
+    """The support foot moved more than `max_distance` (m, horizontal) from where it started."""
+    drift = s.body_pos[:, s.extras["support_foot_body"], :2] - s.task_state.support_foot_start_xy
+    return drift.norm(dim=-1) > float(max_distance)
