@@ -9,12 +9,16 @@ from __future__ import annotations
 
 import math
 import re
+from typing import TYPE_CHECKING
 
 import torch
 
 from blinddex.envs import math_utils as mu
 from blinddex.envs.state import SimState
 from blinddex.errors import ConfigError
+
+if TYPE_CHECKING:  # task.py imports this module; the marker type is for annotations only
+    from blinddex.envs.task import Marker
 
 
 # ---------------------------------------------------------------------------- proprioceptive observations
@@ -181,7 +185,7 @@ def object_in_torso(s: SimState, name: str) -> tuple[torch.Tensor, torch.Tensor]
     return rel, mu.quat_mul(mu.quat_conj(quat), object_quat_w(s, name).float())
 
 
-def torso_frame_box(s: SimState, pos_t: torch.Tensor, rot6d_t: torch.Tensor, half) -> "Marker":
+def torso_frame_box(s: SimState, pos_t: torch.Tensor, rot6d_t: torch.Tensor, half) -> Marker:
     """A box marker (half-sizes `half`) at a pose estimated in the torso frame (position, 6-D rotation),
     brought to the world."""
     from blinddex.envs.task import Marker
