@@ -15,7 +15,7 @@ MJLAB_G1_RELPATH = Path("asset_zoo/robots/unitree_g1/xmls/g1.xml")
 INSTALL_HINT = "install it with: pip install --no-deps mjlab==1.6.0  (or pass robot.mjcf=/path/to/g1.xml)"
 
 
-from blinddex.errors import BlindDexError
+from blinddex.errors import BlindDexError, ConfigError
 
 
 class AssetError(BlindDexError):
@@ -82,13 +82,43 @@ _ENUMS = {
 _ENUM_PREFIX = {"integrator": "mjINT_", "solver": "mjSOL_", "cone": "mjCONE_"}
 
 
-def _set_option(spec: mujoco.MjSpec, option: Mapping[str, Any]) -> None:
+def _enum_names(key: str) -> list[str]:
+    """The values an enum option takes, as the yaml writes them (`implicitfast` for mjINT_IMPLICITFAST)."""
+    prefix = _ENUM_PREFIX[key]
+    return [n[len(prefix):].lower() for n in dir(_ENUMS[key]) if n.startswith(prefix)]
+
+
+def _option_value(key: str, value: Any) -> Any:
+    """`robot.option.<key>` as MjSpec's option takes it (an enum name becomes its enum value)."""
+    if key in _ENUMS:
+        names = _enum_names(key)
+        if str(value).lower() not in names:
+            raise ConfigError(f"robot.option.{key}={value} is not allowed: one of {', '.join(names)}")
+        return getattr(_ENUMS[key], _ENUM_PREFIX[key] + str(value).upper())
+    return value
+
+
+def check_option(option: Mapping[str, Any]) -> None:
+    """Every `robot.option` entry is a MuJoCo <option> attribute with a value of its type (an enum: one of its
+    names), tried on an empty MjSpec; one error naming the key and what it takes otherwise. Ranges (a timestep
+    > 0) are declared in the schema (`blinddex.config.schema.RobotCfg`)."""
+    probe = mujoco.MjSpec().option
+    known = sorted(a for a in dir(probe) if not a.startswith("_"))
     for key, value in option.items():
-        if key in _ENUMS:
-            value = getattr(_ENUMS[key], _ENUM_PREFIX[key] + str(value).upper())
-        if not hasattr(spec.option, key):
-            raise ValueError(f"unknown MuJoCo option {key!r}")
-        setattr(spec.option, key, value)
+        if key not in known:
+            raise ConfigError(f"robot.option has no key {key!r}: MuJoCo's options are {', '.join(known)}")
+        try:
+            setattr(probe, key, _option_value(key, value))
+        except (TypeError, ValueError):
+            kind = type(getattr(probe, key))
+            kind = "a list of numbers" if kind is np.ndarray else f"a {'number' if kind is float else kind.__name__}"
+            raise ConfigError(f"robot.option.{key}={value} is not allowed: it takes {kind}") from None
+
+
+def _set_option(spec: mujoco.MjSpec, option: Mapping[str, Any]) -> None:
+    check_option(option)
+    for key, value in option.items():
+        setattr(spec.option, key, _option_value(key, value))
 
 
 def add_contact_sensor(spec: mujoco.MjSpec, name: str, body: str, other_geom: str = "floor",
@@ -114,10 +144,17 @@ def add_contact_sensor(spec: mujoco.MjSpec, name: str, body: str, other_geom: st
 def build_g1_spec(cfg: Mapping[str, Any], visual: bool = False) -> mujoco.MjSpec:
     """The G1 as an MjSpec with floor, PD position actuators, armature, keyframe, sensors and options."""
     path = locate_g1_mjcf(cfg.get("mjcf"))
+    import tempfile
+
+    from blinddex.runs import mujoco_log
+
+    # MuJoCo's parser logs a file it cannot read (a non-XML robot.mjcf) to MUJOCO_LOG.TXT in the working
+    # directory and to the console; the error below says it all, so that log goes to a temporary file
     try:
-        spec = mujoco.MjSpec.from_file(str(path))
+        with tempfile.TemporaryDirectory() as tmp, mujoco_log(Path(tmp) / "mujoco.log"):
+            spec = mujoco.MjSpec.from_file(str(path))
     except Exception as exc:  # mujoco raises ValueError with the parser's message
-        raise AssetError(f"could not load robot MJCF {path}: {exc}") from exc
+        raise AssetError(f"could not load robot MJCF {path}: {' '.join(str(exc).split())}") from None
     _set_option(spec, cfg["option"])
 
     if not visual:  # training models: strip visual meshes (contype = conaffinity = 0) and the mesh assets

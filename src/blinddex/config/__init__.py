@@ -20,8 +20,8 @@ CONF_DIR = Path(__file__).resolve().parents[3] / "conf"
 
 _SCHEMA = ("WarpCfg", "EnvCfg", "TrainLoopCfg", "CurriculumCfg", "EstimatorCfg", "EvalCfg", "DaggerCfg", "VariantCfg",
            "RobotCfg", "PpoCfg", "LoggerCfg", "TrainCfg", "EvaluateCfg", "register_schemas", "check_schema",
-           "check_ranges", "validated", "validated_evaluate", "check_writable_dir", "config_error_line", "COUNTS",
-           "NON_NEGATIVE", "FRACTIONS", "EVALUATE_COUNTS", "EVALUATE_NON_NEGATIVE")
+           "check_declared", "validated", "validated_evaluate", "check_writable_dir", "config_error_line", "Range",
+           "OneOf", "Each", "Keys", "declared", "TASK_CHECKS", "MIN_EPISODE_STEPS")
 _OVERRIDES = ("group_options", "GROUPS", "precheck_group_overrides", "expand_ranges",
               "job_overrides", "compose_config", "prepare_argv", "check_options", "INSPECT_FLAGS", "VALUE_FLAGS",
               "SWITCHES")

@@ -26,6 +26,86 @@ from blinddex.slurm import register_resolvers
 register_resolvers()  # the Slurm launcher's sizing (${blinddex_gpus:...}, ...)
 
 
+# ---------------------------------------------------------------------------- what a value may be, declared once
+@dataclass(frozen=True)
+class Range:
+    """The interval a number must lie in (`lo`/`hi` None: unbounded; `open_lo`/`open_hi`: the bound excluded),
+    and why, in a few words, for the error (`it counts`)."""
+
+    lo: float | None = None
+    hi: float | None = None
+    open_lo: bool = False
+    open_hi: bool = False
+    why: str = ""
+
+    def text(self) -> str:
+        if self.lo is not None and self.hi is not None:
+            return f"in {'(' if self.open_lo else '['}{self.lo:g}, {self.hi:g}{')' if self.open_hi else ']'}"
+        if self.lo is not None:
+            return f"{'>' if self.open_lo else '>='} {self.lo:g}"
+        return f"{'<' if self.open_hi else '<='} {self.hi:g}"
+
+    def problem(self, value: Any) -> str | None:
+        """Why `value` is refused (None: it is allowed)."""
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            return f"it must be a number {self.text()}"
+        below = self.lo is not None and (value <= self.lo if self.open_lo else value < self.lo)
+        above = self.hi is not None and (value >= self.hi if self.open_hi else value > self.hi)
+        if below or above or value != value:  # NaN is in no range
+            return f"{self.why}, so it must be {self.text()}" if self.why else f"it must be {self.text()}"
+        return None
+
+
+@dataclass(frozen=True)
+class OneOf:
+    """A value that is one of a few names."""
+
+    choices: tuple[Any, ...]
+
+    def problem(self, value: Any) -> str | None:
+        return None if value in self.choices else f"one of {', '.join(map(str, self.choices))}"
+
+
+@dataclass(frozen=True)
+class Each:
+    """Every item of a list passes `check`, and the list has at least `min_items` items."""
+
+    check: Any
+    min_items: int = 0
+
+    def problem(self, value: Any) -> str | None:
+        if value is None:
+            return None
+        if len(value) < self.min_items:
+            return f"it needs at least {self.min_items} item{'s' if self.min_items > 1 else ''}"
+        for item in value:
+            why = self.check.problem(item)
+            if why:
+                return f"every item: {why} (got {item})"
+        return None
+
+
+@dataclass(frozen=True)
+class Keys:
+    """Entries of a mapping that, when present, pass their check (other entries are judged elsewhere)."""
+
+    checks: Dict[str, Any]
+
+
+COUNT = Range(1, why="it counts")
+AT_LEAST_0 = Range(0)
+POSITIVE = Range(0, open_lo=True)
+FRACTION = Range(0, 1, why="it is a fraction")
+
+
+def declared(check: Any, default: Any = MISSING, factory: Any = None) -> Any:
+    """A schema field whose values `check` judges (a `Range`, `OneOf`, `Each` or `Keys`): `check_declared` reads
+    it from the field's metadata. `default` / `factory` as dataclasses.field's."""
+    if factory is not None:
+        return field(default_factory=factory, metadata={"check": check})
+    return field(default=default, metadata={"check": check})
+
+
 # ---------------------------------------------------------------------------- schemas (values live in conf/)
 @dataclass
 class WarpCfg:
@@ -36,21 +116,21 @@ class WarpCfg:
 
 @dataclass
 class EnvCfg:
-    num_envs: int = MISSING
-    nthread: int = MISSING
+    num_envs: int = declared(COUNT)
+    nthread: int = declared(AT_LEAST_0)  # 0: one thread per CPU core
     backend: str = MISSING
     warp: WarpCfg = field(default_factory=WarpCfg)
 
 
 @dataclass
 class TrainLoopCfg:
-    iterations: int = MISSING
-    checkpoint_every: int = MISSING
-    torch_threads: int = MISSING
-    max_diverged_frac: float = MISSING
+    iterations: int = declared(COUNT)
+    checkpoint_every: int = declared(COUNT)
+    torch_threads: int = declared(AT_LEAST_0)
+    max_diverged_frac: float = declared(FRACTION)
     precision: str = MISSING
-    video_every: int = MISSING
-    video_seconds: float = MISSING
+    video_every: int = declared(AT_LEAST_0)  # 0: no videos
+    video_seconds: float = declared(POSITIVE)
 
 
 @dataclass
@@ -62,27 +142,27 @@ class CurriculumCfg:
 
 @dataclass
 class EstimatorCfg:
-    hidden: List[int] = MISSING
-    input_eps: float = MISSING
-    target_eps: float = MISSING
+    hidden: List[int] = declared(Each(COUNT))
+    input_eps: float = declared(AT_LEAST_0)
+    target_eps: float = declared(AT_LEAST_0)
 
 
 @dataclass
 class EvalCfg:
     enabled: bool = MISSING
-    episodes: int = MISSING
-    seed: int = MISSING
-    max_envs: int = MISSING
+    episodes: int = declared(COUNT)
+    seed: int = declared(AT_LEAST_0)
+    max_envs: int = declared(COUNT)
 
 
 @dataclass
 class DaggerCfg:
-    lr: float = 5e-4
-    num_epochs: int = 5
-    num_minibatches: int = 4
-    max_grad_norm: float = 1.0
-    beta_start: float = 1.0
-    beta_decay_iterations: int = 50
+    lr: float = declared(POSITIVE, 5e-4)
+    num_epochs: int = declared(COUNT, 5)
+    num_minibatches: int = declared(COUNT, 4)
+    max_grad_norm: float = declared(POSITIVE, 1.0)
+    beta_start: float = declared(FRACTION, 1.0)
+    beta_decay_iterations: int = declared(AT_LEAST_0, 50)
 
 
 @dataclass
@@ -90,11 +170,11 @@ class VariantCfg:
     name: str = MISSING
     label: str = MISSING  # the paper's name of the row (plots)
     policy_terms: List[str] = MISSING
-    history: int = MISSING
+    history: int = declared(COUNT)
     se_feedback: bool = MISSING
     learner: str = MISSING
     teacher_variant: Optional[str] = None
-    dagger: Optional[DaggerCfg] = None
+    dagger: Optional[DaggerCfg] = field(default=None, metadata={"schema": DaggerCfg})  # its values checked too
     variable_stiffness: bool = False
     stiffness_logit_init: float = 2.0  # +VS: the actor's initial mean gain logit (alpha = sigmoid(2) = 0.88)
 
@@ -103,12 +183,14 @@ class VariantCfg:
 class RobotCfg:
     name: str = MISSING
     mjcf: Optional[str] = None
-    action_scale: float = 0.25
-    decimation: int = 4
+    action_scale: float = declared(POSITIVE, 0.25)  # q_des = q_default + action_scale * a
+    decimation: int = declared(COUNT, 4)  # physics steps per control step
     self_collision: bool = True
-    option: Dict[str, Any] = field(default_factory=dict)  # MuJoCo <option> attributes (checked by robot.py)
-    floor_friction: float = 1.0
-    max_qvel: float = 1000.0
+    # MuJoCo <option> attributes: names, types and enum values checked by robot.check_option; these ranges here
+    option: Dict[str, Any] = declared(Keys({"timestep": POSITIVE, "iterations": COUNT, "ls_iterations": COUNT,
+                                            "tolerance": AT_LEAST_0, "impratio": POSITIVE}), factory=dict)
+    floor_friction: float = declared(AT_LEAST_0, 1.0)
+    max_qvel: float = declared(POSITIVE, 1000.0)  # a faster simulation has diverged
     joints: List[Any] = MISSING
     default_pose: Dict[str, Any] = field(default_factory=dict)
     feet: List[str] = field(default_factory=list)
@@ -118,25 +200,25 @@ class RobotCfg:
 @dataclass
 class PpoCfg:
     name: str = MISSING
-    steps_per_env: int = MISSING
-    num_epochs: int = MISSING
-    num_minibatches: int = MISSING
-    gamma: float = MISSING
-    lam: float = MISSING
-    clip: float = MISSING
-    entropy_coef: float = MISSING
-    value_coef: float = MISSING
-    max_grad_norm: float = MISSING
-    lr: float = MISSING
-    schedule: str = MISSING
-    desired_kl: float = MISSING
-    adaptive_from: int = MISSING
-    min_lr: float = MISSING
-    init_noise_std: Any = MISSING  # a number, or {body group or joint-name regex: std} (algos/ppo.py)
-    critic_warmup_iterations: int = MISSING
-    actor_hidden: List[int] = MISSING
-    critic_hidden: List[int] = MISSING
-    normalizer_eps: float = MISSING
+    steps_per_env: int = declared(COUNT)
+    num_epochs: int = declared(COUNT)
+    num_minibatches: int = declared(COUNT)  # at most num_envs x steps_per_env (checked in `validated`)
+    gamma: float = declared(FRACTION)
+    lam: float = declared(FRACTION)
+    clip: float = declared(POSITIVE)
+    entropy_coef: float = declared(AT_LEAST_0)
+    value_coef: float = declared(AT_LEAST_0)
+    max_grad_norm: float = declared(POSITIVE)
+    lr: float = declared(POSITIVE)
+    schedule: str = declared(OneOf(("adaptive", "fixed")))  # the ones algos/ppo.py knows
+    desired_kl: float = declared(POSITIVE)
+    adaptive_from: int = declared(COUNT)
+    min_lr: float = declared(POSITIVE)
+    init_noise_std: Any = MISSING  # a number > 0, or {body group or joint-name regex: std} (checked in `validated`)
+    critic_warmup_iterations: int = declared(AT_LEAST_0)
+    actor_hidden: List[int] = declared(Each(COUNT, min_items=1))
+    critic_hidden: List[int] = declared(Each(COUNT, min_items=1))
+    normalizer_eps: float = declared(AT_LEAST_0)
 
 
 @dataclass
@@ -149,7 +231,7 @@ class LoggerCfg:
 
 @dataclass
 class TrainCfg:
-    seed: int = MISSING
+    seed: int = declared(AT_LEAST_0)
     runs_root: str = MISSING
     run_dir: str = MISSING
     force: bool = MISSING
@@ -173,10 +255,10 @@ class TrainCfg:
 class EvaluateCfg:
     run: str = MISSING
     checkpoint: Optional[str] = MISSING
-    episodes: int = MISSING
-    seed: int = MISSING
-    max_envs: int = MISSING
-    nthread: int = MISSING
+    episodes: int = declared(COUNT)
+    seed: int = declared(AT_LEAST_0)
+    max_envs: int = declared(COUNT)
+    nthread: int = declared(AT_LEAST_0)
     out: Optional[str] = MISSING
 
 
@@ -198,12 +280,12 @@ register_schemas()
 
 
 # ---------------------------------------------------------------------------- values a type cannot check
-COUNTS = ("env.num_envs", "train.iterations", "train.checkpoint_every", "eval.episodes", "eval.max_envs",
-          "algo.steps_per_env", "algo.num_epochs", "algo.num_minibatches", "algo.adaptive_from")
-NON_NEGATIVE = ("seed", "env.nthread", "train.torch_threads", "eval.seed", "train.video_every",
-                "algo.critic_warmup_iterations")
-FRACTIONS = ("train.max_diverged_frac",)
-EVALUATE_COUNTS, EVALUATE_NON_NEGATIVE = ("episodes", "max_envs"), ("seed", "nthread")
+# the keys every task's schema (blinddex.envs.task.TaskCfg) has, with their ranges; the episode's lower bound is
+# in control steps (`MIN_EPISODE_STEPS`), so it is checked in `validated`, where the control step is known
+TASK_CHECKS = {"iterations": COUNT, "soft_joint_limit": Range(0, 1, open_lo=True, why="it is a fraction of each "
+                                                                                      "joint's range")}
+# an episode shorter than this many control steps measures nothing (a 1-step episode "survives" 100 %)
+MIN_EPISODE_STEPS = 10
 
 
 def _get(cfg: dict[str, Any], dotted: str) -> Any:
@@ -218,44 +300,114 @@ def check_schema(cfg: dict[str, Any]) -> None:
     from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
 
-    parts = {"task": get_task(cfg["task"]["name"]).Config, "variant": VariantCfg, "robot": RobotCfg,
-             "algo": PpoCfg, "logger": LoggerCfg}
-    checks = [("", TrainCfg, {k: v for k, v in cfg.items() if k not in parts})]
-    checks += [(f"{key}.", schema, cfg[key]) for key, schema in parts.items()]
-    for prefix, schema, values in checks:
+    for prefix, schema, values in _parts(cfg):
         try:
             OmegaConf.merge(OmegaConf.structured(schema), values)
         except OmegaConfBaseException as exc:
             raise ConfigError(" ".join(config_error_line(exc, prefix).split())) from None
 
 
-def check_ranges(cfg: dict[str, Any], counts=(), non_negative=(), fractions=()) -> None:
-    """Counts >= 1, seeds and thread counts >= 0, fractions in [0, 1]: one error naming the key otherwise."""
-    for key in counts:
-        if _get(cfg, key) < 1:
-            raise ConfigError(f"{key}={_get(cfg, key)} is not allowed: it counts, so it must be >= 1")
-    for key in non_negative:
-        if _get(cfg, key) < 0:
-            raise ConfigError(f"{key}={_get(cfg, key)} is not allowed: it must be >= 0")
-    for key in fractions:
-        if not 0.0 <= _get(cfg, key) <= 1.0:
-            raise ConfigError(f"{key}={_get(cfg, key)} is not allowed: it is a fraction, in [0, 1]")
+def _parts(cfg: dict[str, Any]) -> list[tuple[str, type, dict[str, Any]]]:
+    """(key prefix, schema, values) of each part of a train config: the top level and each group."""
+    parts = {"task": get_task(cfg["task"]["name"]).Config, "variant": VariantCfg, "robot": RobotCfg,
+             "algo": PpoCfg, "logger": LoggerCfg}
+    return [("", TrainCfg, {k: v for k, v in cfg.items() if k not in parts}),
+            *((f"{key}.", schema, cfg[key]) for key, schema in parts.items())]
+
+
+def _refuse(key: str, value: Any, why: str) -> None:
+    raise ConfigError(f"{key}={value} is not allowed: {why}")
+
+
+def check_declared(schema: type, values: dict[str, Any], prefix: str = "") -> None:
+    """Every value of `values` that `schema` declares a check for (`declared`: a `Range`, `OneOf`, `Each` or
+    `Keys` in the field's metadata) passes it, nested schemas followed; one error naming the key and what it
+    may be otherwise. Values a schema declares no check for are left alone (their type is `check_schema`'s)."""
+    import dataclasses
+
+    for f in dataclasses.fields(schema):
+        if f.name not in values:
+            continue
+        value, key = values[f.name], f"{prefix}{f.name}"
+        nested = f.metadata.get("schema")
+        if nested is None and f.default_factory is not dataclasses.MISSING:
+            made = f.default_factory()
+            nested = type(made) if dataclasses.is_dataclass(made) else None
+        if nested is not None and isinstance(value, dict):
+            check_declared(nested, value, f"{key}.")
+        check = f.metadata.get("check")
+        if check is None or value is None:
+            continue
+        if isinstance(check, Keys):
+            for name, sub in check.checks.items():
+                if isinstance(value, dict) and name in value:
+                    why = sub.problem(value[name])
+                    if why:
+                        _refuse(f"{key}.{name}", value[name], why)
+            continue
+        why = check.problem(value)
+        if why:
+            _refuse(key, value, why)
+
+
+def check_task_values(cfg: dict[str, Any]) -> None:
+    """The task's base keys (`TASK_CHECKS`) and its episode lengths: at least `MIN_EPISODE_STEPS` control steps
+    (robot.option.timestep x robot.decimation each)."""
+    task = cfg["task"]
+    for name, check in TASK_CHECKS.items():
+        why = check.problem(task.get(name)) if name in task else None
+        if why:
+            _refuse(f"task.{name}", task[name], why)
+    dt = float(cfg["robot"]["option"].get("timestep", 0.002)) * int(cfg["robot"]["decimation"])  # MuJoCo's default
+    shortest = Range(MIN_EPISODE_STEPS * dt, why=f"an episode needs at least {MIN_EPISODE_STEPS} control steps of "
+                                               f"{dt:g} s (robot.option.timestep x robot.decimation)")
+    for name in ("episode_s", "train_episode_s"):
+        if task.get(name) is not None:
+            why = shortest.problem(task[name])
+            if why:
+                _refuse(f"task.{name}", task[name], why)
+
+
+def check_init_noise_std(std: Any) -> None:
+    """`algo.init_noise_std`: a number > 0, or a mapping of body group or joint-name regex to such a number
+    (which joints the keys match is checked where the joint names are known, algos/ppo.py)."""
+    values = std.values() if isinstance(std, dict) else [std]
+    if isinstance(std, bool) or not isinstance(std, (int, float, dict)) or any(
+            isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0 for v in values):
+        _refuse("algo.init_noise_std", std, "an action std: a number > 0, or a mapping of body group (legs, "
+                                            "waist, arms) or joint-name regex to a number > 0")
+
+
+def check_minibatches(cfg: dict[str, Any]) -> None:
+    """A learner's minibatches each get at least one sample of the num_envs x steps_per_env it collects."""
+    samples = int(cfg["env"]["num_envs"]) * int(cfg["algo"]["steps_per_env"])
+    learners = [("algo.num_minibatches", cfg["algo"]["num_minibatches"])]
+    if cfg["variant"].get("dagger"):
+        learners.append(("variant.dagger.num_minibatches", cfg["variant"]["dagger"]["num_minibatches"]))
+    for key, n in learners:
+        if n > samples:
+            _refuse(key, n, f"an iteration collects env.num_envs x algo.steps_per_env = {samples} samples, so it "
+                            f"must be in [1, {samples}]")
 
 
 def validated(cfg: dict[str, Any]) -> dict[str, Any]:
-    """The composed train config, if every key is declared (`check_schema`), its values are in range
-    (`check_ranges`) and the task supports the variant."""
+    """The composed train config, if every key is declared (`check_schema`), its values are in the ranges the
+    schemas declare (`check_declared`, `check_task_values`), MuJoCo takes its options, and the task supports the
+    variant. It runs before any run directory exists."""
     from blinddex.envs.registry import check_task_variant
 
     check_schema(cfg)
-    check_ranges(cfg, COUNTS, NON_NEGATIVE, FRACTIONS)
+    for prefix, schema, values in _parts(cfg):
+        check_declared(schema, values, prefix)
+    check_task_values(cfg)
+    check_init_noise_std(cfg["algo"].get("init_noise_std"))
+    check_minibatches(cfg)
+    from blinddex.robot import check_option  # MuJoCo's own names, types and enum values
+
+    check_option(cfg["robot"]["option"])
     from blinddex.algos.precision import PRECISIONS
     from blinddex.envs.backends import BACKENDS
 
-    std = cfg["algo"].get("init_noise_std")
-    if isinstance(std, bool) or not isinstance(std, (int, float, dict)):
-        raise ConfigError(f"algo.init_noise_std={std} is not allowed: a number, or a mapping of body group (legs, "
-                          f"waist, arms) or joint-name regex to std")
     if cfg["env"]["backend"] not in BACKENDS:
         raise ConfigError(f"env.backend={cfg['env']['backend']} is not allowed: one of {', '.join(BACKENDS)}")
     if cfg["train"]["precision"] not in PRECISIONS:
@@ -273,8 +425,8 @@ def validated(cfg: dict[str, Any]) -> dict[str, Any]:
 
 
 def validated_evaluate(cfg: dict[str, Any]) -> dict[str, Any]:
-    """The composed evaluate config, if its counts are >= 1 and its seed and thread count >= 0."""
-    check_ranges(cfg, EVALUATE_COUNTS, EVALUATE_NON_NEGATIVE)
+    """The composed evaluate config, if its values are in the ranges `EvaluateCfg` declares."""
+    check_declared(EvaluateCfg, cfg)
     return cfg
 
 
