@@ -223,6 +223,13 @@ def test_object_state_and_foot_above_ball_by_hand(make_football_env):
     # the linear kernel (a lever: `task.rewards.foot_above_ball.kernel=linear`): 1 - tanh(0.1 / 0.1)
     assert fb.rew_foot_above_ball(s, std=0.1, kernel="linear").item() == pytest.approx(1.0 - math.tanh(1.0), rel=1e-4)
     assert fb.rew_foot_above_ball(s, std=0.2, kernel="linear").item() == pytest.approx(1.0 - math.tanh(0.5), rel=1e-4)
+    # target_height: the 3-D distance to the ball's top (0.11 above its centre): the sole is at z 0.3 - 0.034,
+    # the top at 0.22, so d = sqrt(0.06^2 + 0.08^2 + 0.046^2) = 0.11007
+    d = math.sqrt(0.06**2 + 0.08**2 + 0.046**2)
+    assert fb.rew_foot_above_ball(s, std=0.1, target_height=0.11).item() == pytest.approx(math.exp(-d * d / 0.01),
+                                                                                        rel=1e-4)
+    assert fb.rew_foot_above_ball(s, std=0.3, kernel="linear", target_height=0.11).item() == pytest.approx(
+        1.0 - math.tanh(d / 0.3), rel=1e-4)
 
 
 def test_estimator_target_is_the_ball_in_the_torso_frame(make_football_env):

@@ -94,13 +94,19 @@ def edit_ball_pose_and_velocity(env) -> None:
 
 
 # ---------------------------------------------------------------------------- reward terms
-def rew_foot_above_ball(s: SimState, std: float, kernel: str = "gaussian") -> torch.Tensor:
+def rew_foot_above_ball(s: SimState, std: float, kernel: str = "gaussian",
+                        target_height: float | None = None) -> torch.Tensor:
     """The distance kernel (`mdp.distance_kernel`: "gaussian" exp(-d^2 / std^2), "linear" 1 - tanh(d / std)) of
-    d, the horizontal distance from the kicking foot's sole centre to the ball centre."""
-    d = kick_foot_point(s)[:, :2] - ball_pos_w(s)[:, :2]
-    if kernel == "gaussian":  # from the squared distance, as the task has always computed it
-        return mu.exp_tracking(mu.l2(d), std)
-    return mdp.distance_kernel(d.norm(dim=-1), std, kernel)
+    d, the horizontal distance from the kicking foot's sole centre to the ball centre; with `target_height` h
+    (m), d is the 3-D distance to the point h above the ball centre instead (h = the ball's radius: its top,
+    where a trapping sole rests), so that a sole sliding on the floor toward the ball is still h + r away."""
+    if target_height is None:
+        d = kick_foot_point(s)[:, :2] - ball_pos_w(s)[:, :2]
+        if kernel == "gaussian":  # from the squared distance, as the task has always computed it
+            return mu.exp_tracking(mu.l2(d), std)
+        return mdp.distance_kernel(d.norm(dim=-1), std, kernel)
+    target = ball_pos_w(s) + torch.tensor([0.0, 0.0, float(target_height)], dtype=s.qpos.dtype)
+    return mdp.distance_kernel((kick_foot_point(s) - target).norm(dim=-1), std, kernel)
 
 
 def rew_foot_ball_contact(s: SimState) -> torch.Tensor:
