@@ -71,11 +71,14 @@ def expand_ranges(argv: list[str]) -> list[str]:
 
 def job_overrides(argv: list[str]) -> list[list[str]]:
     """Override lists that together use every value of every sweep (not the full grid): the first values of
-    all sweeps, then each other value of each sweep in turn. Hydra's own keys and flags are left out; Hydra's
-    override parser reads the values (`a,b`, `choice(...)`, `range(...)`; quoted and bracketed commas do not
-    split); a glob sweep, which only Hydra's config loader can enumerate, is composed as it is written."""
+    all sweeps, then each other value of each sweep in turn. Hydra's own keys and flags are left out. Hydra's
+    override parser reads the values, so every sweep form is Hydra's: `a,b`, `choice(...)`, `range(...)`,
+    `sort(...)`, `shuffle(...)`, `glob(...)` over a config group's options (conf/<group>/), quoted and bracketed
+    commas that do not split. `interval(...)` is for sweepers that sample; Hydra's basic sweeper, the one
+    blinddex launches with, refuses it, and so does this, in one line. Outside a multirun a sweep is composed
+    as written (Hydra's error then says it needs --multirun)."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
-    from hydra.core.override_parser.types import ValueType
+    from hydra.core.override_parser.types import Glob, ValueType
     from hydra.errors import HydraException
 
     multirun = any(a in ("-m", "--multirun") for a in argv)
@@ -88,10 +91,27 @@ def job_overrides(argv: list[str]) -> list[list[str]]:
             (override,) = parser.parse_overrides([arg])
         except HydraException as exc:
             raise ConfigError(f"malformed override {arg!r}: {str(exc).strip().splitlines()[0]}") from None
-        if multirun and override.is_sweep_override() and override.value_type != ValueType.GLOB_CHOICE_SWEEP:
-            sweeps.append((override.get_key_element(), list(override.sweep_string_iterator())))
-        else:
+        if not (multirun and override.is_sweep_override()):
             plain.append(arg)
+            continue
+        key = override.get_key_element()
+        if not override.is_discrete_sweep():  # interval(...): Hydra's BasicSweeper raises the same
+            raise ConfigError(f"{arg!r}: BasicSweeper does not support sweep type {override.value_type.name}: "
+                              f"interval(a,b) is for sweepers that sample (Optuna, Nevergrad); list the values "
+                              f"(a,b,c), or use range(start,stop[,step]) or choice(...)")
+        if override.value_type == ValueType.GLOB_CHOICE_SWEEP:
+            glob = override.value()
+            assert isinstance(glob, Glob)
+            group = override.key_or_group
+            options = group_options(group) if (CONF_DIR / group).is_dir() else []
+            values = glob.filter(options)
+            if not values:
+                where = f"the options of {group} ({', '.join(options)})" if options else \
+                    f"{group}, which is not a config group (glob(...) sweeps over the files of conf/<group>/)"
+                raise ConfigError(f"{arg!r} matches nothing: it sweeps over {where}")
+        else:
+            values = list(override.sweep_string_iterator())
+        sweeps.append((key, values))
     base = plain + [f"{key}={values[0]}" for key, values in sweeps]
     jobs = [base]
     for i, (key, values) in enumerate(sweeps):
@@ -148,23 +168,35 @@ def _term_parameter_error(exc: BaseException, config_name: str, overrides: list[
 
 
 def prepare_argv(argv: list[str], config_name: str) -> list[str]:
-    """The command line of a Hydra entry point, checked before Hydra runs: ranges expanded (`seed=0-4`), group
-    options known, and the config of every job composed and validated (one line, exit 2, on any error)."""
-    from blinddex.config.schema import check_writable_dir, validated, validated_evaluate
+    """The command line of a Hydra entry point, checked before Hydra runs: flags first (Hydra's parser reads no
+    flag after an override), values with non-ASCII characters quoted (`runs_root=runs/ünï`, which Hydra's
+    lexer reads only quoted), ranges expanded (`seed=0-4`), group options known, every word an override, and
+    the config of every job composed and validated (one line, exit 2, on any error)."""
+    from blinddex.config.schema import check_devices_present, check_writable_dir, validated, validated_evaluate
     from blinddex.runs import note_existing_dirs
 
     if not CONF_DIR.is_dir():
         raise ConfigError(f"blinddex configs not found at {CONF_DIR}; install blinddex editable (pip install -e .)")
-    argv = expand_ranges(argv)
     check_options(argv)
+    argv = flags_first(argv)
+    argv = [quote_non_ascii(a) for a in argv]
+    argv = expand_ranges(argv)
     precheck_group_overrides(argv)
     if any(a in INSPECT_FLAGS or a.startswith(("--cfg", "--info")) for a in argv):
         return argv  # Hydra's own inspection commands
+    check_words(argv, config_name)
+    multirun = any(a in ("-m", "--multirun") for a in argv)
+    if config_name == "train" and multirun and _hydra_override(argv, "run_dir") is not None:
+        # refused here, not in the job: by then Hydra has made the sweep directory and its multirun.yaml
+        raise ConfigError("run_dir names one run; in a multirun choose the grid's root with runs_root=<dir> "
+                          "(or hydra.sweep.dir=<dir>)")
+    local = _hydra_override(argv, "hydra/launcher") in (None, "basic")  # jobs run here, not on a cluster's nodes
     for overrides in job_overrides(argv):
         cfg = compose_config(config_name, overrides)
         if config_name == "train":
             validated(cfg)
-            multirun = any(a in ("-m", "--multirun") for a in argv)
+            if local:
+                check_devices_present(cfg)
             target = (_hydra_override(argv, "hydra.sweep.dir" if multirun else "hydra.run.dir")
                       or (cfg["runs_root"] if multirun else cfg["run_dir"]))
             check_writable_dir(target, "runs_root" if multirun else "run_dir")
@@ -173,6 +205,69 @@ def prepare_argv(argv: list[str], config_name: str) -> list[str]:
         else:
             validated_evaluate(cfg)
     return argv
+
+
+def flags_first(argv: list[str]) -> list[str]:
+    """Hydra's flags (with the values of those that take one) before the overrides, in their order: Hydra's
+    argument parser takes the overrides as one list and refuses a flag after it (`seed=0,1 -m`)."""
+    flags, rest, take = [], [], False
+    for arg in argv:
+        if take:
+            flags.append(arg)
+            take = False
+        elif arg.startswith("-") and arg != "-":
+            flags.append(arg)
+            take = arg.split("=", 1)[0] in VALUE_FLAGS and "=" not in arg
+        else:
+            rest.append(arg)
+    return flags + rest
+
+
+# a run of characters Hydra's lexer reads as one unquoted word (no separator, bracket, quote or space)
+_WORD = re.compile(r"""[^\s,()\[\]{}='"$]+""")
+
+
+def quote_non_ascii(arg: str) -> str:
+    """`key=value` with every word of the value that holds a non-ASCII character quoted (`runs_root=runs/ünï`
+    -> `runs_root='runs/ünï'`; in a sweep each item: `a/ü,b` -> `'a/ü',b`). Hydra's grammar takes any character
+    in a quoted value but only ASCII ones unquoted; a quoted word is the same string. A value the user quoted
+    already, a flag and an ASCII value pass unchanged."""
+    key, sep, value = arg.partition("=")
+    if not sep or arg.startswith("-") or value.isascii() or "'" in value or '"' in value:
+        return arg
+
+    def quoted(word: str) -> str:
+        if word.isascii():
+            return word
+        stem = word.rstrip(BACKSLASH)  # a backslash before the closing quote would escape it: Hydra reads \\ as \
+        return "'" + stem + BACKSLASH * 2 * (len(word) - len(stem)) + "'"
+
+    return f"{key}={_WORD.sub(lambda m: quoted(m.group()), value)}"
+
+
+BACKSLASH = "\\"
+
+
+def check_words(argv: list[str], config_name: str) -> None:
+    """Every word that is not a flag (or a flag's value) is an override, `key=value` or `~key`: a bare word
+    (`evaluate runs/x`) is one line saying the key=value form, not Hydra's usage block."""
+    take = False
+    for arg in argv:
+        if take:
+            take = False
+            continue
+        if arg.startswith("-"):
+            take = arg.split("=", 1)[0] in VALUE_FLAGS and "=" not in arg
+            continue
+        if "=" in arg or arg.startswith("~"):
+            continue
+        if config_name == "evaluate":
+            hint = f"run={arg}"
+        else:
+            groups = [g for g in ("task", "variant", "scale") if arg in group_options(g)]
+            hint = f"{groups[0]}={arg}" if groups else (f"run_dir={arg}" if "/" in arg else f"<key>={arg}")
+        raise ConfigError(f"{arg!r} is not an override: arguments are key=value (did you mean {hint}?); "
+                          f"--help lists the keys")
 
 
 # Hydra's command-line flags: those that inspect (print and exit), then those that take a value, then switches

@@ -408,6 +408,9 @@ def validated(cfg: dict[str, Any]) -> dict[str, Any]:
     from blinddex.algos.precision import PRECISIONS
     from blinddex.envs.backends import BACKENDS
 
+    warp_device = str(cfg["env"]["warp"]["device"])
+    if not re.fullmatch(r"cpu|cuda(:\d+)?", warp_device):
+        _refuse("env.warp.device", warp_device, "one of cpu, cuda, cuda:N (Warp's devices)")
     if cfg["env"]["backend"] not in BACKENDS:
         raise ConfigError(f"env.backend={cfg['env']['backend']} is not allowed: one of {', '.join(BACKENDS)}")
     if cfg["train"]["precision"] not in PRECISIONS:
@@ -422,6 +425,22 @@ def validated(cfg: dict[str, Any]) -> dict[str, Any]:
 
     check_task_terms(get_task(cfg["task"]["name"]), cfg["task"])
     return cfg
+
+
+def check_devices_present(cfg: dict[str, Any]) -> None:
+    """The GPU a config asks for is on this machine (checked where the jobs run here; a cluster's login node
+    only checks the names, in `validated`): `env.backend=warp` with `env.warp.device=cuda[:N]` needs a CUDA GPU.
+    (The learner's `device` is checked by the run before it writes anything.)"""
+    device = str(cfg["env"]["warp"]["device"])
+    if cfg["env"]["backend"] == "warp" and device.startswith("cuda"):
+        import torch
+
+        count = torch.cuda.device_count() if torch.cuda.is_available() else 0
+        index = int(device[5:]) if ":" in device else 0
+        if index >= count:
+            have = f"{count} CUDA GPU(s)" if count else "no CUDA GPU (PyTorch sees none)"
+            raise ConfigError(f"env.warp.device={device}: this machine has {have}; use env.warp.device=cpu or "
+                              f"env.backend=batch")
 
 
 def validated_evaluate(cfg: dict[str, Any]) -> dict[str, Any]:
