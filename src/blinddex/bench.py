@@ -33,6 +33,7 @@ import functools
 import json
 import os
 import platform
+import re
 import statistics
 import subprocess
 import sys
@@ -651,8 +652,9 @@ def main(argv: list[str] | None = None) -> None:
     from blinddex.algos.device import resolve_device
 
     resolve_device(args.device)  # a bad or absent device is one line now, not after minutes of benchmarking
-    if args.out.is_dir() or not args.out.parent.is_dir():
-        raise ConfigError(f"out={args.out}: not a file in an existing directory")
+    cli.check_output(args.out, "out", make_parents=False)  # before the work: the result is never lost
+    if args.backend == "warp" and not re.fullmatch(r"cpu|cuda(:\d+)?", str(args.warp_device)):
+        raise ConfigError(f"warp_device={args.warp_device} is not allowed: one of cpu, cuda, cuda:N (Warp's devices)")
     if args.quick:
         args.envs, args.reps, args.window = 32, 2, 10
         args.rss_envs, args.update_frames = 256, 16 * 24
@@ -660,7 +662,11 @@ def main(argv: list[str] | None = None) -> None:
     result = run(args)
     text = json.dumps(result, indent=2)
     print(text)
-    args.out.write_text(text + "\n")
+    try:
+        args.out.write_text(text + "\n", encoding="utf-8")
+    except OSError as exc:  # the result is on stdout above: say so
+        raise ConfigError(f"out={args.out}: cannot be written ({exc.strerror or exc}); the result is printed "
+                          f"above") from None
     print(f"[bench] written to {args.out}", file=sys.stderr)
 
 

@@ -246,3 +246,61 @@ def parse_int_list(text: str, what: str = "value") -> list[int]:
         else:
             raise ConfigError(f"malformed {what} {text!r}: expected integers >= 0 and ranges A-B (e.g. 0-4 or 1,3,5-7)")
     return out
+
+
+def check_output(path: str | Path, key: str, *, is_dir: bool = False, make_parents: bool = True,
+                 suffixes: Sequence[str] = ()) -> Path:
+    """`path` (the value of `key`) can be written before any work starts: an existing file where a file goes (or
+    nothing), never a directory for a file nor a file for a directory, its suffix one of `suffixes` when given,
+    and a writable directory to hold it (with `make_parents`, the nearest existing ancestor, as the writer
+    creates the rest). One error naming the key and the reason otherwise; returns the path."""
+    import os
+
+    p = Path(path).expanduser()
+    if is_dir and p.exists() and not p.is_dir():
+        raise ConfigError(f"{key}={path}: is a file; {key} is the directory the files go to")
+    if not is_dir and p.is_dir():
+        raise ConfigError(f"{key}={path}: is a directory; {key} is the file to write")
+    if suffixes and not is_dir and p.suffix.lower() not in suffixes:
+        raise ConfigError(f"{key}={path}: must be a file ending in {' / '.join(suffixes)}")
+    holder = p if is_dir and p.is_dir() else p.absolute().parent
+    if make_parents:
+        while not holder.exists() and holder.parent != holder:
+            holder = holder.parent
+    if not holder.is_dir():
+        what = "does not exist" if not holder.exists() else "is a file"
+        raise ConfigError(f"{key}={path}: cannot be written, {holder} {what}")
+    if not os.access(holder, os.W_OK | os.X_OK):
+        raise ConfigError(f"{key}={path}: cannot be written, {holder} is read-only for this user")
+    return p
+
+
+# characters the analysis commands print (tables, curves) and what a stream that cannot encode them shows
+_ASCII_FALLBACK = {"±": "+-", "–": "-", "—": "-", "×": "x", "≥": ">=", "≤": "<=", "…": "...", "·": ".", "°": " deg",
+                   "µ": "u", "→": "->", "✓": "v", "✗": "x"}
+
+
+def printable(text: str, stream: Any = None) -> str:
+    """`text` as `stream` (stdout by default) can encode it: unchanged where it can (UTF-8), else with each
+    known symbol spelled in ASCII (± as +-, – as -) and any other one as '?' (PYTHONIOENCODING=ascii, LC_ALL=C
+    without UTF-8 mode)."""
+    import codecs
+
+    encoding = getattr(stream if stream is not None else sys.stdout, "encoding", None) or "utf-8"
+    try:
+        codecs.lookup(encoding)
+    except LookupError:
+        encoding = "ascii"
+    try:
+        text.encode(encoding)
+        return text
+    except UnicodeEncodeError:
+        for symbol, ascii_text in _ASCII_FALLBACK.items():
+            text = text.replace(symbol, ascii_text)
+        return text.encode(encoding, errors="replace").decode(encoding, errors="replace")
+
+
+def echo(text: str = "", file: Any = None) -> None:
+    """print(text) that a stream with a narrow encoding does not crash on (`printable`)."""
+    stream = file if file is not None else sys.stdout
+    print(printable(text, stream), file=stream)

@@ -503,9 +503,12 @@ def export_run(run_dir: Path, checkpoint: Path | None = None, out: Path | None =
     ckpt_path = Path(checkpoint) if checkpoint else run_dir / "checkpoint.pt"
     if not ckpt_path.is_file():
         raise CheckpointError(f"{ckpt_path}: no checkpoint to export (train the run first, or pass checkpoint=)")
+    from blinddex import cli
+
+    # the output directory can be made and written before the export starts (a file there, a read-only run)
+    out_dir = cli.check_output(Path(out) if out else run_dir / "export", "out", is_dir=True)
     ckpt = Checkpoint.load(ckpt_path)
     ckpt.check_run(cfg["task"]["name"], cfg["variant"]["name"], ckpt_path)
-    out_dir = Path(out) if out else run_dir / "export"
     env = make_env(cfg, num_envs=1, seed=0, nthread=1, backend="batch")
     try:
         nets = ckpt.networks(cfg["algo"])
@@ -517,7 +520,8 @@ def export_run(run_dir: Path, checkpoint: Path | None = None, out: Path | None =
                                     "estimate")
         meta = deploy_metadata(cfg, env, ckpt, estimator)
         git = run_dir / "git.txt"
-        meta["git_commit"] = git.read_text().split()[0] if git.is_file() and git.read_text().split() else "unknown"
+        commit = git.read_text(encoding="utf-8", errors="replace").split() if git.is_file() else []
+        meta["git_commit"] = commit[0] if commit else "unknown"
     finally:
         env.close()
     dim = int(ckpt.dims["policy"])
@@ -527,9 +531,12 @@ def export_run(run_dir: Path, checkpoint: Path | None = None, out: Path | None =
         model.metadata_props.add(key="blinddex_deploy", value=json.dumps(meta))
         files[name] = (out_dir / f"{name}.onnx", model.SerializeToString())
     files["deploy"] = (out_dir / "deploy.yaml", deploy_yaml(meta).encode())
-    out_dir.mkdir(parents=True, exist_ok=True)
-    for path, data in files.values():
-        atomic_write_bytes(path, data)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        for path, data in files.values():
+            atomic_write_bytes(path, data)
+    except OSError as exc:  # checked before, but a disk can fill or a directory change meanwhile
+        raise ConfigError(f"cannot write the export to {out_dir}: {exc.strerror or exc}; pass out=<dir>") from None
     return {name: path for name, (path, _) in files.items()}
 
 

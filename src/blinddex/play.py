@@ -29,6 +29,8 @@ import time
 from pathlib import Path
 from typing import Any, Callable
 
+import blinddex.config  # noqa: E402,F401  (first: an unknown MUJOCO_GL set aside before mujoco is imported)
+
 os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported: headless rendering of video=
 import mujoco  # noqa: E402
 import numpy as np
@@ -164,7 +166,12 @@ def play_run(run_dir: Path, onnx: bool, episodes: int, seed: int, export_dir: Pa
     deploy = export_dir / "deploy.yaml"
     if not deploy.is_file():
         raise ConfigError(f"{deploy}: not found; export the run first (python -m blinddex.export run={run_dir})")
-    meta = yaml.safe_load(deploy.read_text())
+    meta = _read_deploy(deploy, run_dir)
+    if video is not None:  # where the video goes is checked before the episodes are played
+        from blinddex.render import check_gl
+
+        cli.check_output(video, "video", make_parents=False, suffixes=(".mp4",))
+        check_gl("play video=")
     if onnx:
         policy, estimator = _onnx_callables(export_dir, meta)
     else:
@@ -191,6 +198,20 @@ def play_run(run_dir: Path, onnx: bool, episodes: int, seed: int, export_dir: Pa
     return {"episodes": len(next(iter(episodes_out.values()))) if episodes_out else 0,
             "metrics": task_metrics(cfg["task"]["name"], episodes_out), "seconds": round(time.monotonic() - t0, 1),
             "source": "onnx" if onnx else "torch"}
+
+
+def _read_deploy(deploy: Path, run_dir: Path) -> dict[str, Any]:
+    """The export's deploy.yaml as a mapping with its contract; one error naming the file otherwise."""
+    redo = f"export the run again (python -m blinddex.export run={run_dir})"
+    try:
+        meta = yaml.safe_load(deploy.read_text(encoding="utf-8"))
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{deploy} is corrupt ({' '.join(str(exc).split())[:160]}); {redo}") from None
+    except OSError as exc:
+        raise ConfigError(f"{deploy} is unreadable ({exc.strerror or exc}); {redo}") from None
+    if not isinstance(meta, dict) or not isinstance(meta.get("contract"), dict) or "variant" not in meta:
+        raise ConfigError(f"{deploy} is not an export's deploy.yaml (no 'contract' mapping or 'variant'); {redo}")
+    return meta
 
 
 def play_episode(referee, meta, policy, estimator, frames: list | None = None) -> list[np.ndarray]:

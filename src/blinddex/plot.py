@@ -264,9 +264,13 @@ def compare_runs(run_dirs: list[Path], out: Path, window: int = 25) -> Path:
     fig.suptitle(f"{len(runs)} runs compared", fontsize=10)
     fig.legend(handles=handles, loc="lower center", fontsize=8, frameon=False)
     fig.tight_layout(rect=(0, 0.03 * len(runs) + 0.01, 1, 1))
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(out, dpi=110)
+    except OSError as exc:
+        raise BlindDexError(f"cannot write the comparison {out}: {exc.strerror or exc}; pass out=<file>") from None
+    finally:
+        plt.close(fig)
     return out
 
 
@@ -279,27 +283,48 @@ def _load_run(run_dir: Path) -> tuple[list[dict], dict | None]:
 
     path = run_dir / "metrics.jsonl"
     try:
-        lines = path.read_text().splitlines()
+        lines = path.read_text(encoding="utf-8").splitlines()
     except OSError as exc:
         raise BlindDexError(f"cannot plot {run_dir}: {path} is unreadable ({exc})") from None
+    except UnicodeDecodeError as exc:
+        raise BlindDexError(f"cannot plot {run_dir}: {path} is not UTF-8 text (byte {exc.start}); blinddex writes "
+                            f"JSON lines in UTF-8") from None
     rows = []
     numbered = [(n, line) for n, line in enumerate(lines, 1) if line.strip()]
     for k, (n, line) in enumerate(numbered):
         try:
-            rows.append(json.loads(line))
+            row = json.loads(line)
         except ValueError as exc:
             if k == len(numbered) - 1:
                 print(f"warning: {path}: skipping its cut last line {n}", file=sys.stderr)
                 continue
             raise BlindDexError(f"cannot plot {run_dir}: line {n} of {path} is not JSON ({exc})") from None
+        problem = _row_problem(row)
+        if problem:
+            raise BlindDexError(f"cannot plot {run_dir}: line {n} of {path} {problem}")
+        rows.append(row)
     if not rows:
         raise BlindDexError(f"cannot plot {run_dir}: {path} holds no iterations yet")
     cfg_path = run_dir / "config.yaml"
     try:
-        cfg = yaml.safe_load(cfg_path.read_text()) if cfg_path.is_file() else None
-    except yaml.YAMLError as exc:
-        raise BlindDexError(f"cannot plot {run_dir}: {cfg_path} is not valid YAML ({' '.join(str(exc).split())})") from None
+        cfg = yaml.safe_load(cfg_path.read_text(encoding="utf-8")) if cfg_path.is_file() else None
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        raise BlindDexError(f"cannot plot {run_dir}: {cfg_path} is not valid YAML text "
+                            f"({' '.join(str(exc).split())[:200]})") from None
+    except OSError as exc:
+        raise BlindDexError(f"cannot plot {run_dir}: {cfg_path} is unreadable ({exc})") from None
     return rows, (cfg if isinstance(cfg, dict) else None)
+
+
+def _row_problem(row) -> str | None:
+    """What is wrong with a metrics row (None: a row of an iteration, as the training writes it)."""
+    if not isinstance(row, dict):
+        return f"is a JSON {type(row).__name__}, not an object of one iteration's metrics"
+    for key in ("iteration", "frames"):
+        value = row.get(key)
+        if isinstance(value, bool) or not isinstance(value, int):
+            return f"has no integer {key!r} (every iteration's row has 'iteration' and 'frames')"
+    return None
 
 
 def plot_run(run_dir: Path, out: Path | None = None) -> Path:
@@ -333,9 +358,13 @@ def plot_run(run_dir: Path, out: Path | None = None) -> Path:
     label = ((cfg or {}).get("variant") or {}).get("label")
     fig.suptitle(f"{run_dir}{f'  [{label}]' if label else ''}  ({rows[-1]['frames']:,} frames)", fontsize=10)
     out = out or run_dir / "learning_curve.png"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(out, dpi=110)
+    except OSError as exc:
+        raise BlindDexError(f"cannot write the learning curve {out}: {exc.strerror or exc}; pass out=<file>") from None
+    finally:
+        plt.close(fig)
     return out
 
 
@@ -362,21 +391,22 @@ def main(argv: list[str] | None = None) -> None:
     twice = sorted({str(r) for r in args.run if sum(q.resolve() == r.resolve() for q in args.run) > 1})
     if twice:
         raise ConfigError(f"run {', '.join(twice)} given more than once")
-    if args.out is not None and not args.table and (args.out.is_dir() or args.out.suffix.lower() not in FIGURE_SUFFIXES):
-        raise ConfigError(f"out={args.out} must be a file ending in {' / '.join(FIGURE_SUFFIXES)}")
     if args.probe:
         runs = [_load_run(r) for r in args.run]
         labels = run_labels([c for _, c in runs], [str(r) for r in args.run])
-        print(probe_table(runs, labels, args.window, args.upto))
+        cli.echo(probe_table(runs, labels, args.window, args.upto))
         return
     if args.table:
         runs = [_load_run(r) for r in args.run]
         labels = run_labels([c for _, c in runs], [str(r) for r in args.run])
         for (rows, cfg), label in zip(runs, labels):
             if len(runs) > 1:
-                print(f"\n## {label}\n")
-            print(curve_table(rows, cfg, args.every, args.window))
+                cli.echo(f"\n## {label}\n")
+            cli.echo(curve_table(rows, cfg, args.every, args.window))
         return
+    # where the figure goes is writable before anything is read or drawn (a read-only run: pass out=)
+    default = Path("compare.png") if len(args.run) > 1 else args.run[0] / "learning_curve.png"
+    cli.check_output(args.out or default, "out", suffixes=FIGURE_SUFFIXES)
     if len(args.run) > 1:
         print(f"comparison: {compare_runs(args.run, args.out or Path('compare.png'), args.window)}")
         return

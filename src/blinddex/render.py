@@ -28,9 +28,24 @@ from typing import Any
 
 import numpy as np
 
+import blinddex.config  # noqa: E402,F401  (first: an unknown MUJOCO_GL set aside before mujoco is imported)
+
 os.environ.setdefault("MUJOCO_GL", "egl")  # before anything imports mujoco: headless rendering
 
-from blinddex.errors import BlindDexError, ConfigError, exit_on_user_error  # imports no mujoco
+from blinddex.errors import BlindDexError, ConfigError, exit_on_user_error  # noqa: E402  (imports no mujoco)
+
+
+def check_gl(what: str) -> None:
+    """Rendering can start: MUJOCO_GL names an OpenGL platform (egl, osmesa, glx, glfw), not one MuJoCo refuses
+    (`blinddex.config` set an unknown value aside so that the simulation runs without OpenGL) nor `disable`.
+    One error naming what asked to render (`what`) otherwise; checked before any work."""
+    from blinddex.config import INVALID_MUJOCO_GL
+
+    value = os.environ.get(INVALID_MUJOCO_GL) or os.environ.get("MUJOCO_GL", "")
+    if os.environ.get(INVALID_MUJOCO_GL) or value.lower().strip() in ("disable", "disabled", "off", "false", "0"):
+        raise ConfigError(f"{what} renders with OpenGL, but MUJOCO_GL={value} names no platform MuJoCo can render "
+                          f"with: set MUJOCO_GL=egl (headless), osmesa (software) or glfw (a display)")
+
 
 ESTIMATE_RGBA = (0.1, 0.9, 0.2, 0.35)  # transparent green, the paper's colour for estimates
 NOTICE_S = 2.0  # how long a tile shows why its last episode ended (video seconds)
@@ -351,6 +366,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse(argv)
     out = args.out or ((args.run / "frames.png") if args.run else Path("frames.png"))
     video = None if args.no_video else (args.video or out.with_suffix(".mp4"))
+    check_gl("python -m blinddex.render")
     try:
         res = render_video(args.run, args.task, args.seconds, args.frames, out, video, args.size, args.actions,
                            args.variant, args.seed, args.envs, args.fps, args.crf)

@@ -39,7 +39,7 @@ def load_sweep(path: Path) -> dict[str, Any]:
     from blinddex.tables import paper_tables
 
     try:
-        spec = yaml.safe_load(Path(path).read_text())
+        spec = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
         raise ConfigError(f"sweep file {path} is unreadable: {' '.join(str(exc).split())[:200]}") from None
 
@@ -110,7 +110,7 @@ def teacher_of(variant: str) -> str | None:
     from blinddex.config import CONF_DIR
 
     try:
-        cfg = yaml.safe_load((CONF_DIR / "variant" / f"{variant}.yaml").read_text()) or {}
+        cfg = yaml.safe_load((CONF_DIR / "variant" / f"{variant}.yaml").read_text(encoding="utf-8")) or {}
     except OSError:
         return None
     return cfg.get("teacher_variant") if cfg.get("learner") == "dagger" else None
@@ -153,6 +153,14 @@ def main(argv: list[str] | None = None) -> None:
         parser.error(f"{bare[0]!r} is neither a key nor a train override key=value")
     overrides = args.overrides
     spec = narrow(load_sweep(args.sweep), args.seeds, args.variants, args.sweep)
+    if implemented(spec["task"]):  # every stage's variant is one the task supports, --dry-run or not
+        from blinddex.envs.registry import check_task_variant
+
+        for variant in dict.fromkeys(v for stage in spec["stages"] for v in stage["variants"]):
+            try:
+                check_task_variant(spec["task"], variant)
+            except ConfigError as exc:
+                raise ConfigError(f"sweep file {args.sweep}: {exc}") from None
     all_jobs = jobs(spec)
     slurm = is_slurm(overrides)
     commands = stage_commands(spec, overrides, wait=args.wait)

@@ -18,6 +18,30 @@ from typing import Any
 
 CONF_DIR = Path(__file__).resolve().parents[3] / "conf"
 
+# set when MUJOCO_GL held a value MuJoCo refuses at import (`MUJOCO_GL=bogus`): the value, for the one line that a
+# request to render gives (blinddex.render.check_gl); children (the render subprocess) inherit it
+INVALID_MUJOCO_GL = "BLINDDEX_INVALID_MUJOCO_GL"
+
+
+def _disable_an_invalid_mujoco_gl() -> None:
+    """MuJoCo raises at import on an unknown MUJOCO_GL, and torchrl imports it: a training without videos would
+    end in a traceback. An unknown value is replaced by `disable` (MuJoCo without OpenGL), and remembered in
+    `INVALID_MUJOCO_GL`, so that only rendering refuses it. The values are MuJoCo's (rendering/classic)."""
+    import os
+    import platform
+
+    value = os.environ.get("MUJOCO_GL")
+    if value is None:
+        return
+    valid = {"disable", "disabled", "off", "false", "0", "enable", "enabled", "on", "true", "1", "glfw", ""}
+    valid |= {"Linux": {"glx", "egl", "osmesa"}, "Windows": {"wgl"}, "Darwin": {"cgl"}}.get(platform.system(), set())
+    if value.lower().strip() not in valid:
+        os.environ[INVALID_MUJOCO_GL] = value
+        os.environ["MUJOCO_GL"] = "disable"
+
+
+_disable_an_invalid_mujoco_gl()  # before anything imports mujoco: every entry point imports this package first
+
 _SCHEMA = ("WarpCfg", "EnvCfg", "TrainLoopCfg", "CurriculumCfg", "EstimatorCfg", "EvalCfg", "DaggerCfg", "VariantCfg",
            "RobotCfg", "PpoCfg", "LoggerCfg", "TrainCfg", "EvaluateCfg", "register_schemas", "check_schema",
            "check_declared", "validated", "validated_evaluate", "check_writable_dir", "config_error_line", "Range",

@@ -9,6 +9,7 @@ is an error naming it; the values and their documentation stay in the yaml files
 
 from __future__ import annotations
 
+import math
 import os
 import re
 from dataclasses import dataclass, field
@@ -51,7 +52,7 @@ class Range:
             return f"it must be a number {self.text()}"
         below = self.lo is not None and (value <= self.lo if self.open_lo else value < self.lo)
         above = self.hi is not None and (value >= self.hi if self.open_hi else value > self.hi)
-        if below or above or value != value:  # NaN is in no range
+        if below or above or math.isnan(value):  # NaN is in no range
             return f"{self.why}, so it must be {self.text()}" if self.why else f"it must be {self.text()}"
         return None
 
