@@ -4,11 +4,14 @@
 
 Each environment contributes exactly one episode per round (the first it finishes); rounds of at most
 `max_envs` environments run until `episodes` episodes are counted.
+
+eval.json records which checkpoint it evaluates (`iteration`), the run's `iterations`, whether the training had
+reached them (`run_finished`) and who wrote it (`written_by`: train, the run's own final evaluation, or
+evaluate). An evaluation of an unfinished run says so and does not finish it (`runs.run_finished`).
 """
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import math
 import sys
@@ -25,7 +28,8 @@ from blinddex.errors import CheckpointError, ConfigError, exit_on_user_error
 from blinddex.algos.policy import acting_policy
 from blinddex.checkpoint import Checkpoint
 from blinddex.envs import make_env
-from blinddex.runs import atomic_write_bytes, atomic_write_json, mujoco_log, read_run_config, run_lock
+from blinddex.runs import (RunLock, atomic_write_bytes, atomic_write_json, check_writable, hold_interrupts, mujoco_log,
+                           read_run_config)
 
 log = logging.getLogger(__name__)
 
@@ -162,6 +166,19 @@ def load_policy(cfg: Mapping[str, Any], ckpt: Checkpoint, env) -> tuple[Any, Any
     return acting_policy(env, actor, estimator), estimator
 
 
+def check_output(out_path: Path, run_dir: Path) -> None:
+    """eval.json can be written where it is asked for: its directory exists and takes a new file, and the path is
+    not a directory. Checked before the evaluation runs (which can take minutes); one error otherwise."""
+    if out_path.is_dir():
+        raise ConfigError(f"out={out_path} is a directory; name the file to write (e.g. {out_path / 'eval.json'})")
+    parent = out_path.parent
+    if not parent.is_dir():
+        raise ConfigError(f"out={out_path}: its directory {parent} does not exist; create it first, or choose "
+                          f"another out=")
+    in_run = parent.resolve() == run_dir.resolve()
+    check_writable(parent, "run directory" if in_run else f"out={out_path}: its directory")
+
+
 def evaluate_run(
     run_dir: Path,
     episodes: int,
@@ -172,33 +189,62 @@ def evaluate_run(
     out: Path | None = None,
     say: Callable[[str], None] | None = None,
     progress_every: int = 100,
+    final: bool = False,
 ) -> dict[str, Any]:
     """Evaluate the run's checkpoint and write eval.json (and, for tasks with an object, eval_steps.npz beside
     it: see `STEP_RECORD`); returns eval.json's content. `say` receives a progress line every `progress_every`
-    control steps (round, step, finished episodes, env steps/s, elapsed, ETA)."""
+    control steps (round, step, finished episodes, env steps/s, elapsed, ETA). `final`: the training's own final
+    evaluation (`written_by: train`).
+
+    Everything that can be checked is checked before the work and before the run's lock file is touched: the
+    run's config, where the result goes, the checkpoint. A refused or interrupted evaluation leaves no `.lock`
+    it created; eval.json and eval_steps.npz are written together or not at all."""
     run_dir = Path(run_dir)
     cfg = read_run_config(run_dir)
     out_path = Path(out) if out else run_dir / "eval.json"
-    # writing into the run directory: hold its lock (training holds it already; another process is refused)
-    with run_lock(run_dir) if out_path.resolve().parent == run_dir.resolve() else contextlib.nullcontext():
-        return _evaluate(run_dir, cfg, episodes, seed, max_envs, nthread, checkpoint, out_path, say, progress_every)
-
-
-def _evaluate(run_dir: Path, cfg: dict[str, Any], episodes: int, seed: int, max_envs: int, nthread: int,
-              checkpoint: Path | None, out_path: Path, say: Callable[[str], None] | None = None,
-              progress_every: int = 100) -> dict[str, Any]:
-    from blinddex.runs import format_duration
-
-    ckpt_path = checkpoint or run_dir / "checkpoint.pt"
+    check_output(out_path, run_dir)
+    own = run_dir / "checkpoint.pt"
+    ckpt_path = Path(checkpoint) if checkpoint else own
     ckpt = Checkpoint.load(ckpt_path)
     ckpt.check_run(cfg["task"]["name"], cfg["variant"]["name"], ckpt_path)
+    if out_path.resolve().parent != run_dir.resolve():
+        return _evaluate(run_dir, cfg, ckpt, ckpt_path.resolve() == own.resolve(), episodes, seed, max_envs,
+                         nthread, out_path, say, progress_every, final)
+    # writing into the run directory: hold its lock (training holds it already; another process is refused)
+    lock = RunLock.acquire(run_dir)
+    try:
+        return _evaluate(run_dir, cfg, ckpt, ckpt_path.resolve() == own.resolve(), episodes, seed, max_envs,
+                         nthread, out_path, say, progress_every, final)
+    except BaseException:
+        lock.discard_if_created()
+        raise
+    finally:
+        lock.release()
+
+
+def _make_env(cfg: dict[str, Any], run_dir: Path, **kwargs):
+    """The run's environment; a config.yaml whose values cannot build one (`episode_s: abc`, a key missing) is
+    one error naming the file."""
+    try:
+        return make_env(cfg, **kwargs)
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        what = f"no key {exc}" if isinstance(exc, KeyError) else " ".join(str(exc).split())[:200]
+        raise ConfigError(f"run config {run_dir / 'config.yaml'} does not describe an environment "
+                          f"({type(exc).__name__}: {what}); restore it from the run's record") from None
+
+
+def _evaluate(run_dir: Path, cfg: dict[str, Any], ckpt: Checkpoint, own_checkpoint: bool, episodes: int,
+              seed: int, max_envs: int, nthread: int, out_path: Path, say: Callable[[str], None] | None = None,
+              progress_every: int = 100, final: bool = False) -> dict[str, Any]:
+    from blinddex.runs import format_duration
+
     t0 = time.monotonic()
     per_ep: dict[str, list[torch.Tensor]] = {}
     per_step: dict[str, list[np.ndarray]] = {}
     rounds = math.ceil(episodes / max_envs)
     for r in range(rounds):
         k = min(max_envs, episodes - r * max_envs)
-        env = make_env(cfg, num_envs=k, seed=seed + r, nthread=nthread)
+        env = _make_env(cfg, run_dir, num_envs=k, seed=seed + r, nthread=nthread)
         dims = ckpt.dims
         if env.observation_spec["policy"].shape[-1] != dims["policy"]:
             raise CheckpointError(f"checkpoint observation layout ({dims['policy']} policy dims) does not match "
@@ -228,12 +274,20 @@ def _evaluate(run_dir: Path, cfg: dict[str, Any], episodes: int, seed: int, max_
                 per_step.setdefault(key, []).append(v)
         env.close()
     episodes_t = {k: torch.cat(v) for k, v in per_ep.items()}
+    try:
+        iterations: int | None = int(cfg["train"]["iterations"])
+    except (KeyError, TypeError, ValueError):  # a config that does not say: its checkpoint is all there is
+        iterations = None
     result = {
         "task": cfg["task"]["name"],
         "variant": cfg["variant"]["name"],
         "seed": cfg["seed"],
         "episodes": int(episodes_t["return"].numel()),
-        "iteration": ckpt.iteration,
+        "iteration": ckpt.iteration,  # the checkpoint evaluated
+        "iterations": iterations,  # the run's train.iterations
+        # the training had reached its iterations at this (the run's own) checkpoint: see runs.run_finished
+        "run_finished": bool(own_checkpoint and (iterations is None or ckpt.iteration >= iterations)),
+        "written_by": "train" if final else "evaluate",
         "eval_seed": seed,
         "metrics": {k: (v if math.isfinite(v) else None)  # JSON has no NaN: a metric with no data is null
                     for k, v in task_metrics(cfg["task"]["name"], episodes_t).items()},
@@ -242,16 +296,41 @@ def _evaluate(run_dir: Path, cfg: dict[str, Any], episodes: int, seed: int, max_
         "ended_by_pct": {k[len("ended_by/"):]: round(100.0 * float(v.mean()), 3)
                          for k, v in episodes_t.items() if k.startswith("ended_by/")},
     }
-    if per_step:
-        import io
+    try:
+        with hold_interrupts():  # both files, or (a Ctrl-C before them) neither
+            if per_step:
+                import io
 
-        buf = io.BytesIO()
-        np.savez_compressed(buf, **{k: np.concatenate(v) for k, v in per_step.items()})
-        steps_path = out_path.with_name(out_path.stem + "_steps.npz")
-        atomic_write_bytes(steps_path, buf.getvalue())
-        result["steps_file"] = steps_path.name
-    atomic_write_json(out_path, result)
+                buf = io.BytesIO()
+                np.savez_compressed(buf, **{k: np.concatenate(v) for k, v in per_step.items()})
+                steps_path = out_path.with_name(out_path.stem + "_steps.npz")
+                atomic_write_bytes(steps_path, buf.getvalue())
+                result["steps_file"] = steps_path.name
+            atomic_write_json(out_path, result)
+    except KeyboardInterrupt:
+        raise KeyboardInterrupt(f"Ctrl-C came while {out_path} was written: it was written completely") from None
     return result
+
+
+def unfinished_note(result: Mapping[str, Any], run: Path) -> str | None:
+    """The line an evaluation of an unfinished run prints (None for a finished one)."""
+    if result.get("run_finished", True):
+        return None
+    return (f"note: run {run} is not finished (its checkpoint is at iteration {result['iteration']} of "
+            f"{result['iterations']}): eval.json says \"run_finished\": false, tables leaves it out, and train with "
+            f"the same config resumes it to {result['iterations']} and writes the final evaluation")
+
+
+def _interrupted(exc: BaseException, out: str | None) -> None:
+    """Ctrl-C during an evaluation: one line on stderr, exit status 130."""
+    if str(exc):
+        line = f"interrupted: {exc}"
+    elif out is None:
+        line = "interrupted (Ctrl-C): stopped before the evaluation started; nothing was written"
+    else:
+        line = f"interrupted (Ctrl-C): the evaluation stopped before writing anything; {out} is as it was"
+    print(line, file=sys.stderr, flush=True)
+    sys.exit(130)
 
 
 @exit_on_user_error
@@ -261,14 +340,20 @@ def _main(cfg) -> None:
     if OmegaConf.is_missing(cfg, "run") or cfg.run in ("", "?"):
         raise ConfigError("evaluate needs the run to evaluate: python -m blinddex.evaluate run=<run dir>")
     out = cfg.out or str(Path(cfg.run) / "eval.json")
-    with mujoco_log(Path(out).parent / "mujoco.log"):
-        result = evaluate_run(
-            Path(cfg.run), int(cfg.episodes), int(cfg.seed), int(cfg.max_envs), int(cfg.nthread),
-            Path(cfg.checkpoint) if cfg.checkpoint else None, Path(cfg.out) if cfg.out else None,
-            say=lambda line: print(line, file=sys.stderr, flush=True),
-        )
+    try:
+        with mujoco_log(Path(out).parent / "mujoco.log"):
+            result = evaluate_run(
+                Path(cfg.run), int(cfg.episodes), int(cfg.seed), int(cfg.max_envs), int(cfg.nthread),
+                Path(cfg.checkpoint) if cfg.checkpoint else None, Path(cfg.out) if cfg.out else None,
+                say=lambda line: print(line, file=sys.stderr, flush=True),
+            )
+    except KeyboardInterrupt as exc:
+        _interrupted(exc, out)
     print(f"evaluated {result['episodes']} episodes in {result['seconds']} s -> {out}")
     print("  " + format_metrics(result["metrics"]))
+    note = unfinished_note(result, Path(cfg.run))
+    if note:
+        print(note)
 
 
 @exit_on_user_error
@@ -277,8 +362,11 @@ def main() -> None:
 
     from blinddex.config import CONF_DIR, prepare_argv
 
-    sys.argv[1:] = prepare_argv(sys.argv[1:], "evaluate")
-    hydra.main(config_path=str(CONF_DIR), config_name="evaluate", version_base="1.3")(_main)()
+    try:
+        sys.argv[1:] = prepare_argv(sys.argv[1:], "evaluate")
+        hydra.main(config_path=str(CONF_DIR), config_name="evaluate", version_base="1.3")(_main)()
+    except KeyboardInterrupt as exc:
+        _interrupted(exc, None)
 
 
 if __name__ == "__main__":

@@ -35,16 +35,17 @@ from blinddex.envs import make_env
 from blinddex.envs.registry import check_task_variant, get_task
 from blinddex.errors import BlindDexError, CheckpointError
 from blinddex.evaluate import evaluate_run, format_metrics
-from blinddex.runs import (MetricsLog, Progress, RunLock, RunLog, WandbLogger, mujoco_log, prepare_run_dir,
-                           read_run_config, remove_new_empty_dirs, remove_stale_temps, resumed_config,
-                           truncate_metrics, write_config, write_run_files)
+from blinddex.runs import (MetricsLog, Progress, RunLock, RunLog, WandbLogger, WriteError, hold_interrupts,
+                           mujoco_log, prepare_run_dir, read_run_config, remove_new_empty_dirs, remove_stale_temps,
+                           resumed_config, run_finished, truncate_metrics, write_config, write_run_files, writing)
 
 log = logging.getLogger("blinddex.train")
 
 # Slurm sends SIGTERM on preemption and the `--signal` of the job before its time limit: submitit asks for
 # SIGUSR2 by default, other set-ups use SIGUSR1. Each one checkpoints at the end of the current iteration; the
-# handler that was installed before (submitit's requeue) then runs.
-PREEMPT_SIGNALS = (signal.SIGTERM, signal.SIGUSR1, signal.SIGUSR2)
+# handler that was installed before (submitit's requeue) then runs. The first Ctrl-C (SIGINT) does the same
+# (and exits 130); a second one, while that stop is pending, stops at once (`Interrupted`).
+PREEMPT_SIGNALS = (signal.SIGTERM, signal.SIGUSR1, signal.SIGUSR2, signal.SIGINT)
 
 # progress-line fields every run shows (label -> metrics key); the task's and the learner's follow
 PROGRESS_KEYS = {"reward": "mean_reward", "ep_len": "episode/length", "sim_fail": "sim_failures"}
@@ -55,11 +56,18 @@ class SimulationDiverged(BlindDexError):
 
 
 class Preempted(Exception):
-    """A preemption signal arrived: the run checkpointed at the end of its iteration and stops."""
+    """A preemption signal (or the first Ctrl-C) arrived: the run checkpointed at the end of its iteration and
+    stops; `previous` is the handler to run then (submitit's requeue), None for Ctrl-C."""
 
     def __init__(self, signum: int, previous: Any):
         super().__init__(signum)
         self.signum, self.previous = signum, previous
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C stopped the run at once (a second Ctrl-C while the first one's checkpoint was pending, or one
+    outside the training loop): its message says which checkpoint is kept. A KeyboardInterrupt, so that no
+    library's `except Exception` swallows it; the entry point prints it as one line and exits 130."""
 
 
 def episode_summary(ep: Mapping[str, Any]) -> dict[str, float | None]:
@@ -83,8 +91,10 @@ class Runner:
         self.seed = int(cfg["seed"])
         self.iterations = int(cfg["train"]["iterations"])
         self.start_it, self.frames = 0, 0
+        self.saved_it: int | None = None  # the iteration of the newest valid checkpoint.pt (None: none yet)
         self.env = self.learner = self.estimator = None
         self._stop: dict[str, int] = {}
+        self._stale: list[str] = []  # temporary files a killed process left (removed by setup, logged by run)
         self.runlog = RunLog(self.run_dir / "train.log")  # opened by run(); until then `say` only prints
         self.nthread = int(cfg["env"]["nthread"])
 
@@ -102,17 +112,27 @@ class Runner:
                 return None
             started = True
             with mujoco_log(self.run_dir / "mujoco.log"), RunLog(self.run_dir / "train.log") as self.runlog:
+                if self._stale:  # in train.log too: what a killed writer left
+                    log.warning("removed temporary files a killed process left in %s: %s", self.run_dir,
+                                ", ".join(self._stale))
                 self._log_start(mode)
                 try:
-                    if mode == "resume":
-                        self.resume()
-                    else:
-                        write_run_files(self.run_dir, self.cfg)
-                    self.iterate()
-                finally:
-                    if self.env is not None:
-                        self.env.close()
-                self.finish()
+                    try:
+                        if mode == "resume":
+                            self.resume()
+                        else:
+                            write_run_files(self.run_dir, self.cfg)
+                        self.iterate()
+                    finally:
+                        if self.env is not None:
+                            self.env.close()
+                    self.finish()
+                except WriteError as exc:  # a full disk: say what is kept and how to go on
+                    raise WriteError(f"{exc}; {self._kept()}") from None
+                except KeyboardInterrupt as exc:
+                    stopped = Interrupted(str(exc) or f"Ctrl-C stopped the run at once; {self._kept('start again')}")
+                    self.runlog.echo.warning("%s", stopped)  # train.log only: the entry point prints it
+                    raise stopped from None
             return self.run_dir
         finally:
             if self._lock is not None:
@@ -134,7 +154,7 @@ class Runner:
         self.cfg = cfg = {**self.cfg, "device_resolved": str(self.device),
                           "train": {**self.cfg["train"], "precision_resolved": self.precision}}
         learner_cls = get_learner(cfg["variant"]["learner"])
-        if (self.run_dir / "eval.json").exists() and not cfg["force"]:
+        if run_finished(self.run_dir) and not cfg["force"]:
             return prepare_run_dir(self.run_dir, False)  # says it is skipped
         prepared = learner_cls.prepare(cfg)
         if (self.run_dir / "config.yaml").exists() and not cfg["force"]:
@@ -146,9 +166,8 @@ class Runner:
         if not (self.run_dir / ".lock").exists():  # force=true moved the old run (and its lock file) aside
             self._lock.release()
             self._lock = RunLock.acquire(self.run_dir)
-        stale = remove_stale_temps(self.run_dir)  # the lock is ours: no one else is writing here
-        if stale:
-            log.warning("removed temporary files a killed process left in %s: %s", self.run_dir, ", ".join(stale))
+        # the lock is ours: no one else is writing here; run() logs what went (console and train.log)
+        self._stale = remove_stale_temps(self.run_dir)
         # threads: what was asked for; 0 = all cores, which inside a Slurm job means the CPUs it was given
         slurm_cpus = int(os.environ.get("SLURM_CPUS_PER_TASK", "0") or 0)
         self.nthread = int(cfg["env"]["nthread"]) or slurm_cpus
@@ -192,6 +211,7 @@ class Runner:
             self.env.generator.set_state(ckpt.rng["env"])
             self.update_gen.set_state(ckpt.rng["update"])
             self.start_it, self.frames = ckpt.iteration, ckpt.frames
+            self.saved_it = ckpt.iteration
             # the envs restart together: spread their first time-outs, or a policy that survives would time out
             # in bursts, every episode length, for hundreds of iterations (`stagger_episode_ends`); the
             # collector's first reset applies it
@@ -255,16 +275,21 @@ class Runner:
                     t_last = time.monotonic()  # the next row's collect time and fps exclude the render
                 if self._stop:
                     signum = self._stop["signum"]
+                    # Ctrl-C: never Python's own handler (it would raise KeyboardInterrupt after the checkpoint)
+                    then_handler = previous.get(signum) if signum != signal.SIGINT else None
                     then = ("the scheduler's handler requeues the job, which resumes from this checkpoint"
-                            if callable(previous.get(signum)) else "start again to resume")
-                    log.warning("signal %d: checkpointed iteration %d; stopping (%s)", signum, it, then)
-                    raise Preempted(signum, previous.get(signum))
+                            if callable(then_handler) else "start the same command again to resume")
+                    name = " (Ctrl-C)" if signum == signal.SIGINT else ""
+                    log.warning("signal %d%s: checkpointed iteration %d; stopping (%s)", signum, name, it, then)
+                    raise Preempted(signum, then_handler)
         finally:
-            for sig, handler in previous.items():
-                signal.signal(sig, handler)
-            collector.shutdown()
-            metrics.close()
-            wandb_log.finish()
+            try:
+                collector.shutdown()
+                metrics.close()
+                wandb_log.finish()
+            finally:  # after the clean-up: a Ctrl-C during it is still this run's, not a traceback
+                for sig, handler in previous.items():
+                    signal.signal(sig, handler)
         log.info("training finished: %d iterations, %d frames; checkpoint %s", self.iterations, self.frames,
                  self.run_dir / "checkpoint.pt")
 
@@ -276,7 +301,8 @@ class Runner:
         if getattr(self, "_videos_off", False):
             return
         out = self.run_dir / "videos" / f"it{it:05d}.png"
-        out.parent.mkdir(exist_ok=True)
+        with writing(out.parent):
+            out.parent.mkdir(exist_ok=True)
         cmd = [sys.executable, "-m", "blinddex.render", "--run", str(self.run_dir), "--seconds",
                str(float(self.cfg["train"]["video_seconds"])), "--frames", "4", "--size", "320", "--seed", str(it),
                "--out", str(out)]
@@ -308,8 +334,10 @@ class Runner:
                 f"actions); MuJoCo's messages are in {self.run_dir / 'mujoco.log'}")
 
     def save_checkpoint(self, iteration: int) -> None:
+        """checkpoint.pt of this iteration, written atomically (a failure keeps the previous one). A Ctrl-C
+        during the write takes effect once it is complete, so that what a stop reports kept is what is on disk."""
         cfg = self.cfg
-        Checkpoint(
+        ckpt = Checkpoint(
             iteration=iteration, frames=self.frames, task=cfg["task"]["name"], variant=cfg["variant"]["name"],
             robot=cfg["robot"]["name"], learner=self.learner.name, dims=self.dims,
             policy_layout=layout_record(self.env.policy_layout), learner_state=self.learner.state_dict(),
@@ -317,27 +345,43 @@ class Runner:
             extra={"critic_layout": layout_record(self.env.critic_layout)},  # what init_from maps a critic through
             rng={"torch": torch.get_rng_state(), "env": self.env.generator.get_state(),
                  "update": self.update_gen.get_state(), **rng_state(self.device)},
-        ).save(self.run_dir / "checkpoint.pt")
+        )
+        with hold_interrupts():
+            ckpt.save(self.run_dir / "checkpoint.pt")
+            self.saved_it = iteration
+
+    def _kept(self, then: str = "free space and start the same command again") -> str:
+        """What a stopped run keeps, and how to go on: '<run>/checkpoint.pt (iteration 5) is kept; ... to resume'."""
+        if self.saved_it is None:
+            return f"no checkpoint had been written yet; {then} to start the run"
+        return f"{self.run_dir / 'checkpoint.pt'} (iteration {self.saved_it}) is kept; {then} to resume"
 
     def finish(self) -> None:
         """The final evaluation into eval.json (unless eval.enabled is false)."""
         ev = self.cfg["eval"]
         if ev["enabled"]:
             result = evaluate_run(self.run_dir, int(ev["episodes"]), int(ev["seed"]), int(ev["max_envs"]),
-                                  self.nthread, say=self.runlog.say)
+                                  self.nthread, say=self.runlog.say, final=True)
             self.runlog.say(f"evaluation ({result['episodes']} episodes): " + format_metrics(result["metrics"]))
         self.runlog.say(f"results in {self.run_dir}: metrics.jsonl, checkpoint.pt"
                         + (", eval.json" if ev["enabled"] else ""))
 
     # ------------------------------------------------------------------ helpers
     def _install_signal_handlers(self) -> dict[int, Any]:
-        """SIGTERM / SIGUSR1 / SIGUSR2 (preemption, time-out): stop after this iteration. Returns the handlers
-        they replace (empty off the main thread, where Python allows no handlers)."""
+        """SIGTERM / SIGUSR1 / SIGUSR2 (preemption, time-out) and the first Ctrl-C: stop after this iteration.
+        A Ctrl-C while that stop is pending stops at once (`Interrupted`, raised where the program is: the
+        checkpoint on disk is the last complete one, as writes are atomic); later ones are ignored while the run
+        cleans up. Returns the handlers they replace (empty off the main thread, where Python allows none)."""
         if threading.current_thread() is not threading.main_thread():
             return {}
 
         def on_signal(signum, frame):
-            self._stop["signum"] = signum
+            if signum == signal.SIGINT and self._stop:
+                if self._stop.get("interrupted"):
+                    return
+                self._stop["interrupted"] = 1
+                raise Interrupted(f"a second Ctrl-C stopped the run at once; {self._kept('start again')}")
+            self._stop.setdefault("signum", signum)
 
         return {sig: signal.signal(sig, on_signal) for sig in PREEMPT_SIGNALS}
 

@@ -1,14 +1,18 @@
-"""Run directories: resolved config, git commit, metrics log, atomic writes, console progress."""
+"""Run directories: resolved config, git commit, metrics log, atomic writes, console progress, and the one rule
+of when a run is finished (`run_finished`)."""
 
 from __future__ import annotations
 
 import collections
+import contextlib
 import errno
 import fcntl
 import json
 import logging
 import os
 import re
+import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -21,6 +25,97 @@ import yaml
 from blinddex.errors import BlindDexError
 
 log = logging.getLogger(__name__)
+
+
+# ---------------------------------------------------------------------------- a full disk is one line
+class WriteError(BlindDexError, OSError):
+    """A file of a run could not be written: the disk (or the quota) is full, the file system is read-only, or
+    the directory is not writable. One line naming the path and the free space (an OSError too, so that code
+    catching OSError still does)."""
+
+
+# errors a write meets when storage refuses it (not a program error): reported in one line, exit status 2
+STORAGE_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM, errno.EFBIG}
+
+
+def _free_space(path: Path) -> str:
+    """The free space of the file system `path` (or its nearest existing ancestor) is on, e.g. '0 B' or '1.2 GB'."""
+    probe = Path(path).absolute()
+    while not probe.exists() and probe.parent != probe:
+        probe = probe.parent
+    try:
+        free = float(shutil.disk_usage(probe).free)
+    except OSError:
+        return "unknown"
+    for unit in ("B", "kB", "MB", "GB", "TB"):
+        if free < 1000 or unit == "TB":
+            return f"{free:.0f} {unit}" if unit == "B" else f"{free:.1f} {unit}"
+        free /= 1000
+    return "unknown"  # not reached
+
+
+def write_error(path: Path, exc: OSError) -> WriteError:
+    """The one-line error for `exc` met writing `path`: what the OS said and the space left there."""
+    reason = exc.strerror or str(exc)
+    return WriteError(f"cannot write {path}: {reason} (errno {errno.errorcode.get(exc.errno, exc.errno)}; "
+                      f"{_free_space(path)} free on its file system)")
+
+
+@contextlib.contextmanager
+def writing(path: Path):
+    """`with writing(path):` -- a storage error (`STORAGE_ERRNOS`) in the block becomes `write_error(path)`."""
+    try:
+        yield
+    except WriteError:
+        raise
+    except OSError as exc:
+        if exc.errno in STORAGE_ERRNOS:
+            raise write_error(path, exc) from None
+        raise
+
+
+def check_writable(directory: Path, what: str) -> None:
+    """`directory` exists and a file can be created in it (a real probe: a read-only file system, or a
+    directory that root's permission bits would not stop, is found too); one error naming it otherwise. The
+    probe file is removed again (and has a temporary file's name, which the next start removes if a kill
+    left it)."""
+    directory = Path(directory)
+    if not directory.is_dir():
+        raise BlindDexError(f"{what} {directory} is not a directory")
+    probe = directory / f".write-probe.tmp{os.getpid()}"
+    try:
+        fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+    except FileExistsError:
+        return  # a leftover of this pid: creating worked once, the directory is writable
+    except OSError as exc:
+        raise BlindDexError(f"{what} {directory} is not writable ({exc.strerror or exc}); nothing was "
+                            f"written") from None
+    os.close(fd)
+    probe.unlink(missing_ok=True)
+
+
+# ---------------------------------------------------------------------------- Ctrl-C between two writes
+@contextlib.contextmanager
+def hold_interrupts():
+    """`with hold_interrupts():` -- a Ctrl-C (SIGINT) in the block is held until the block ends, then raised:
+    files written together (eval.json and eval_steps.npz, a config and its run's first files) are all written
+    or none. Only on the main thread (elsewhere Python delivers no signals, and the block runs as it is)."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: held.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if held and previous is not signal.SIG_IGN:
+        if callable(previous):
+            previous(signal.SIGINT, None)  # Python's default raises KeyboardInterrupt; another handler decides
+        else:
+            raise KeyboardInterrupt
 
 
 def git_commit() -> str:
@@ -56,14 +151,19 @@ _TEMP = re.compile(r"^\..+\.tmp\d+$")  # the temporary files of atomic_write_byt
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
     """Write to a temporary file next to `path`, fsync it, rename it over `path` and fsync the directory:
-    readers never see a partial file and a crash keeps either the old file or the new one."""
+    readers never see a partial file and a crash keeps either the old file or the new one.
+
+    A full disk, a quota, a read-only file system or a directory that is not writable is a `WriteError` (one
+    line naming `path` and the free space) and leaves the old file as it was."""
+    path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
     try:
-        with open(tmp, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
+        with writing(path):
+            with open(tmp, "wb") as f:
+                f.write(data)
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
@@ -87,14 +187,23 @@ def read_run_config(run_dir: Path) -> dict[str, Any]:
     if not path.is_file():
         raise BlindDexError(f"{run_dir} is not a blinddex run directory (no config.yaml)")
     try:
-        cfg = yaml.safe_load(path.read_text())
+        cfg = yaml.safe_load(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
         raise BlindDexError(f"run config {path} is corrupt or unreadable ({' '.join(str(exc).split())[:160]}); "
                             f"restore it, or pass force=true to start the run over") from None
     if not isinstance(cfg, dict) or not isinstance(cfg.get("task"), dict) or not isinstance(cfg.get("variant"), dict):
         raise BlindDexError(f"run config {path} is corrupt: it is not a blinddex train config (no task / variant "
                             f"section); restore it, or pass force=true to start the run over")
+    missing = [k for k in RUN_SECTIONS if not isinstance(cfg.get(k), dict)]
+    if missing:
+        raise BlindDexError(f"run config {path} is corrupt: it has no {', '.join(missing)} section (a train config "
+                            f"has {', '.join(RUN_SECTIONS)}); restore it, or pass force=true to start the run over")
     return cfg
+
+
+# the sections every config.yaml blinddex.train wrote has (since its first runs): evaluation, export, play and a
+# resume build the environment and the networks from them
+RUN_SECTIONS = ("task", "variant", "robot", "env", "algo", "estimator", "train")
 
 
 # ---------------------------------------------------------------------------- one writer per run directory
@@ -118,6 +227,7 @@ class RunLock:
         self.key = str(self.run_dir.resolve())
         self._fd: int | None = None
         self._depth = 0
+        self.created = False  # this process created `.lock` (it was not there before)
 
     @classmethod
     def acquire(cls, run_dir: Path) -> "RunLock":
@@ -128,8 +238,13 @@ class RunLock:
         return lock
 
     def _take(self) -> None:
-        self.run_dir.mkdir(parents=True, exist_ok=True)
         path = self.run_dir / ".lock"
+        with writing(path):
+            self.run_dir.mkdir(parents=True, exist_ok=True)
+            self.created = not path.exists()
+            self._open_and_lock(path)
+
+    def _open_and_lock(self, path: Path) -> None:
         for _ in range(3):
             fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
             try:
@@ -161,6 +276,13 @@ class RunLock:
         """Delete the lock file while holding it, if it is all the run directory holds and this process made
         the directory (a refused start): then the directory itself can go (`remove_new_empty_dirs`)."""
         if self._fd is not None and is_new_dir(self.run_dir) and [c.name for c in self.run_dir.iterdir()] == [".lock"]:
+            (self.run_dir / ".lock").unlink(missing_ok=True)
+
+    def discard_if_created(self) -> None:
+        """Delete the lock file while holding it, if this process created it and holds it once (not inside a
+        training's own evaluation): a refused or interrupted evaluation leaves the run directory as it found it.
+        A process waiting on the old file sees that the path no longer names it and locks a new one (`_take`)."""
+        if self._fd is not None and self.created and self._depth == 1:
             (self.run_dir / ".lock").unlink(missing_ok=True)
 
     def release(self) -> None:
@@ -270,22 +392,75 @@ ADDED_KEYS = {"env.backend": "batch", "env.warp.device": "cpu", "env.warp.nconma
 ADDED_TASK_KEYS = {"football": {"task.ball.spawn.first": [0.27, -0.12]}}
 
 
+# where a run lives is not what it trains: the same directory spelled relative or absolute, with a trailing '/',
+# named by run_dir= instead of runs_root=, or the whole runs directory moved, is the same run
+LOCATION_KEYS = ("run_dir", "runs_root")
+
+
 def config_differences(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
-    """Keys whose values differ between two resolved configs, ignoring `RESUME_MAY_DIFFER`; a key of
-    `ADDED_KEYS` (or of `ADDED_TASK_KEYS` for old's task) missing from `old` counts as its value there."""
+    """Keys whose values differ between two resolved configs, ignoring `RESUME_MAY_DIFFER` and the run's location
+    (`LOCATION_KEYS`); a key of `ADDED_KEYS` (or of `ADDED_TASK_KEYS` for old's task) missing from `old` counts
+    as its value there."""
     a, b = _flat(old), _flat(new)
     for k, v in {**ADDED_KEYS, **ADDED_TASK_KEYS.get(a.get("task.name"), {})}.items():
         a.setdefault(k, v)
     keys = sorted(set(a) | set(b))
-    return [k for k in keys if a.get(k) != b.get(k) and not any(k == p or k.startswith(p) for p in RESUME_MAY_DIFFER)]
+    ignored = (*RESUME_MAY_DIFFER, *LOCATION_KEYS)
+    return [k for k in keys if a.get(k) != b.get(k) and not any(k == p or k.startswith(p) for p in ignored)]
+
+
+# ---------------------------------------------------------------------------- when a run is finished
+def evaluation_finished(ev: Mapping[str, Any], cfg: Mapping[str, Any] | None) -> bool | None:
+    """Whether an eval.json evaluates a run whose training had reached its iterations: its own `run_finished`
+    (written since that record existed), else its `iteration` against the config's `train.iterations`; None when
+    neither can tell (an eval.json from before either was written, beside a config without the count)."""
+    flag = ev.get("run_finished")
+    if isinstance(flag, bool):
+        return flag
+    try:
+        return int(ev["iteration"]) >= int(cfg["train"]["iterations"])  # type: ignore[index]
+    except (KeyError, TypeError, ValueError):
+        return None
+
+
+def read_evaluation(run_dir: Path) -> dict[str, Any] | None:
+    """The run directory's eval.json as a dict; None if it is absent, unreadable or not a mapping."""
+    try:
+        ev = json.loads((Path(run_dir) / "eval.json").read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError):
+        return None
+    return ev if isinstance(ev, dict) else None
+
+
+def run_finished(run_dir: Path) -> bool:
+    """The one rule of a finished run, for train (skip it when started again), a Slurm requeue, a sweep relaunch
+    and tables: its training reached `train.iterations` and its eval.json evaluates that final checkpoint (as
+    the training's own final evaluation writes it). An eval.json of an unfinished run (`evaluate` between a
+    preemption and the resume) does not finish it, nor does an unreadable one. An eval.json older than the
+    `run_finished` record counts by its iteration, or, where nothing tells, as finished (as it always did)."""
+    ev = read_evaluation(run_dir)
+    if ev is None:
+        return False
+    try:
+        cfg = yaml.safe_load((Path(run_dir) / "config.yaml").read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):
+        cfg = None
+    return evaluation_finished(ev, cfg if isinstance(cfg, dict) else None) is not False
+
+
+def unfinished_evaluation_note(ev: Mapping[str, Any]) -> str:
+    """'evaluates iteration 9 of 30' for an eval.json of an unfinished run (what its iteration and count say)."""
+    it, total = ev.get("iteration"), ev.get("iterations")
+    return f"evaluates iteration {it}" + (f" of {total}" if total is not None else "")
 
 
 def prepare_run_dir(run_dir: Path, force: bool, cfg: dict[str, Any] | None = None) -> str:
     """What to do with `run_dir`: "new" (start), "resume" (continue an unfinished run of the same config from
-    its files) or "skip" (it finished: eval.json is present).
+    its files) or "skip" (it finished: see `run_finished`).
 
     Nothing is deleted: with force=true an existing run is renamed to <dir>.old-<time> first. An unfinished
-    run of a different config is an error (its differences are listed).
+    run of a different config is an error (its differences are listed; where the run lives is not compared).
+    An eval.json of an unfinished run stays until the final evaluation replaces it.
     """
     if not run_dir.exists() or not any(run_dir.iterdir()):
         return "new"
@@ -294,9 +469,14 @@ def prepare_run_dir(run_dir: Path, force: bool, cfg: dict[str, Any] | None = Non
         run_dir.rename(backup)
         print(f"force=true: moved the existing run to {backup}")
         return "new"
-    if (run_dir / "eval.json").exists():
-        print(f"run {run_dir} already finished (eval.json present); skipping it (force=true retrains)")
+    if run_finished(run_dir):
+        print(f"run {run_dir} already finished (its training reached train.iterations and eval.json evaluates "
+              f"that checkpoint); skipping it (force=true retrains)")
         return "skip"
+    ev = read_evaluation(run_dir)
+    if ev is not None:
+        print(f"run {run_dir} is not finished: its eval.json {unfinished_evaluation_note(ev)}; training "
+              f"continues (the final evaluation replaces that eval.json)")
     if (run_dir / "checkpoint.pt").exists() or (run_dir / "metrics.jsonl").exists():
         cfg_path = run_dir / "config.yaml"
         if cfg is None or not cfg_path.is_file():
@@ -317,7 +497,8 @@ def resumed_config(old: Mapping[str, Any], new: Mapping[str, Any], iteration: in
     """The config.yaml of a resumed run: the new values, and under `history` every earlier change plus this
     one -- `{iteration: <the checkpoint it resumed from>, changed: {key: [old, new]}}` -- when keys changed."""
     a, b = _flat({k: v for k, v in old.items() if k != "history"}), _flat(dict(new))
-    changed = {k: [a.get(k), b.get(k)] for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)}
+    changed = {k: [a.get(k), b.get(k)] for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)
+               and not (k in LOCATION_KEYS and _same_place(a.get(k), b.get(k)))}
     history = list(old.get("history") or [])
     if changed:
         history.append({"iteration": int(iteration), "changed": changed})
@@ -325,6 +506,14 @@ def resumed_config(old: Mapping[str, Any], new: Mapping[str, Any], iteration: in
     if history:
         out["history"] = history
     return out
+
+
+def _same_place(a: Any, b: Any) -> bool:
+    """Two spellings of one directory (relative or absolute, a trailing '/'), as seen from here."""
+    try:
+        return Path(str(a)).resolve() == Path(str(b)).resolve()
+    except (OSError, RuntimeError, ValueError):
+        return False
 
 
 def mujoco_log(path: Path):
@@ -352,28 +541,36 @@ def mujoco_log(path: Path):
 
 def write_run_files(run_dir: Path, cfg: Mapping[str, Any]) -> None:
     """The resolved config and the git commit of the code that trains this run."""
-    run_dir.mkdir(parents=True, exist_ok=True)
+    with writing(run_dir):
+        run_dir.mkdir(parents=True, exist_ok=True)
     write_config(run_dir, cfg)
     atomic_write_bytes(run_dir / "git.txt", (git_commit() + "\n").encode())
 
 
 def write_config(run_dir: Path, cfg: Mapping[str, Any]) -> None:
-    atomic_write_bytes(run_dir / "config.yaml", yaml.safe_dump(dict(cfg), sort_keys=False).encode())
+    atomic_write_bytes(run_dir / "config.yaml",
+                       yaml.safe_dump(dict(cfg), sort_keys=False, allow_unicode=True).encode("utf-8"))
 
 
 class MetricsLog:
-    """Appends one JSON line per iteration to metrics.jsonl (flushed each line)."""
+    """Appends one JSON line per iteration to metrics.jsonl (flushed each line). A full disk is a `WriteError`;
+    a line it cut is dropped by the next resume (`truncate_metrics`)."""
 
     def __init__(self, path: Path):
         self.path = path
-        self._f = open(path, "a")
+        with writing(path):
+            self._f = open(path, "a", encoding="utf-8")
 
     def write(self, row: Mapping[str, Any]) -> None:
-        self._f.write(json.dumps(row) + "\n")
-        self._f.flush()
+        with writing(self.path):
+            self._f.write(json.dumps(row) + "\n")
+            self._f.flush()
 
     def close(self) -> None:
-        self._f.close()
+        try:
+            self._f.close()
+        except OSError:  # the buffer could not be flushed (full disk): the error was reported at the write
+            pass
 
 
 def truncate_metrics(path: Path, last_iteration: int) -> int:
@@ -382,12 +579,13 @@ def truncate_metrics(path: Path, last_iteration: int) -> int:
     if not path.exists():
         return 0
     kept = []
-    for line in path.read_text().splitlines():
+    for line in path.read_text(encoding="utf-8", errors="replace").splitlines():
         try:
             row = json.loads(line)
-        except ValueError:
+            iteration = int(row.get("iteration", 0))
+        except (ValueError, AttributeError, TypeError):  # a cut line, or not a row
             continue
-        if int(row.get("iteration", 0)) <= last_iteration:
+        if iteration <= last_iteration:
             kept.append(line)
     atomic_write_bytes(path, "".join(line + "\n" for line in kept).encode())
     return len(kept)
@@ -395,7 +593,7 @@ def truncate_metrics(path: Path, last_iteration: int) -> int:
 
 def read_metrics(path: Path) -> list[dict[str, Any]]:
     """All rows of a metrics.jsonl."""
-    with open(path) as f:
+    with open(path, encoding="utf-8") as f:
         return [json.loads(line) for line in f if line.strip()]
 
 
@@ -422,7 +620,8 @@ class RunLog:
         self.echo.setLevel(logging.INFO)
 
     def __enter__(self) -> "RunLog":
-        self.handler = logging.FileHandler(self.path)
+        with writing(self.path):
+            self.handler = _QuietFileHandler(self.path, encoding="utf-8")
         self.handler.setFormatter(logging.Formatter(self.FORMAT))
         logging.getLogger().addHandler(self.handler)
         self.echo.addHandler(self.handler)
@@ -444,6 +643,14 @@ class RunLog:
         print(text, file=stream or sys.stdout, flush=True)
         if self.handler is not None:
             self.echo.info(text)
+
+
+class _QuietFileHandler(logging.FileHandler):
+    """train.log's handler: a record it cannot write (a full disk) is dropped without logging's own traceback;
+    the write that matters (checkpoint, metrics, eval.json) reports the disk in one line."""
+
+    def handleError(self, record: logging.LogRecord) -> None:
+        pass
 
 
 class Progress:

@@ -10,9 +10,14 @@ Every `eval.json` under ROOT is one run (its task, variant and seed are read fro
 (task, variant) and shown in the paper's row order. "± std" is the sample standard deviation over seeds
 (ddof = 1; shown as ± n/a for a single seed). The best seed is the one with the highest `best_by` metric
 (success; ties go to the lowest seed), and every "best" column is that seed's value, as in the paper. The paper's published values
-(`paper_tables.yaml`) are printed beside ours. Missing seeds (of `--seeds`), unfinished runs (a run directory
-without eval.json) are listed under the table; every eval.json no table uses (unreadable, or of a task
-without a paper table) is listed at the end, with the reason.
+(`paper_tables.yaml`) are printed beside ours. Missing seeds (of `--seeds`) and unfinished runs are listed under
+the table: a run directory without eval.json, and one whose eval.json evaluates a checkpoint before its
+`train.iterations` (`evaluate` between a preemption and the resume: `"run_finished": false`), which is left out
+of the table (`runs.run_finished`, the rule train and sweeps use); every eval.json no table uses (unreadable, or
+of a task without a paper table) is listed at the end, with the reason.
+
+Every file is read as UTF-8 whatever the locale; the output is written in what the stream can encode ("±" becomes
+"+-" on an ASCII terminal).
 
 A results tree (`docs/results`) holds, per reported run, its `config.yaml`, `git.txt` and `eval.json` under
 `<task>/<variant>/seed<k>/` (and `training.json`: frames, hours, date, CPU; `keep=RUN` copies a run there), and
@@ -35,6 +40,7 @@ import yaml
 
 from blinddex import cli
 from blinddex.errors import ConfigError, exit_on_user_error
+from blinddex.runs import evaluation_finished, unfinished_evaluation_note
 
 PAPER_TABLES = Path(__file__).with_name("paper_tables.yaml")
 DOCUMENTED = "documented.yaml"  # in a results root: rows known only from the docs pages
@@ -44,7 +50,7 @@ DOCUMENTED_KEYS = ("task", "variant", "seed", "metrics", "frames", "hours", "dat
 
 def paper_tables() -> dict[str, Any]:
     """The paper's tables as data (see paper_tables.yaml)."""
-    return yaml.safe_load(PAPER_TABLES.read_text())
+    return yaml.safe_load(PAPER_TABLES.read_text(encoding="utf-8"))
 
 
 @dataclass
@@ -52,8 +58,10 @@ class Scan:
     """What a runs root holds: one row per evaluated run, and what could not be used."""
 
     runs: pd.DataFrame
-    unfinished: list[Path] = field(default_factory=list)
+    unfinished: list[Path] = field(default_factory=list)  # run directories without eval.json
     unreadable: list[tuple[Path, str]] = field(default_factory=list)
+    # run directories whose eval.json is of an unfinished training: (path, task, 'evaluates iteration 9 of 30')
+    partial: list[tuple[Path, str, str]] = field(default_factory=list)
 
 
 def is_backup(path: Path) -> bool:
@@ -65,10 +73,10 @@ def scan(root: Path) -> Scan:
     """Find every run under `root`: eval.json files (read), and run directories without one (unfinished).
     Runs moved aside by force=true (`<dir>.old-<time>`) are left out."""
     root = Path(root)
-    rows, unreadable = [], []
+    rows, unreadable, partial = [], [], []
     for path in sorted(p for p in root.rglob("eval.json") if not is_backup(p.relative_to(root))):
         try:
-            ev = json.loads(path.read_text())
+            ev = json.loads(path.read_text(encoding="utf-8"))
             if not isinstance(ev, dict) or not isinstance(ev.get("metrics"), dict):
                 raise ValueError("not an eval.json: it needs a 'metrics' mapping")
             row = {"task": str(ev["task"]), "variant": str(ev["variant"]), "seed": int(ev["seed"]),
@@ -77,15 +85,29 @@ def scan(root: Path) -> Scan:
         except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError) as exc:
             unreadable.append((path, " ".join(f"{type(exc).__name__}: {exc}".split())))
             continue
+        cfg = _config(path.parent)
+        if evaluation_finished(ev, cfg) is False:  # not a result: its training goes on
+            total = ev.get("iterations", ((cfg or {}).get("train") or {}).get("iterations"))
+            partial.append((path.parent, row["task"], unfinished_evaluation_note({**ev, "iterations": total})))
+            continue
         row.update(run_facts(path.parent, ev))
         rows.append(row)
-    finished = {Path(r["run"]) for r in rows} | {p.parent for p, _ in unreadable}
+    finished = {Path(r["run"]) for r in rows} | {p.parent for p, _ in unreadable} | {p for p, _, _ in partial}
     unfinished = sorted(p.parent for p in root.rglob("config.yaml")
                         if p.parent not in finished and (p.parent / "metrics.jsonl").exists()
                         and not is_backup(p.relative_to(root)))
     have = {(r["task"], r["variant"], r["seed"]) for r in rows}
     rows += [r for r in documented_rows(root / DOCUMENTED) if (r["task"], r["variant"], r["seed"]) not in have]
-    return Scan(pd.DataFrame(rows), unfinished, unreadable)
+    return Scan(pd.DataFrame(rows), unfinished, unreadable, partial)
+
+
+def _config(run: Path) -> dict[str, Any] | None:
+    """A run directory's config.yaml as a mapping, None if it is absent or unreadable (tables never fails on it)."""
+    try:
+        cfg = yaml.safe_load((run / "config.yaml").read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):
+        return None
+    return cfg if isinstance(cfg, dict) else None
 
 
 def decimals(value: Any) -> int:
@@ -102,7 +124,7 @@ def documented_rows(path: Path) -> list[dict[str, Any]]:
     if not path.is_file():
         return []
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
         raise ConfigError(f"{path}: not readable as yaml ({' '.join(str(exc).split())})") from None
     entries = (data or {}).get("rows") if isinstance(data, dict) else None
@@ -154,11 +176,11 @@ def run_facts(run: Path, ev: dict[str, Any]) -> dict[str, Any]:
     facts: dict[str, Any] = {"source": "run", "frames": None, "hours": None, "date": None, "commit": None,
                              "cpu": None, "page": None}
     try:
-        facts["commit"] = (run / "git.txt").read_text().split()[0][:7] or None
+        facts["commit"] = (run / "git.txt").read_text(encoding="utf-8").split()[0][:7] or None
     except (OSError, UnicodeDecodeError, IndexError):
         pass
     try:
-        training = json.loads((run / TRAINING).read_text())
+        training = json.loads((run / TRAINING).read_text(encoding="utf-8"))
         if isinstance(training, dict):
             for key in ("frames", "hours", "date", "cpu"):
                 if training.get(key) is not None:
@@ -167,7 +189,7 @@ def run_facts(run: Path, ev: dict[str, Any]) -> dict[str, Any]:
         pass
     if facts["frames"] is None:
         try:
-            cfg = yaml.safe_load((run / "config.yaml").read_text())
+            cfg = yaml.safe_load((run / "config.yaml").read_text(encoding="utf-8"))
             facts["frames"] = int(ev["iteration"]) * int(cfg["env"]["num_envs"]) * int(cfg["algo"]["steps_per_env"])
         except (OSError, UnicodeDecodeError, yaml.YAMLError, KeyError, TypeError, ValueError):
             pass
@@ -178,7 +200,7 @@ def cpu_name() -> str:
     """This machine's CPU as the docs name it: model, core count and whether it has bf16 matrix units."""
     model, flags = "unknown CPU", set()
     try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
+        for line in Path("/proc/cpuinfo").read_text(encoding="utf-8").splitlines():
             key, _, value = line.partition(":")
             if key.strip() == "model name" and model == "unknown CPU":
                 model = " ".join(value.split())
@@ -203,11 +225,11 @@ def keep_run(run: Path, root: Path, cpu: str | None = None) -> Path:
 
     run = Path(run)
     try:
-        ev = json.loads((run / "eval.json").read_text())
+        ev = json.loads((run / "eval.json").read_text(encoding="utf-8"))
         task, variant, seed = str(ev["task"]), str(ev["variant"]), int(ev["seed"])
-        cfg = yaml.safe_load((run / "config.yaml").read_text())
-        commit = (run / "git.txt").read_text()
-        lines = (run / "metrics.jsonl").read_text().splitlines()
+        cfg = yaml.safe_load((run / "config.yaml").read_text(encoding="utf-8"))
+        commit = (run / "git.txt").read_text(encoding="utf-8")
+        lines = (run / "metrics.jsonl").read_text(encoding="utf-8").splitlines()
     except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError, yaml.YAMLError) as exc:
         raise ConfigError(f"keep={run}: not a finished run directory (it needs eval.json, config.yaml, git.txt "
                           f"and metrics.jsonl): {' '.join(str(exc).split())}") from None
@@ -222,14 +244,14 @@ def keep_run(run: Path, root: Path, cpu: str | None = None) -> Path:
         shown = Path(".")
     cfg["run_dir"] = (shown / task / variant / f"seed{seed}").as_posix()
     cfg["runs_root"] = shown.as_posix()
-    (dest / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
-    (dest / "git.txt").write_text(commit)
-    (dest / "eval.json").write_text(json.dumps(ev, indent=1) + "\n")
+    (dest / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False, allow_unicode=True), encoding="utf-8")
+    (dest / "git.txt").write_text(commit, encoding="utf-8")
+    (dest / "eval.json").write_text(json.dumps(ev, indent=1) + "\n", encoding="utf-8")
     seconds = sum(float(r.get("collect_s", 0.0)) + float(r.get("update_s", 0.0)) for r in rows)
     date = datetime.date.fromtimestamp((run / "metrics.jsonl").stat().st_mtime).isoformat()
     training = {"iterations": int(rows[-1]["iteration"]), "frames": int(rows[-1]["frames"]),
                 "hours": round(seconds / 3600, 2), "date": date, "cpu": cpu or cpu_name()}
-    (dest / TRAINING).write_text(json.dumps(training, indent=1) + "\n")
+    (dest / TRAINING).write_text(json.dumps(training, indent=1) + "\n", encoding="utf-8")
     return dest
 
 
@@ -377,6 +399,9 @@ def notes(task: str, spec: dict[str, Any], agg: pd.DataFrame, found: Scan, seeds
     for path in found.unfinished:
         if f"/{task}/" in f"/{path.as_posix()}/":
             out.append(f"unfinished run (no eval.json): {path}")
+    for path, of_task, note in found.partial:
+        if of_task == task:
+            out.append(f"unfinished run, not counted (its eval.json {note}; train it again to finish): {path}")
     return out
 
 
@@ -419,6 +444,7 @@ def build(root: Path, task: str | None = None, fmt: str = "md", seeds: list[int]
     seeds = list(range(5)) if seeds is None else seeds
     present = set(found.runs["task"]) if len(found.runs) else set()
     pending = {t for t in tables for p in found.unfinished if f"/{t}/" in f"/{p.as_posix()}/"}
+    pending |= {t for _, t, _ in found.partial}
     chosen = [task] if task else [t for t in tables if t in present or t in pending]
     parts = []
     for t in chosen:
@@ -431,9 +457,10 @@ def build(root: Path, task: str | None = None, fmt: str = "md", seeds: list[int]
             text += "\n\n" + "\n".join(prefix + line for line in extra)
         parts.append(text)
     skipped = skipped_files(found, tables)
-    if fmt == "csv":  # the csv stays machine-readable: what was skipped goes to stderr
-        for line in skipped:
-            print(line, file=sys.stderr)
+    if fmt == "csv":  # the csv stays machine-readable: what was skipped (and not counted) goes to stderr
+        for line in skipped + [f"unfinished run, not counted (its eval.json {note}): {path}"
+                               for path, _, note in found.partial]:
+            emit(line, sys.stderr)
         skipped = []
     prefix = "% " if fmt == "latex" else "- "
     tail = ("\n\n" + "\n".join(prefix + line for line in skipped)) if skipped else ""
@@ -465,10 +492,29 @@ def main(argv: list[str] | None = None) -> None:
         if not (args.keep / "eval.json").is_file():
             raise ConfigError(f"keep={args.keep}: no eval.json there (keep copies a finished run)")
         args.root.mkdir(parents=True, exist_ok=True)
-        print(f"kept {keep_run(args.keep, args.root, args.cpu)}", file=sys.stderr)
+        emit(f"kept {keep_run(args.keep, args.root, args.cpu)}", sys.stderr)
     if not args.root.is_dir():
         raise ConfigError(f"runs root {args.root} is not a directory")
-    print(build(args.root, args.task, args.format, seeds))
+    emit(build(args.root, args.task, args.format, seeds), sys.stdout)
+
+
+# what a terminal without these characters shows instead (PYTHONIOENCODING=ascii, LC_ALL=C)
+ASCII_FALLBACK = {"±": "+-", "×": "x", "–": "-", "—": "-", "µ": "u", "°": " deg", "≥": ">=", "≤": "<="}
+
+
+def emit(text: str, stream) -> None:
+    """Print `text` in what `stream` can encode: as it is where it can, else with the ASCII stand-ins of
+    `ASCII_FALLBACK` and '?' for anything else -- never an encoding error."""
+    encoding = getattr(stream, "encoding", None) or "utf-8"
+    try:
+        text.encode(encoding)
+    except UnicodeEncodeError:
+        for char, plain in ASCII_FALLBACK.items():
+            text = text.replace(char, plain)
+        text = text.encode(encoding, errors="replace").decode(encoding)
+    except LookupError:  # an encoding Python does not know: ASCII is safe
+        text = text.encode("ascii", errors="replace").decode("ascii")
+    print(text, file=stream)
 
 
 if __name__ == "__main__":

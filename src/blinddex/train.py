@@ -12,6 +12,7 @@ checkpoint.pt, wandb/ and, after the final evaluation, eval.json.
 
 from __future__ import annotations
 
+import signal
 import sys
 from pathlib import Path
 from typing import Any
@@ -44,21 +45,37 @@ def resolve_output_dirs(cfg: dict[str, Any]) -> dict[str, Any]:
     return cfg
 
 
+# the exit status of a run stopped by Ctrl-C, as a shell reports a process ended by SIGINT
+INTERRUPTED_STATUS = 128 + signal.SIGINT
+
+
+def exit_interrupted(exc: BaseException) -> None:
+    """Ctrl-C: one line on stderr (what was kept, see `runner.Interrupted`) and exit status 130."""
+    print(f"interrupted: {exc}" if str(exc) else "interrupted (Ctrl-C): stopped before the run started; nothing "
+          "was written", file=sys.stderr, flush=True)
+    sys.exit(INTERRUPTED_STATUS)
+
+
 @exit_on_user_error
 def _main(cfg: DictConfig) -> None:
-    plain: dict[str, Any] = validated(OmegaConf.to_container(cfg, resolve=True))  # type: ignore[arg-type]
     try:
+        plain: dict[str, Any] = validated(OmegaConf.to_container(cfg, resolve=True))  # type: ignore[arg-type]
         Runner(resolve_output_dirs(plain)).run()
-    except Preempted as exc:
+    except Preempted as exc:  # a preemption signal or the first Ctrl-C: checkpointed, the line logged
         if callable(exc.previous):  # e.g. submitit's handler: requeue this job
             exc.previous(exc.signum, None)
         sys.exit(128 + exc.signum)
+    except KeyboardInterrupt as exc:
+        exit_interrupted(exc)
 
 
 @exit_on_user_error
 def main() -> None:
-    sys.argv[1:] = prepare_argv(sys.argv[1:], "train")
-    hydra.main(config_path=str(CONF_DIR), config_name="train", version_base="1.3")(_main)()
+    try:
+        sys.argv[1:] = prepare_argv(sys.argv[1:], "train")
+        hydra.main(config_path=str(CONF_DIR), config_name="train", version_base="1.3")(_main)()
+    except KeyboardInterrupt as exc:  # while Hydra composes, before a run exists
+        exit_interrupted(exc)
 
 
 if __name__ == "__main__":
