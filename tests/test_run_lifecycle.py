@@ -369,13 +369,3 @@ def test_tables_reads_its_files_and_prints_in_any_locale(monkeypatch):
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "mean +- std" in proc.stdout and "| +IMU+PE |" in proc.stdout
 
-
-def test_tables_output_falls_back_to_what_the_stream_encodes():
-    import io
-
-    from blinddex.tables import emit
-
-    stream = io.TextIOWrapper(io.BytesIO(), encoding="ascii")
-    emit("97.9 ± 0.5, 4 × 10 s, naïve", stream)
-    stream.flush()
-    assert stream.buffer.getvalue().decode("ascii") == "97.9 +- 0.5, 4 x 10 s, na?ve\n"

@@ -460,7 +460,7 @@ def build(root: Path, task: str | None = None, fmt: str = "md", seeds: list[int]
     if fmt == "csv":  # the csv stays machine-readable: what was skipped (and not counted) goes to stderr
         for line in skipped + [f"unfinished run, not counted (its eval.json {note}): {path}"
                                for path, _, note in found.partial]:
-            emit(line, sys.stderr)
+            cli.echo(line, sys.stderr)
         skipped = []
     prefix = "% " if fmt == "latex" else "- "
     tail = ("\n\n" + "\n".join(prefix + line for line in skipped)) if skipped else ""
@@ -492,29 +492,11 @@ def main(argv: list[str] | None = None) -> None:
         if not (args.keep / "eval.json").is_file():
             raise ConfigError(f"keep={args.keep}: no eval.json there (keep copies a finished run)")
         args.root.mkdir(parents=True, exist_ok=True)
-        emit(f"kept {keep_run(args.keep, args.root, args.cpu)}", sys.stderr)
+        cli.echo(f"kept {keep_run(args.keep, args.root, args.cpu)}", sys.stderr)
     if not args.root.is_dir():
         raise ConfigError(f"runs root {args.root} is not a directory")
-    emit(build(args.root, args.task, args.format, seeds), sys.stdout)
+    cli.echo(build(args.root, args.task, args.format, seeds), sys.stdout)
 
-
-# what a terminal without these characters shows instead (PYTHONIOENCODING=ascii, LC_ALL=C)
-ASCII_FALLBACK = {"±": "+-", "×": "x", "–": "-", "—": "-", "µ": "u", "°": " deg", "≥": ">=", "≤": "<="}
-
-
-def emit(text: str, stream) -> None:
-    """Print `text` in what `stream` can encode: as it is where it can, else with the ASCII stand-ins of
-    `ASCII_FALLBACK` and '?' for anything else -- never an encoding error."""
-    encoding = getattr(stream, "encoding", None) or "utf-8"
-    try:
-        text.encode(encoding)
-    except UnicodeEncodeError:
-        for char, plain in ASCII_FALLBACK.items():
-            text = text.replace(char, plain)
-        text = text.encode(encoding, errors="replace").decode(encoding)
-    except LookupError:  # an encoding Python does not know: ASCII is safe
-        text = text.encode("ascii", errors="replace").decode("ascii")
-    print(text, file=stream)
 
 
 if __name__ == "__main__":
