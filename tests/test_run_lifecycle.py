@@ -145,6 +145,16 @@ def test_a_different_location_is_never_a_config_difference():
 
 
 # ---------------------------------------------------------------------------- 3: Ctrl-C
+@pytest.fixture
+def terminal_sigint():
+    """SIGINT as a terminal's foreground process has it (Python's KeyboardInterrupt), also where the tests run
+    as a shell's background job, which starts with SIGINT ignored (and training then leaves it ignored)."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
+@pytest.mark.usefixtures("terminal_sigint")
 def test_ctrl_c_checkpoints_at_the_iteration_and_a_second_one_stops_at_once(tmp_path, monkeypatch):
     run_dir = tmp_path / RUN
     args = ["train.iterations=4", "train.checkpoint_every=2", "eval.enabled=false"]
@@ -171,6 +181,7 @@ def test_ctrl_c_checkpoints_at_the_iteration_and_a_second_one_stops_at_once(tmp_
     assert _iterations(run_dir) == [1, 2, 3, 4]
 
 
+@pytest.mark.usefixtures("terminal_sigint")
 def test_ctrl_c_during_an_evaluation_is_one_line_and_writes_nothing(tmp_path, monkeypatch, smoke_runs):
     from blinddex import evaluate
 
@@ -189,6 +200,7 @@ def test_ctrl_c_during_an_evaluation_is_one_line_and_writes_nothing(tmp_path, mo
     assert not (run_dir / "eval.json").exists() and not (run_dir / ".lock").exists()
 
 
+@pytest.mark.usefixtures("terminal_sigint")
 def test_a_ctrl_c_while_files_are_written_waits_for_the_end_of_the_block():
     written = []
     with pytest.raises(KeyboardInterrupt):

@@ -383,7 +383,10 @@ class Runner:
                 raise Interrupted(f"a second Ctrl-C stopped the run at once; {self._kept('start again')}")
             self._stop.setdefault("signum", signum)
 
-        return {sig: signal.signal(sig, on_signal) for sig in PREEMPT_SIGNALS}
+        # a SIGINT ignored when the process started (a shell's background job, nohup) stays ignored
+        signals = [sig for sig in PREEMPT_SIGNALS if not (sig == signal.SIGINT
+                                                          and signal.getsignal(sig) is signal.SIG_IGN)]
+        return {sig: signal.signal(sig, on_signal) for sig in signals}
 
     def _log_start(self, mode: str) -> None:
         """The run's first lines in train.log: what it is, where it runs (a resumed or requeued run appends)."""
