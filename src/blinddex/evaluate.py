@@ -28,8 +28,8 @@ from blinddex.errors import CheckpointError, ConfigError, exit_on_user_error
 from blinddex.algos.policy import acting_policy
 from blinddex.checkpoint import Checkpoint
 from blinddex.envs import make_env
-from blinddex.runs import (RunLock, atomic_write_bytes, atomic_write_json, check_writable, hold_interrupts, mujoco_log,
-                           read_run_config)
+from blinddex.runs import (RUN_SECTIONS, RunLock, atomic_write_bytes, atomic_write_json, check_writable,
+                           hold_interrupts, mujoco_log, read_run_config)
 
 log = logging.getLogger(__name__)
 
@@ -200,7 +200,7 @@ def evaluate_run(
     run's config, where the result goes, the checkpoint. A refused or interrupted evaluation leaves no `.lock`
     it created; eval.json and eval_steps.npz are written together or not at all."""
     run_dir = Path(run_dir)
-    cfg = read_run_config(run_dir)
+    cfg = read_run_config(run_dir, needs=RUN_SECTIONS[:6])
     out_path = Path(out) if out else run_dir / "eval.json"
     check_output(out_path, run_dir)
     own = run_dir / "checkpoint.pt"

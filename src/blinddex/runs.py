@@ -181,8 +181,9 @@ def remove_stale_temps(run_dir: Path) -> list[str]:
     return removed
 
 
-def read_run_config(run_dir: Path) -> dict[str, Any]:
-    """A run directory's config.yaml as a dict; a missing, unreadable or corrupt file is one error naming it."""
+def read_run_config(run_dir: Path, needs: tuple[str, ...] = ()) -> dict[str, Any]:
+    """A run directory's config.yaml as a dict; a missing, unreadable or corrupt file is one error naming it.
+    `needs`: the sections (beside task and variant) the caller builds from (`RUN_SECTIONS`), each a mapping."""
     path = Path(run_dir) / "config.yaml"
     if not path.is_file():
         raise BlindDexError(f"{run_dir} is not a blinddex run directory (no config.yaml)")
@@ -194,15 +195,15 @@ def read_run_config(run_dir: Path) -> dict[str, Any]:
     if not isinstance(cfg, dict) or not isinstance(cfg.get("task"), dict) or not isinstance(cfg.get("variant"), dict):
         raise BlindDexError(f"run config {path} is corrupt: it is not a blinddex train config (no task / variant "
                             f"section); restore it, or pass force=true to start the run over")
-    missing = [k for k in RUN_SECTIONS if not isinstance(cfg.get(k), dict)]
+    missing = [k for k in needs if not isinstance(cfg.get(k), dict)]
     if missing:
         raise BlindDexError(f"run config {path} is corrupt: it has no {', '.join(missing)} section (a train config "
-                            f"has {', '.join(RUN_SECTIONS)}); restore it, or pass force=true to start the run over")
+                            f"has {', '.join(RUN_SECTIONS)}); restore it from the run's record")
     return cfg
 
 
-# the sections every config.yaml blinddex.train wrote has (since its first runs): evaluation, export, play and a
-# resume build the environment and the networks from them
+# the sections every config.yaml blinddex.train wrote has (since its first runs); an evaluation builds the
+# environment and the networks from the first six
 RUN_SECTIONS = ("task", "variant", "robot", "env", "algo", "estimator", "train")
 
 
