@@ -158,14 +158,15 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
     try:
-        with writing(path):
-            with open(tmp, "wb") as f:
-                f.write(data)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
+        with open(tmp, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException as exc:
+        tmp.unlink(missing_ok=True)  # first: the free space the error reports is what is left without it
+        if isinstance(exc, OSError) and not isinstance(exc, WriteError) and exc.errno in STORAGE_ERRNOS:
+            raise write_error(path, exc) from None
         raise
     fsync_dir(path.parent)
 
@@ -243,7 +244,12 @@ class RunLock:
         with writing(path):
             self.run_dir.mkdir(parents=True, exist_ok=True)
             self.created = not path.exists()
-            self._open_and_lock(path)
+            try:
+                self._open_and_lock(path)
+            except OSError:  # a full disk at the holder's record: no half-made lock file stays behind
+                if self.created:
+                    path.unlink(missing_ok=True)
+                raise
 
     def _open_and_lock(self, path: Path) -> None:
         for _ in range(3):
@@ -268,8 +274,12 @@ class RunLock:
         else:
             raise BlindDexError(f"cannot lock run directory {self.run_dir}: its .lock file keeps changing")
         record = {"pid": os.getpid(), "host": socket.gethostname(), "started": time.strftime("%Y-%m-%d %H:%M:%S")}
-        os.ftruncate(fd, 0)
-        os.pwrite(fd, (json.dumps(record) + "\n").encode(), 0)
+        try:
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, (json.dumps(record) + "\n").encode(), 0)
+        except OSError:
+            os.close(fd)
+            raise
         self._fd = fd
         RunLock._held[self.key] = self
 
