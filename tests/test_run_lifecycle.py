@@ -239,6 +239,17 @@ def test_a_full_disk_at_the_first_write_is_one_line(tmp_path, monkeypatch):
     assert not [p for p in (tmp_path / RUN).iterdir() if ".tmp" in p.name]
 
 
+def test_a_full_disk_at_the_lock_file_leaves_no_directory(tmp_path, monkeypatch):
+    def full(fd, data, offset):
+        raise ENOSPC
+
+    monkeypatch.setattr(runs.os, "pwrite", full)
+    proc = _train(tmp_path / "runs", "train.iterations=2", cwd=tmp_path)
+    assert proc.returncode == 2
+    assert_clean_error(proc, f"cannot write {tmp_path / 'runs' / RUN / '.lock'}: No space left on device")
+    assert not (tmp_path / "runs").exists()
+
+
 def test_a_full_disk_at_a_checkpoint_keeps_the_last_one(tmp_path, monkeypatch):
     run_dir = tmp_path / RUN
     with monkeypatch.context() as m:
