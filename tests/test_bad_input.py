@@ -72,7 +72,7 @@ BAD = [  # (command, fragments of the one error line); {root}: the fixture's dir
     (("blinddex.play", "{root}/exported", "seed=-1"), ["--seed", "'-1' must be >= 0"]),
     (("blinddex.bench", "--threads", "-1"), ["--threads", "'-1' must be >= 0"]),
     # item 6: values that gave a traceback
-    ((*T, "algo.lr=-1"), ["algo.lr=-1", "> 0"]),
+    ((*T, "algo.lr=-1"), ["algo.lr=-1", ">= 0"]),
     ((*T, "algo.desired_kl=-1"), ["algo.desired_kl=-1", "> 0"]),
     ((*T, "+robot.option.foo=1"), ["robot.option has no key 'foo'", "timestep"]),
     ((*T, "robot.option.timestep=abc"), ["robot.option.timestep=abc", "a number"]),
@@ -145,7 +145,7 @@ def test_legal_values_still_pass_the_checks():
     from blinddex.config import validated
 
     validated(compose_train("task=football", "variant=blind_nose", "+task.rewards.foot_above_ball.kernel=linear"))
-    validated(compose_train("algo.lam=1", "algo.gamma=0", "task.episode_s=0.2", "algo.schedule=fixed",
+    validated(compose_train("algo.lam=1", "algo.gamma=0", "algo.lr=0", "task.episode_s=0.2", "algo.schedule=fixed",
                             "robot.option.integrator=euler", "algo.init_noise_std={legs: 0.5, waist: 0.3, arms: 1}"))
 
 

@@ -710,6 +710,8 @@ class WandbLogger:
         try:
             import wandb
 
+            if not os.environ.get("HOME") and not os.environ.get("XDG_CACHE_HOME"):  # no HOME (a bare job):
+                os.environ["XDG_CACHE_HOME"] = str(run_dir / "wandb" / ".cache")  # wandb's cache in the run
             self.run = wandb.init(
                 project=lcfg["project"], entity=lcfg.get("entity"), mode=lcfg["mode"], dir=str(run_dir),
                 name=f"{cfg['task']['name']}-{cfg['variant']['name']}-s{cfg['seed']}", config=cfg,

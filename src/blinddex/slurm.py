@@ -302,6 +302,8 @@ class SlurmLauncher(_SubmititSlurm):  # type: ignore[misc,valid-type]
         # which job waits for which: a student for its teacher's queued / running job
         recorded = recorded_jobs(sweep_dir)
         queued = queue_states([e["job_id"] for e in recorded.values()])  # recorded jobs still queued / running
+        from blinddex.runs import run_finished
+
         groups: dict[str, list[int]] = {}
         dirs, waits_for, sizes, already = [], [], set(), {}
         for i, overrides in enumerate(job_overrides):
@@ -314,13 +316,13 @@ class SlurmLauncher(_SubmititSlurm):  # type: ignore[misc,valid-type]
                 waits_for.append("")
                 continue
             dep = ""
-            if teacher is not None and not (Path(teacher) / "eval.json").is_file():
+            if teacher is not None and not run_finished(Path(teacher)):  # trained to the end and evaluated
                 t_entry = recorded.get(teacher)
                 if t_entry is not None and t_entry["job_id"] in queued:
                     dep = f"afterok:{t_entry['job_id']}"
                 else:
                     raise ConfigError(f"{run_dir} distills the teacher {teacher}, which has not finished (no "
-                                      f"eval.json) and is not queued; submit or finish its stage first "
+                                      f"final evaluation) and is not queued; submit or finish its stage first "
                                       f"(python -m blinddex.sweep ... does both stages)")
             waits_for.append(dep)
             groups.setdefault(dep, []).append(i)

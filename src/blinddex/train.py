@@ -23,6 +23,7 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
 from blinddex.config import CONF_DIR, prepare_argv, validated
+from blinddex.config.schema import check_devices_present
 from blinddex.errors import ConfigError, exit_on_user_error
 from blinddex.runner import Preempted, Runner
 
@@ -60,6 +61,7 @@ def exit_interrupted(exc: BaseException) -> None:
 def _main(cfg: DictConfig) -> None:
     try:
         plain: dict[str, Any] = validated(OmegaConf.to_container(cfg, resolve=True))  # type: ignore[arg-type]
+        check_devices_present(plain)  # where the job runs (a Slurm node), before its run directory is written
         Runner(resolve_output_dirs(plain)).run()
     except Preempted as exc:  # a preemption signal or the first Ctrl-C: checkpointed, the line logged
         if callable(exc.previous):  # e.g. submitit's handler: requeue this job

@@ -210,7 +210,7 @@ class PpoCfg:
     entropy_coef: float = declared(AT_LEAST_0)
     value_coef: float = declared(AT_LEAST_0)
     max_grad_norm: float = declared(POSITIVE)
-    lr: float = declared(POSITIVE)
+    lr: float = declared(AT_LEAST_0)  # 0 freezes the actor and critic (a test of what a warm start carries over)
     schedule: str = declared(OneOf(("adaptive", "fixed")))  # the ones algos/ppo.py knows
     desired_kl: float = declared(POSITIVE)
     adaptive_from: int = declared(COUNT)
