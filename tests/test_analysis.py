@@ -118,6 +118,26 @@ def test_figures_write_png(root, tmp_path):
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 10_000
 
 
+def test_figures_leave_out_an_evaluation_of_an_unfinished_run_as_tables_does(tmp_path):
+    """The contact-timing figure reads eval_steps.npz only of evaluations tables counts: not one written by an
+    `evaluate` between a preemption and the resume (its eval.json says run_finished false, or its iteration is
+    below train.iterations); a config.yaml with non-ASCII text is read as UTF-8 whatever the locale."""
+    from blinddex.figures import _evaluation_counts, _runs
+
+    cases = {"finished": {"run_finished": True}, "unfinished": {"run_finished": False},
+             "old_short": {"iteration": 9}, "old_full": {"iteration": 30}, "no_eval": None}
+    for name, ev in cases.items():
+        run = tmp_path / "football" / name / "seed0"
+        run.mkdir(parents=True)
+        (run / "config.yaml").write_bytes(yaml.safe_dump(
+            {"task": {"name": "football"}, "variant": {"name": name}, "seed": 0, "train": {"iterations": 30},
+             "runs_root": "runs/ünï"}, allow_unicode=True).encode("utf-8"))
+        if ev is not None:
+            (run / "eval.json").write_text(json.dumps(ev))
+    counts = {v: _evaluation_counts(run) for _, v, _, run in _runs(tmp_path)}
+    assert counts == {"finished": True, "unfinished": False, "old_short": False, "old_full": True, "no_eval": True}
+
+
 def test_notebook_runs_on_the_synthetic_root(root, capsys):
     nb = json.loads((REPO / "analysis" / "tables.ipynb").read_text())
     code = ["".join(c["source"]) for c in nb["cells"] if c["cell_type"] == "code"]

@@ -177,6 +177,15 @@ def test_the_precheck_expands_every_hydra_sweep_form(argv, jobs):
     assert _jobs(*argv) == jobs
 
 
+def test_flags_go_first_except_a_bare_info_whose_value_is_optional():
+    from blinddex.config.overrides import flags_first
+
+    assert flags_first(["seed=0,1", "-m"]) == ["-m", "seed=0,1"]
+    assert flags_first(["task=football", "--info"]) == ["task=football", "--info"]  # not `--info task=football`
+    assert flags_first(["task=football", "--info", "defaults"]) == ["--info", "defaults", "task=football"]
+    assert flags_first(["--cfg", "job", "seed=1"]) == ["--cfg", "job", "seed=1"]
+
+
 def test_a_sweep_without_multirun_and_an_unquoted_non_ascii_value_as_hydra_reads_them(tmp_path):
     proc = call(*(a.format(root=tmp_path) for a in T), "seed=range(0,2)", cwd=tmp_path)
     assert_clean_error(proc, "requires --multirun")

@@ -86,6 +86,14 @@ def test_an_evaluation_of_an_unfinished_run_does_not_finish_it(tmp_path, monkeyp
     assert (ev["iteration"], ev["iterations"], ev["run_finished"], ev["written_by"]) == (6, 6, True, "train")
     assert runs.run_finished(run_dir)
     assert "already finished" in _train(tmp_path, *args).stdout
+    # a finished run asked for more iterations (a key that may change on a resume) is extended, not skipped
+    assert runs.run_finished(run_dir, 6) and not runs.run_finished(run_dir, 8)
+    longer = _train(tmp_path, "train.iterations=8", "train.checkpoint_every=2")
+    assert longer.returncode == 0, longer.stderr[-2000:]
+    assert "finished at iteration 6; train.iterations=8 extends it" in longer.stdout
+    assert _iterations(run_dir) == [1, 2, 3, 4, 5, 6, 7, 8]
+    ev = json.loads((run_dir / "eval.json").read_text())
+    assert (ev["iteration"], ev["iterations"], ev["run_finished"]) == (8, 8, True)
 
 
 def test_run_finished_reads_older_eval_files_by_their_iteration(tmp_path):
@@ -392,3 +400,23 @@ def test_tables_reads_its_files_and_prints_in_any_locale(monkeypatch):
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "mean +- std" in proc.stdout and "| +IMU+PE |" in proc.stdout
 
+
+
+def test_train_log_drops_a_record_only_for_a_full_disk(tmp_path, capsys):
+    """train.log's handler drops a record it cannot write because of the disk without logging's traceback, and
+    still reports a broken record (a bad format string) as logging does."""
+    import logging
+
+    handler = runs._QuietFileHandler(tmp_path / "train.log")
+    record = logging.LogRecord("blinddex", logging.INFO, __file__, 1, "x", None, None)
+    try:
+        raise OSError(errno.ENOSPC, "No space left on device")
+    except OSError:
+        handler.handleError(record)
+    assert "Logging error" not in capsys.readouterr().err
+    try:
+        raise TypeError("not all arguments converted during string formatting")
+    except TypeError:
+        handler.handleError(record)
+    assert "Logging error" in capsys.readouterr().err
+    handler.close()

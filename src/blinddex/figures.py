@@ -42,11 +42,24 @@ def _runs(root: Path) -> list[tuple[str, str, int, Path]]:
         if is_backup(cfg_path.relative_to(root)):  # moved aside by force=true
             continue
         try:
-            cfg = yaml.safe_load(cfg_path.read_text())
+            cfg = yaml.safe_load(cfg_path.read_text(encoding="utf-8"))
             out.append((str(cfg["task"]["name"]), str(cfg["variant"]["name"]), int(cfg["seed"]), cfg_path.parent))
         except (OSError, ValueError, KeyError, TypeError, yaml.YAMLError):
             continue  # not a run directory (or unreadable): tables lists those
     return out
+
+
+def _evaluation_counts(run: Path) -> bool:
+    """The run's evaluation is one `tables` counts: not an evaluation of an unfinished run (`runs.run_finished`'s
+    rule; an unreadable or older record counts, as in tables)."""
+    from blinddex.runs import evaluation_finished, read_evaluation
+
+    ev = read_evaluation(run)
+    try:
+        cfg = yaml.safe_load((run / "config.yaml").read_text(encoding="utf-8"))
+    except (OSError, ValueError, yaml.YAMLError):
+        cfg = None
+    return ev is None or evaluation_finished(ev, cfg if isinstance(cfg, dict) else None) is not False
 
 
 def contact_timing(root: Path, task: str, out: Path, window: tuple[float, float] = (-1.0, 3.0),
@@ -61,7 +74,7 @@ def contact_timing(root: Path, task: str, out: Path, window: tuple[float, float]
     err_key = None
     for t, variant, _, run in _runs(root):
         path = run / "eval_steps.npz"
-        if t != task or not path.is_file():
+        if t != task or not path.is_file() or not _evaluation_counts(run):
             continue
         with np.load(path) as data:
             keys = [k for k in data.files if k.startswith("err_")]
@@ -120,7 +133,7 @@ def learning_curves(root: Path, task: str, out: Path) -> Path | None:
         if t != task or not path.is_file():
             continue
         per_key: dict[str, dict[int, float]] = {k: {} for k in keys}
-        for line in path.read_text().splitlines():
+        for line in path.read_text(encoding="utf-8", errors="replace").splitlines():
             try:
                 row = json.loads(line)
             except ValueError:

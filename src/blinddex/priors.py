@@ -102,7 +102,7 @@ def make_prior(run_dir: Path, evaluation: Path | None = None, command: str | Non
     ev = None
     if eval_path.is_file():
         try:
-            ev = json.loads(eval_path.read_text())
+            ev = json.loads(eval_path.read_text(encoding="utf-8"))
         except (OSError, ValueError) as exc:
             raise ConfigError(f"evaluation={eval_path} is not readable JSON ({exc})") from None
         if (ev.get("task"), ev.get("variant")) != (record["task"], record["variant"]):

@@ -154,7 +154,7 @@ class Runner:
         self.cfg = cfg = {**self.cfg, "device_resolved": str(self.device),
                           "train": {**self.cfg["train"], "precision_resolved": self.precision}}
         learner_cls = get_learner(cfg["variant"]["learner"])
-        if run_finished(self.run_dir) and not cfg["force"]:
+        if run_finished(self.run_dir, int(cfg["train"]["iterations"])) and not cfg["force"]:
             return prepare_run_dir(self.run_dir, False)  # says it is skipped
         prepared = learner_cls.prepare(cfg)
         if (self.run_dir / "config.yaml").exists() and not cfg["force"]:
@@ -268,12 +268,13 @@ class Runner:
                 self.learner.begin_iteration(it + 1)
                 env.set_training_iteration(it + 1)
                 video = int(cfg["train"]["video_every"]) > 0 and it % int(cfg["train"]["video_every"]) == 0
-                if it % int(cfg["train"]["checkpoint_every"]) == 0 or it == self.iterations or self._stop or video:
+                stop = bool(self._stop)  # read once: a signal from here on stops at the next iteration's end
+                if it % int(cfg["train"]["checkpoint_every"]) == 0 or it == self.iterations or stop or video:
                     self.save_checkpoint(it)
-                if video and not self._stop:
+                if video and not stop:
                     self._rollout_video(it, wandb_log)
                     t_last = time.monotonic()  # the next row's collect time and fps exclude the render
-                if self._stop:
+                if stop:
                     signum = self._stop["signum"]
                     # Ctrl-C: never Python's own handler (it would raise KeyboardInterrupt after the checkpoint)
                     then_handler = previous.get(signum) if signum != signal.SIGINT else None

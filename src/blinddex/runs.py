@@ -443,12 +443,14 @@ def read_evaluation(run_dir: Path) -> dict[str, Any] | None:
     return ev if isinstance(ev, dict) else None
 
 
-def run_finished(run_dir: Path) -> bool:
+def run_finished(run_dir: Path, iterations: int | None = None) -> bool:
     """The one rule of a finished run, for train (skip it when started again), a Slurm requeue, a sweep relaunch
     and tables: its training reached `train.iterations` and its eval.json evaluates that final checkpoint (as
     the training's own final evaluation writes it). An eval.json of an unfinished run (`evaluate` between a
     preemption and the resume) does not finish it, nor does an unreadable one. An eval.json older than the
-    `run_finished` record counts by its iteration, or, where nothing tells, as finished (as it always did)."""
+    `run_finished` record counts by its iteration, or, where nothing tells, as finished (as it always did).
+    `iterations` (what a new start asks for): a run evaluated at fewer iterations is not finished for it, so
+    `train.iterations=<more>` extends a finished run (the final evaluation then replaces its eval.json)."""
     ev = read_evaluation(run_dir)
     if ev is None:
         return False
@@ -456,7 +458,14 @@ def run_finished(run_dir: Path) -> bool:
         cfg = yaml.safe_load((Path(run_dir) / "config.yaml").read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, yaml.YAMLError):
         cfg = None
-    return evaluation_finished(ev, cfg if isinstance(cfg, dict) else None) is not False
+    cfg = cfg if isinstance(cfg, dict) else None
+    if evaluation_finished(ev, cfg) is False:
+        return False
+    if iterations is not None:
+        done = ev.get("iteration", ((cfg or {}).get("train") or {}).get("iterations"))
+        if isinstance(done, int) and done < int(iterations):
+            return False
+    return True
 
 
 def unfinished_evaluation_note(ev: Mapping[str, Any]) -> str:
@@ -480,12 +489,16 @@ def prepare_run_dir(run_dir: Path, force: bool, cfg: dict[str, Any] | None = Non
         run_dir.rename(backup)
         print(f"force=true: moved the existing run to {backup}")
         return "new"
-    if run_finished(run_dir):
+    asked = int(cfg["train"]["iterations"]) if cfg is not None else None
+    if run_finished(run_dir, asked):
         print(f"run {run_dir} already finished (its training reached train.iterations and eval.json evaluates "
               f"that checkpoint); skipping it (force=true retrains)")
         return "skip"
     ev = read_evaluation(run_dir)
-    if ev is not None:
+    if ev is not None and run_finished(run_dir):  # finished at fewer iterations than asked for now
+        print(f"run {run_dir} finished at iteration {ev.get('iteration', '?')}; train.iterations={asked} extends "
+              f"it (the final evaluation replaces its eval.json)")
+    elif ev is not None:
         print(f"run {run_dir} is not finished: its eval.json {unfinished_evaluation_note(ev)}; training "
               f"continues (the final evaluation replaces that eval.json)")
     if (run_dir / "checkpoint.pt").exists() or (run_dir / "metrics.jsonl").exists():
@@ -661,7 +674,10 @@ class _QuietFileHandler(logging.FileHandler):
     the write that matters (checkpoint, metrics, eval.json) reports the disk in one line."""
 
     def handleError(self, record: logging.LogRecord) -> None:
-        pass
+        exc = sys.exc_info()[1]
+        if isinstance(exc, OSError) and exc.errno in STORAGE_ERRNOS:
+            return  # the disk: dropped quietly
+        super().handleError(record)  # a broken record (format string, argument) is still reported
 
 
 class Progress:
@@ -710,13 +726,20 @@ class WandbLogger:
         try:
             import wandb
 
-            if not os.environ.get("HOME") and not os.environ.get("XDG_CACHE_HOME"):  # no HOME (a bare job):
-                os.environ["XDG_CACHE_HOME"] = str(run_dir / "wandb" / ".cache")  # wandb's cache in the run
-            self.run = wandb.init(
-                project=lcfg["project"], entity=lcfg.get("entity"), mode=lcfg["mode"], dir=str(run_dir),
-                name=f"{cfg['task']['name']}-{cfg['variant']['name']}-s{cfg['seed']}", config=cfg,
-                settings=wandb.Settings(console="off", silent=True),
-            )
+            # no HOME (a bare job): wandb's cache in this run, for this call only (a multirun's next job, or a
+            # render subprocess, must not inherit it)
+            no_home = not os.environ.get("HOME") and not os.environ.get("XDG_CACHE_HOME")
+            if no_home:
+                os.environ["XDG_CACHE_HOME"] = str(run_dir / "wandb" / ".cache")
+            try:
+                self.run = wandb.init(
+                    project=lcfg["project"], entity=lcfg.get("entity"), mode=lcfg["mode"], dir=str(run_dir),
+                    name=f"{cfg['task']['name']}-{cfg['variant']['name']}-s{cfg['seed']}", config=cfg,
+                    settings=wandb.Settings(console="off", silent=True),
+                )
+            finally:
+                if no_home:
+                    os.environ.pop("XDG_CACHE_HOME", None)
         except Exception as exc:  # a logger must never stop training
             log.warning("wandb could not start (%s); continuing with metrics.jsonl only", exc)
 

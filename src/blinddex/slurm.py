@@ -192,7 +192,7 @@ def recorded_jobs(sweep_dir: str | Path) -> dict[str, dict[str, Any]]:
     path = registry_path(sweep_dir)
     out: dict[str, dict[str, Any]] = {}
     if path.is_file():
-        for line in path.read_text().splitlines():
+        for line in path.read_text(encoding="utf-8").splitlines():
             try:
                 e = json.loads(line)
                 out[e["run_dir"]] = e

@@ -209,18 +209,21 @@ def prepare_argv(argv: list[str], config_name: str) -> list[str]:
 
 def flags_first(argv: list[str]) -> list[str]:
     """Hydra's flags (with the values of those that take one) before the overrides, in their order: Hydra's
-    argument parser takes the overrides as one list and refuses a flag after it (`seed=0,1 -m`)."""
-    flags, rest, take = [], [], False
-    for arg in argv:
+    argument parser takes the overrides as one list and refuses a flag after it (`seed=0,1 -m`). A bare `--info`
+    goes last instead: its value is optional, so before an override it would take the override as its value."""
+    flags, rest, last, take = [], [], [], False
+    for i, arg in enumerate(argv):
         if take:
             flags.append(arg)
             take = False
+        elif arg in INFO_FLAGS and not takes_value(argv, i):
+            last.append(arg)  # a bare --info before an override would take it as its value: it goes last
         elif arg.startswith("-") and arg != "-":
             flags.append(arg)
-            take = arg.split("=", 1)[0] in VALUE_FLAGS and "=" not in arg
+            take = takes_value(argv, i)
         else:
             rest.append(arg)
-    return flags + rest
+    return flags + rest + last
 
 
 # a run of characters Hydra's lexer reads as one unquoted word (no separator, bracket, quote or space)
@@ -252,12 +255,12 @@ def check_words(argv: list[str], config_name: str) -> None:
     """Every word that is not a flag (or a flag's value) is an override, `key=value` or `~key`: a bare word
     (`evaluate runs/x`) is one line saying the key=value form, not Hydra's usage block."""
     take = False
-    for arg in argv:
+    for i, arg in enumerate(argv):
         if take:
             take = False
             continue
         if arg.startswith("-"):
-            take = arg.split("=", 1)[0] in VALUE_FLAGS and "=" not in arg
+            take = takes_value(argv, i)
             continue
         if "=" in arg or arg.startswith("~"):
             continue
@@ -275,6 +278,22 @@ INSPECT_FLAGS = ("-h", "--help", "--hydra-help", "-c", "--cfg", "-i", "--info", 
                  "--package", "--version")
 VALUE_FLAGS = ("-c", "--cfg", "-p", "--package", "-i", "--info", "-cp", "--config-path", "-cn", "--config-name",
                "-cd", "--config-dir", "--experimental-rerun")
+# `--info` takes a value only when the next word is one of its choices (Hydra's `nargs="?"`)
+INFO_FLAGS = ("-i", "--info")
+INFO_CHOICES = ("all", "config", "defaults", "defaults-tree", "plugins", "searchpath")
+
+
+def takes_value(argv: list[str], i: int) -> bool:
+    """Whether flag `argv[i]` takes the next word as its value (`--cfg job`, `--info defaults`; not `--info` followed
+    by an override, nor `--flag=value`)."""
+    flag, eq, _ = argv[i].partition("=")
+    if flag not in VALUE_FLAGS or eq:
+        return False
+    if flag in INFO_FLAGS:
+        return i + 1 < len(argv) and argv[i + 1] in INFO_CHOICES
+    return True
+
+
 SWITCHES = ("-m", "--multirun", "--resolve", "-sc", "--shell-completion", "-h", "--help", "--hydra-help",
             "--version")
 
@@ -282,7 +301,7 @@ SWITCHES = ("-m", "--multirun", "--resolve", "-sc", "--shell-completion", "-h", 
 def check_options(argv: list[str]) -> None:
     """Every `-flag` is one of Hydra's: an unknown one is one line (Hydra's own message is a usage block)."""
     skip = False
-    for arg in argv:
+    for i, arg in enumerate(argv):
         if skip:
             skip = False
             continue
@@ -290,7 +309,7 @@ def check_options(argv: list[str]) -> None:
             continue
         flag = arg.split("=", 1)[0]
         if flag in VALUE_FLAGS:
-            skip = "=" not in arg
+            skip = takes_value(argv, i)
         elif flag not in SWITCHES:
             raise ConfigError(f"unknown option {arg!r}: overrides are key=value, and --help lists the options")
 
