@@ -78,8 +78,13 @@ def test_a_scale_specializes_one_task_and_the_command_line_still_wins():
     assert weight("task=locomotion", "scale=workstation") == 2.0
     assert weight("task=locomotion", "scale=paper") == weight("task=locomotion", "scale=quick") == 1.0
     assert weight("task=locomotion", "scale=workstation", "task.rewards.track_lin_vel_xy.weight=1.5") == 1.5
-    football = compose_train("task=football", "scale=workstation")["task"]["rewards"]
-    assert "track_lin_vel_xy" not in football and football["foot_above_ball"]["weight"] == 5.0
+    football = compose_train("task=football", "scale=workstation")
+    rewards = football["task"]["rewards"]
+    assert "track_lin_vel_xy" not in rewards and rewards["foot_above_ball"]["weight"] == 5.0
+    # conf/scale_task/workstation_football.yaml: the survival bonus 1 / s and the critic warm-up, this preset only
+    assert rewards["alive"]["weight"] == 1.0 and football["algo"]["critic_warmup_iterations"] == 10
+    paper = compose_train("task=football", "scale=paper")
+    assert paper["task"]["rewards"]["alive"]["weight"] == 5.0 and paper["algo"]["critic_warmup_iterations"] == 0
 
 
 def _football_env(*overrides: str, num_envs: int = 64):
