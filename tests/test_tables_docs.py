@@ -104,7 +104,9 @@ def test_keep_copies_the_small_files_and_the_table_reads_them(tmp_path):
     run = tmp_path / "runs" / "football" / "privileged" / "seed0"
     run.mkdir(parents=True)
     (run / "config.yaml").write_text(yaml.safe_dump({"seed": 0, "run_dir": str(run), "runs_root": str(run.parents[2]),
-                                                     "env": {"num_envs": 256}, "algo": {"steps_per_env": 24}}))
+                                                     "env": {"num_envs": 256}, "algo": {"steps_per_env": 24},
+                                                     "init_from_resolved": {"path": str(tmp_path / "priors" /
+                                                                                        "g1_walking.pt")}}))
     (run / "git.txt").write_text("a6639256407d26b8dc21bb6b66998f3f03fc0645\n")
     (run / "checkpoint.pt").write_bytes(b"\0" * 1000)
     rows = [{"iteration": i, "frames": 6144 * i, "collect_s": 1.5, "update_s": 4.5} for i in range(1, 601)]
@@ -117,6 +119,7 @@ def test_keep_copies_the_small_files_and_the_table_reads_them(tmp_path):
     kept = root / "football" / "privileged" / "seed0"
     assert sorted(p.name for p in kept.iterdir()) == ["config.yaml", "eval.json", "git.txt", "training.json"]
     assert str(tmp_path) not in (kept / "config.yaml").read_text()  # no machine path is kept
+    assert yaml.safe_load((kept / "config.yaml").read_text())["init_from_resolved"]["path"] == "priors/g1_walking.pt"
     training = json.loads((kept / "training.json").read_text())
     assert training["frames"] == 3686400 and training["hours"] == 1.0 and training["iterations"] == 600
     text = tables.build(root, "football", "md", seeds=[0])

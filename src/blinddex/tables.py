@@ -244,6 +244,10 @@ def keep_run(run: Path, root: Path, cpu: str | None = None) -> Path:
         shown = Path(".")
     cfg["run_dir"] = (shown / task / variant / f"seed{seed}").as_posix()
     cfg["runs_root"] = shown.as_posix()
+    source = cfg.get("init_from_resolved") if isinstance(cfg.get("init_from_resolved"), dict) else {}
+    if isinstance(source.get("path"), str) and Path(source["path"]).is_absolute():  # a warm start's source file:
+        where = Path(source["path"])  # the repository's prior by its place in the repository, else its name only
+        source["path"] = f"priors/{where.name}" if where.parent.name == "priors" else where.name
     (dest / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False, allow_unicode=True), encoding="utf-8")
     (dest / "git.txt").write_text(commit, encoding="utf-8")
     (dest / "eval.json").write_text(json.dumps(ev, indent=1) + "\n", encoding="utf-8")
