@@ -216,6 +216,20 @@ def compare_keys(cfg: dict | None) -> list[tuple[str, str, float]]:
     return keys
 
 
+def _save(fig, out: Path, what: str) -> Path:
+    """Write figure `fig` to `out` (its directory made) and close it; a write error is one line naming `what`."""
+    import matplotlib.pyplot as plt
+
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(out, dpi=110)
+    except OSError as exc:
+        raise BlindDexError(f"cannot write {what} {out}: {exc.strerror or exc}; pass out=<file>") from None
+    finally:
+        plt.close(fig)
+    return out
+
+
 def compare_runs(run_dirs: list[Path], out: Path, window: int = 25) -> Path:
     """One figure overlaying several runs: the episode-weighted rolling means (`window` iterations) of every
     run's `compare_keys` and the learning rate and KL, against frames. Run i is drawn in colour Ci in every panel;
@@ -264,14 +278,7 @@ def compare_runs(run_dirs: list[Path], out: Path, window: int = 25) -> Path:
     fig.suptitle(f"{len(runs)} runs compared", fontsize=10)
     fig.legend(handles=handles, loc="lower center", fontsize=8, frameon=False)
     fig.tight_layout(rect=(0, 0.03 * len(runs) + 0.01, 1, 1))
-    try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(out, dpi=110)
-    except OSError as exc:
-        raise BlindDexError(f"cannot write the comparison {out}: {exc.strerror or exc}; pass out=<file>") from None
-    finally:
-        plt.close(fig)
-    return out
+    return _save(fig, out, "the comparison")
 
 
 def _load_run(run_dir: Path) -> tuple[list[dict], dict | None]:
@@ -358,14 +365,7 @@ def plot_run(run_dir: Path, out: Path | None = None) -> Path:
     label = ((cfg or {}).get("variant") or {}).get("label")
     fig.suptitle(f"{run_dir}{f'  [{label}]' if label else ''}  ({rows[-1]['frames']:,} frames)", fontsize=10)
     out = out or run_dir / "learning_curve.png"
-    try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(out, dpi=110)
-    except OSError as exc:
-        raise BlindDexError(f"cannot write the learning curve {out}: {exc.strerror or exc}; pass out=<file>") from None
-    finally:
-        plt.close(fig)
-    return out
+    return _save(fig, out, "the learning curve")
 
 
 @exit_on_user_error
