@@ -15,7 +15,7 @@ success_mount_s: 2.0       # paper: success = both feet on the deck at the same 
 torso_body: torso_link     # the frame of the board's pose (estimator target, privileged state)
 sole_offset: [0.04, 0.0, -0.034]   # centre of the sole in the ankle-roll link's frame (as football)
 
-board:                     # the model (src/blinddex/envs/tasks/skateboard.py, BoardCfg: each value's source)
+board:                     # the model (src/blinddex/envs/tasks/skateboard/scene.py, BoardCfg: each value's source)
   flat_length: 0.47        # m; with the kicks and round ends the deck is 0.80 m long
   width: 0.21
   thickness: 0.015
