@@ -50,16 +50,11 @@ def _runs(root: Path) -> list[tuple[str, str, int, Path]]:
 
 
 def _evaluation_counts(run: Path) -> bool:
-    """The run's evaluation is one `tables` counts: not an evaluation of an unfinished run (`runs.run_finished`'s
-    rule; an unreadable or older record counts, as in tables)."""
-    from blinddex.runs import evaluation_finished, read_evaluation
+    """The run's evaluation is one `tables` counts: not an evaluation of an unfinished run (`runs.run_finished`,
+    the one rule); a run without eval.json is not judged here (its step record is what the figure reads)."""
+    from blinddex.runs import read_evaluation, run_finished
 
-    ev = read_evaluation(run)
-    try:
-        cfg = yaml.safe_load((run / "config.yaml").read_text(encoding="utf-8"))
-    except (OSError, ValueError, yaml.YAMLError):
-        cfg = None
-    return ev is None or evaluation_finished(ev, cfg if isinstance(cfg, dict) else None) is not False
+    return read_evaluation(run) is None or run_finished(run)
 
 
 def contact_timing(root: Path, task: str, out: Path, window: tuple[float, float] = (-1.0, 3.0),

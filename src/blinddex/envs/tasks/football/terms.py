@@ -105,8 +105,9 @@ def rew_foot_above_ball(s: SimState, std: float, kernel: str = "gaussian",
         if kernel == "gaussian":  # from the squared distance, as the task has always computed it
             return mu.exp_tracking(mu.l2(d), std)
         return mdp.distance_kernel(d.norm(dim=-1), std, kernel)
-    target = ball_pos_w(s) + torch.tensor([0.0, 0.0, float(target_height)], dtype=s.qpos.dtype)
-    return mdp.distance_kernel((kick_foot_point(s) - target).norm(dim=-1), std, kernel)
+    rel = kick_foot_point(s) - ball_pos_w(s)
+    rel[:, 2] -= float(target_height)  # from the point target_height above the ball centre
+    return mdp.distance_kernel(rel.norm(dim=-1), std, kernel)
 
 
 def rew_foot_ball_contact(s: SimState) -> torch.Tensor:
