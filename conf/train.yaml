@@ -77,6 +77,11 @@ curriculum:                              # training-only schedules (evaluation a
                                          # start_value: 80.0, ramp_iterations: [0, 300]}: that parameter moves
                                          # from start_value to the task's value over [start, full]; a name that
                                          # is no termination of the task is an error listing them; null = off
+  start_on_object: null                  # {share: 0.3, ramp_iterations: [start, full]}: a reverse curriculum,
+                                         # that share of the training resets starts in the task's goal contact
+                                         # (football: the right foot raised over a ball placed under its sole,
+                                         # task.ball.on_foot), the share falling linearly to 0 over [start, full];
+                                         # evaluation never does; null = off (football only)
 estimator:                               # proprioceptive state estimator (paper), trained beside every policy
   hidden: [256, 256, 256, 128]           # ELU MLP on exactly the actor's input
   input_eps: 1.0e-2                      # input standardization (x - mean) / (std + eps), as the actor's

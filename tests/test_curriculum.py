@@ -140,3 +140,57 @@ def test_football_spawn_curriculum_is_off_by_default_and_checks_its_point():
         _football_env("curriculum.spawn_ramp_iterations=[10,20]", "task.ball.spawn.first=[0.1,-0.12]", num_envs=2)
     with pytest.raises(ConfigError, match="task.ball.spawn.ramp_iterations must be"):
         _football_env("curriculum.spawn_ramp_iterations=[20,10]", num_envs=2)
+
+
+def test_football_reverse_curriculum_starts_a_share_with_the_foot_raised_over_the_ball():
+    from blinddex.envs.tasks.football.terms import ball_pos_w, kick_foot_point
+
+    env = _football_env("curriculum.start_on_object={share:0.5,ramp_iterations:[10,20]}")
+    try:
+        names = env.robot.joint_names
+        leg = [names.index(f"right_{j}_joint") for j in ("hip_pitch", "knee", "ankle_pitch")]
+        r = float(env.task_cfg["ball"]["radius"])
+
+        def started(iteration):
+            env.set_training_iteration(iteration)
+            env.reset()
+            s = env.state()
+            return s, kick_foot_point(s)[:, 2] > 0.15  # the raised rows: the sole well off the floor
+
+        s, raised = started(1)  # before the ramp: the full share
+        assert env.curriculum() == {"curriculum/start_on_foot": 0.5}
+        assert 20 <= int(raised.sum()) <= 44  # ~32 of 64
+        sole, ball = kick_foot_point(s), ball_pos_w(s)
+        # the ball rests on the floor right under the sole centre, which hovers above its top (never inside it)
+        assert torch.allclose(ball[:, 2], torch.full((64,), r), atol=1e-5)
+        assert torch.allclose(sole[raised, :2], ball[raised, :2], atol=1e-5)
+        gap = sole[raised, 2] - 2 * r
+        assert gap.min() > 0.0 and gap.max() < 0.08
+        assert torch.allclose(env.task.state.ball_spawn_xy[raised], ball[raised, :2], atol=1e-5)
+        # the sole parallel to the floor: the ankle pitch offsets the hip pitch and the knee
+        dq = s.q - env.q_default
+        assert torch.allclose(dq[raised][:, leg].sum(-1), torch.zeros(int(raised.sum())), atol=1e-5)
+        # the PD targets and the previous action hold the raised pose; the other rows target q_default
+        ctrl = env._ctrl.float()
+        assert torch.allclose(ctrl[raised], s.q[raised], atol=1e-5)
+        assert torch.allclose(ctrl[~raised], env.q_default.expand(int((~raised).sum()), -1))
+        assert torch.allclose(s.prev_action[raised][:, leg], dq[raised][:, leg] / env.action_scale, atol=1e-4)
+        assert bool((s.prev_action[~raised] == 0).all())
+
+        _, raised = started(15)  # 6/11 of the way through the ramp: the share 0.5 (1 - 6/11)
+        assert env.curriculum()["curriculum/start_on_foot"] == pytest.approx(0.5 * 5 / 11)
+        for it in (20, None):  # at `full`, and outside training (evaluation): every ball in the rectangle
+            _, raised = started(it)
+            assert env.curriculum()["curriculum/start_on_foot"] == 0.0 and not raised.any()
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("entry, message", [
+    ("0.3", "curriculum.start_on_object must be {share"),
+    ("{share:1.5,ramp_iterations:[0,10]}", r"curriculum.start_on_object.share must be a number in \[0, 1\]"),
+    ("{share:0.3,ramp_iterations:[10,0]}", "curriculum.start_on_object.ramp_iterations must be"),
+])
+def test_football_reverse_curriculum_rejects_a_bad_entry(entry, message):
+    with pytest.raises(ConfigError, match=message):
+        _football_env(f"curriculum.start_on_object={entry}", num_envs=2)

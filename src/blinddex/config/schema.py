@@ -139,6 +139,7 @@ class CurriculumCfg:
     push_ramp_iterations: Optional[List[int]] = MISSING
     spawn_ramp_iterations: Optional[List[int]] = MISSING
     soft_terminations: Any = MISSING  # null or name -> entry (envs/soft_terminations.py)
+    start_on_object: Any = MISSING  # null or {share, ramp_iterations} (football: the right foot on the ball)
 
 
 @dataclass

@@ -258,9 +258,17 @@ class BlindDexEnv(EnvBase):
         """Joint positions (k, 29), in actuator order, of rows `ids`."""
         self._qpos[ids[:, None], self._qpos_idx[None, :]] = q.double()
 
+    def joint_positions(self, ids: torch.Tensor) -> torch.Tensor:
+        """Joint positions (k, 29) of rows `ids`, in actuator order (float32)."""
+        return self._qpos[ids[:, None], self._qpos_idx[None, :]].float()
+
     def body_positions(self, ids: torch.Tensor) -> torch.Tensor:
         """World positions (k, nbody, 3) of the body frames of rows `ids`, as last computed (float32)."""
         return self._xpos[ids].float()
+
+    def body_quats(self, ids: torch.Tensor) -> torch.Tensor:
+        """World orientations (k, nbody, 4), wxyz, of the body frames of rows `ids`, as last computed (float32)."""
+        return self._xquat[ids].float()
 
     def stagger_episode_ends(self) -> None:
         """Spread the next episodes' time-outs over one episode length (a resumed training run calls this).
@@ -373,6 +381,13 @@ class BlindDexEnv(EnvBase):
         for event in self._events:
             event.arm(ids, self.generator)
         self._ctrl[ids] = self.q_default.double()
+        held = self.task.held_pose(ids)
+        if held is not None:  # rows starting in a pose (a reverse curriculum): their targets hold it
+            rows, q = held
+            self._ctrl[rows] = q.double()
+            a = (q - self.q_default) / self.action_scale
+            self._action[rows, : self.robot.nu] = a
+            self._prev_action[rows, : self.robot.nu] = a
         self.sim.forward(ids_np)
         self.task.after_reset(ids)
         self._qd_prev[ids] = self._qvel[ids][:, self._qvel_idx].float()

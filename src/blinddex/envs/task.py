@@ -141,6 +141,11 @@ class Task:
         """The current strength of each of the task's curricula, by name (logged as `curriculum/<name>`)."""
         return {}
 
+    def held_pose(self, ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor] | None:
+        """Reset rows that start away from q_default and the joint positions (k, nu) their PD targets (and the
+        previous action) hold until the policy's first action; None (default): every row targets q_default."""
+        return None
+
     def after_reset(self, ids: torch.Tensor) -> None:
         """Read derived quantities (body poses) of the reset rows once their state has been forwarded."""
 

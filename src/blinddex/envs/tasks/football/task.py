@@ -38,6 +38,13 @@ class SpawnCfg:
 
 
 @dataclass
+class OnFootCfg:
+    hip_pitch: List[float] = MISSING  # rad added to the kicking leg's q_default, uniform
+    knee: List[float] = MISSING
+    hip_roll: List[float] = MISSING
+
+
+@dataclass
 class BallCfg:
     radius: float = MISSING
     mass: List[float] = MISSING
@@ -47,6 +54,8 @@ class BallCfg:
     solref_timeconst: float = MISSING
     dampratio: List[float] = MISSING
     spawn: SpawnCfg = field(default_factory=SpawnCfg)
+    on_foot: OnFootCfg = field(default_factory=OnFootCfg)
+    start_on_foot: Any = MISSING  # curriculum.start_on_object: {share, ramp_iterations} or null
 
 
 @dataclass
@@ -133,13 +142,33 @@ class FootballTask(ObjectTask):
                     float(lo) <= float(v) <= float(hi) for v, (lo, hi) in zip(first, (spawn["x"], spawn["y"]))):
                 raise ConfigError(f"task.ball.spawn.first must be an (x, y) inside the spawn rectangle x {list(spawn['x'])}"
                                   f" y {list(spawn['y'])} when a spawn curriculum is set, got {first}")
+        self._on_foot = self._parse_start_on_foot(cfg["ball"].get("start_on_foot"))
+        side = cfg["kick_foot"].split("_")[0]  # "right": the kicking leg's joints
+        self._leg_joints = tuple(env.robot.joint_names.index(f"{side}_{j}_joint")
+                                 for j in ("hip_pitch", "knee", "ankle_pitch", "hip_roll"))
+        self._held: tuple[torch.Tensor, torch.Tensor] | None = None
         self.set_training_iteration(None)  # the full rectangle until training sets an iteration
+
+    @staticmethod
+    def _parse_start_on_foot(entry) -> tuple[float, tuple[int, int]] | None:
+        """`curriculum.start_on_object` for football: (share, [start, full]) or None; a bad entry is one error."""
+        where = "curriculum.start_on_object"
+        if entry is None:
+            return None
+        if not isinstance(entry, dict) or set(entry) != {"share", "ramp_iterations"}:
+            raise ConfigError(f"{where} must be {{share: S, ramp_iterations: [start, full]}} or null, got {entry!r}")
+        share = entry["share"]
+        if not isinstance(share, (int, float)) or not 0.0 <= float(share) <= 1.0:
+            raise ConfigError(f"{where}.share must be a number in [0, 1], got {share!r}")
+        return float(share), parse_ramp(entry["ramp_iterations"], f"{where}.ramp_iterations")
 
     # -------------------------------------------------------------------- curriculum
     def set_training_iteration(self, iteration: int | None) -> None:
         """Spawn curriculum (`ball.spawn.ramp_iterations`): the rectangle, shrunk toward `ball.spawn.first` by
         the ramp's strength (a point before `start`), grows linearly to its full size at `full`. The bounds are
         computed here, once per iteration, not at every reset."""
+        self._on_foot_share = (0.0 if self._on_foot is None or iteration is None
+                               else self._on_foot[0] * (1.0 - ramp_scale(self._on_foot[1], iteration)))
         self._spawn_scale = c = ramp_scale(self._spawn_ramp, iteration)
         spawn = self.cfg["ball"]["spawn"]
         if c >= 1.0:  # exactly the configured floats (no rounding through the scaling)
@@ -149,7 +178,10 @@ class FootballTask(ObjectTask):
                                        for f, bounds in zip(spawn["first"], (spawn["x"], spawn["y"])))
 
     def curriculum(self) -> dict[str, float]:
-        return {} if self._spawn_ramp is None else {"ball_spawn": self._spawn_scale}
+        out = {} if self._spawn_ramp is None else {"ball_spawn": self._spawn_scale}
+        if self._on_foot is not None:
+            out["start_on_foot"] = self._on_foot_share
+        return out
 
     def spawn_bounds(self) -> tuple[tuple[float, float], tuple[float, float]]:
         """The x and y ranges balls are placed in now: the configured rectangle scaled toward `first` by the
@@ -172,14 +204,43 @@ class FootballTask(ObjectTask):
 
     def place(self, ids: torch.Tensor) -> None:
         """The ball at rest inside the spawn rectangle (as the curriculum has grown it, during training), its
-        spawn point recorded."""
+        spawn point recorded; during a reverse curriculum, a share of the rows raise the kicking leg and get the
+        ball under its sole instead (`start_on_foot`)."""
         k = len(ids)
         bx, by = self.spawn_bounds()
         xy = torch.stack([self._uniform(k, bx), self._uniform(k, by)], dim=-1)
+        self._held = None
+        if self._on_foot_share > 0.0:
+            on = torch.rand(k, generator=self.env.generator) < self._on_foot_share
+            if on.any():
+                xy[on] = self._raise_kick_leg(ids[on]).double()
         z = torch.full((k, 1), float(self.cfg["ball"]["radius"]), dtype=torch.float64)
         self.ball.set_pose(ids, pos=torch.cat([xy, z], -1), quat=torch.tensor([1.0, 0.0, 0.0, 0.0]))
         self.ball.set_velocity(ids, lin=torch.zeros(3), ang=torch.zeros(3))
         self.state.ball_spawn_xy[ids] = xy.float()
+
+    def _raise_kick_leg(self, rows: torch.Tensor) -> torch.Tensor:
+        """Rows `rows` (already standing with joint noise): the kicking leg raised in a pose drawn from
+        `ball.on_foot`, held by the PD targets (`held_pose`); returns the sole centres' (x, y) in the world."""
+        c, k = self.cfg["ball"]["on_foot"], len(rows)
+        hip, knee, ankle, roll = self._leg_joints
+        q = self.env.joint_positions(rows)
+        dh, dk = self._uniform(k, c["hip_pitch"]).float(), self._uniform(k, c["knee"]).float()
+        qd = self.env.q_default
+        q[:, hip], q[:, knee] = qd[hip] + dh, qd[knee] + dk
+        q[:, ankle] = qd[ankle] - (dh + dk)
+        q[:, roll] = qd[roll] + self._uniform(k, c["hip_roll"]).float()
+        q = torch.maximum(torch.minimum(q, self.env.joint_upper), self.env.joint_lower)
+        self.env.set_joint_positions(rows, q)
+        self.env.sim.forward(rows.numpy())
+        self._held = (rows, q)
+        body = self.extras["kick_foot_body"]
+        pos = self.env.body_positions(rows)[:, body]
+        quat = self.env.body_quats(rows)[:, body]
+        return (pos + mu.quat_rotate(quat, self.extras["sole_offset"].expand(k, 3)))[:, :2]
+
+    def held_pose(self, ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor] | None:
+        return self._held
 
     def post_physics(self, s: SimState) -> None:
         """Contact state, contact time and first-contact times, support-foot speed; once per control step."""
