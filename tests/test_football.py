@@ -231,6 +231,14 @@ def test_object_state_and_foot_above_ball_by_hand(make_football_env):
     assert fb.rew_foot_above_ball(s, std=0.3, kernel="linear", target_height=0.11).item() == pytest.approx(
         1.0 - math.tanh(d / 0.3), rel=1e-4)
 
+    # foot_lift_near_ball: the sole 0.266 m up (clipped to the 0.22 of `height`: 1) times exp(-0.1^2 / 0.1^2); at
+    # half the height it pays half
+    assert fb.rew_foot_lift_near_ball(s, std=0.1, height=0.22).item() == pytest.approx(math.exp(-1.0), rel=1e-4)
+    s.body_pos[0, ex["kick_foot_body"], 2] = 0.034 + 0.11
+    assert fb.rew_foot_lift_near_ball(s, std=0.1, height=0.22).item() == pytest.approx(0.5 * math.exp(-1.0), rel=1e-4)
+    s.body_pos[0, ex["kick_foot_body"], 2] = 0.0  # the sole below the floor (never in practice): clipped to 0
+    assert fb.rew_foot_lift_near_ball(s, std=0.1, height=0.22).item() == 0.0
+
 
 def test_estimator_target_is_the_ball_in_the_torso_frame(make_football_env):
     env = make_football_env(num_envs=3)

@@ -82,6 +82,8 @@ domain_randomization:      # robot and floor, resampled per environment at every
 rewards:
   foot_above_ball: {weight: 5.0, std: 0.2}   # the dominant terms: the right sole over the ball (a kernel wide
   foot_ball_contact: {weight: 10.0}          # enough to be felt from the rectangle's far corner) and touching it
+  foot_lift_near_ball: null  # shaping toward a trap, off: the sole's height (a fraction of `height`, m) times a
+                             # gaussian of its horizontal distance to the ball, e.g. {weight: 2.0, std: 0.2, height: 0.22}
   # Survival bonus. Without it the per-step balance and smoothness penalties (~ -0.09 per step under the initial
   # exploration noise) make an early fall (-4) cheaper than a 6 s episode: in a quick-scale privileged run the
   # episode length fell from 38 to 30 steps over 34 iterations. With +0.1 per step, standing pays.

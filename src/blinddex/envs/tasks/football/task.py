@@ -21,6 +21,7 @@ from blinddex.envs.tasks.football.terms import (_torso, ball_pos_w, edit_ball_po
                                                 edit_termination_references, kick_foot_point, obs_ball_drift,
                                                 obs_ball_pos, obs_foot_ball_contact, obs_object_state,
                                                 obs_support_foot_drift, rew_foot_above_ball, rew_foot_ball_contact,
+                                                rew_foot_lift_near_ball,
                                                 rew_support_foot_motion, term_ball_displacement, term_ball_force,
                                                 term_illegal_ball_contact, term_support_foot_motion)
 from blinddex.errors import ConfigError
@@ -92,6 +93,7 @@ class FootballTask(ObjectTask):
     reward_terms = object_reward_terms({
         "foot_above_ball": rew_foot_above_ball,
         "foot_ball_contact": rew_foot_ball_contact,
+        "foot_lift_near_ball": rew_foot_lift_near_ball,
         "support_foot_motion": rew_support_foot_motion,
     })
     termination_terms = {

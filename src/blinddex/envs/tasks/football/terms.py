@@ -110,6 +110,16 @@ def rew_foot_above_ball(s: SimState, std: float, kernel: str = "gaussian",
     return mdp.distance_kernel(rel.norm(dim=-1), std, kernel)
 
 
+def rew_foot_lift_near_ball(s: SimState, std: float, height: float) -> torch.Tensor:
+    """Shaping toward a trap (optional, `+task.rewards.foot_lift_near_ball={weight: W, std: S, height: H}`): the
+    kicking sole's height above the floor as a fraction of `height` (m; clipped to [0, 1]; the ball's top, 0.22,
+    is where a trap puts it), times the gaussian kernel of its horizontal distance to the ball centre: lifting the
+    foot pays only near the ball."""
+    sole, ball = kick_foot_point(s), ball_pos_w(s)
+    near = mu.exp_tracking(mu.l2(sole[:, :2] - ball[:, :2]), std)
+    return near * (sole[:, 2] / float(height)).clamp(0.0, 1.0)
+
+
 def rew_foot_ball_contact(s: SimState) -> torch.Tensor:
     """1 while the kicking foot touches the ball."""
     return s.task_state.foot_ball_contact.float()
