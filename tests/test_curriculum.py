@@ -194,3 +194,14 @@ def test_football_reverse_curriculum_starts_a_share_with_the_foot_raised_over_th
 def test_football_reverse_curriculum_rejects_a_bad_entry(entry, message):
     with pytest.raises(ConfigError, match=message):
         _football_env(f"curriculum.start_on_object={entry}", num_envs=2)
+
+
+def test_a_football_curriculum_on_another_task_is_refused_before_the_run_starts():
+    from blinddex.config.schema import validated
+
+    for key, value in (("start_on_object", "{share:0.3,ramp_iterations:[0,10]}"), ("spawn_ramp_iterations", "[0,10]")):
+        with pytest.raises(ConfigError, match=f"curriculum.{key}=.* does nothing for task=locomotion: it is football's"):
+            validated(compose_train("task=locomotion", f"curriculum.{key}={value}"))
+    with pytest.raises(ConfigError, match="curriculum.start_on_object.share must be a number"):
+        validated(compose_train("task=football", "variant=privileged", "curriculum.start_on_object={share:2,ramp_iterations:[0,10]}"))
+    validated(compose_train("task=football", "variant=privileged", "curriculum.start_on_object={share:0.3,ramp_iterations:[0,10]}"))

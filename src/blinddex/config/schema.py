@@ -426,6 +426,7 @@ def validated(cfg: dict[str, Any]) -> dict[str, Any]:
     from blinddex.envs.terms import check_task_terms
 
     check_task_terms(get_task(cfg["task"]["name"]), cfg["task"])
+    get_task(cfg["task"]["name"]).check_curricula(cfg["curriculum"])
     return cfg
 
 

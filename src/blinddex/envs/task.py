@@ -27,6 +27,7 @@ import torch
 from omegaconf import MISSING
 
 from blinddex.envs.state import SimState, TaskState
+from blinddex.errors import ConfigError
 
 if TYPE_CHECKING:  # for annotations only: the registry and the task classes load without the simulator
     import mujoco
@@ -132,6 +133,18 @@ class Task:
     def reset(self, ids: torch.Tensor) -> None:
         """Write the initial state of simulations `ids` through the env's state API; resample task state."""
         raise NotImplementedError
+
+    # the task-specific training curricula of conf/train.yaml this task reads (`check_curricula`)
+    curricula: ClassVar[tuple[str, ...]] = ()
+
+    @classmethod
+    def check_curricula(cls, curriculum: Mapping[str, Any]) -> None:
+        """Refuse, before any run directory exists, a task-specific curriculum this task does not read (it would
+        silently do nothing) or a bad entry of one it does."""
+        for key in ("spawn_ramp_iterations", "start_on_object"):
+            if curriculum.get(key) is not None and key not in cls.curricula:
+                raise ConfigError(f"curriculum.{key}={curriculum[key]} does nothing for task={cls.name}: it is "
+                                  f"football's; set it to null")
 
     def set_training_iteration(self, iteration: int | None) -> None:
         """The training iteration the next resets belong to, for the task's own curricula (None: not training,

@@ -151,6 +151,14 @@ class FootballTask(ObjectTask):
         self._held: tuple[torch.Tensor, torch.Tensor] | None = None
         self.set_training_iteration(None)  # the full rectangle until training sets an iteration
 
+    curricula = ("spawn_ramp_iterations", "start_on_object")
+
+    @classmethod
+    def check_curricula(cls, curriculum) -> None:
+        super().check_curricula(curriculum)
+        cls._parse_start_on_foot(curriculum.get("start_on_object"))
+        parse_ramp(curriculum.get("spawn_ramp_iterations"), "curriculum.spawn_ramp_iterations")
+
     @staticmethod
     def _parse_start_on_foot(entry) -> tuple[float, tuple[int, int]] | None:
         """`curriculum.start_on_object` for football: (share, [start, full]) or None; a bad entry is one error."""
