@@ -164,8 +164,8 @@ def test_football_reverse_curriculum_starts_a_share_with_the_foot_raised_over_th
         # the ball rests on the floor right under the sole centre, which hovers above its top (never inside it)
         assert torch.allclose(ball[:, 2], torch.full((64,), r), atol=1e-5)
         assert torch.allclose(sole[raised, :2], ball[raised, :2], atol=1e-5)
-        gap = sole[raised, 2] - 2 * r
-        assert gap.min() > 0.0 and gap.max() < 0.08
+        gap = sole[raised, 2] - 2 * r  # 1-8 cm over the yaml's ranges
+        assert gap.min() > 0.0 and gap.max() < 0.09
         assert torch.allclose(env.task.state.ball_spawn_xy[raised], ball[raised, :2], atol=1e-5)
         # the sole parallel to the floor: the ankle pitch offsets the hip pitch and the knee
         dq = s.q - env.q_default
@@ -177,8 +177,10 @@ def test_football_reverse_curriculum_starts_a_share_with_the_foot_raised_over_th
         assert torch.allclose(s.prev_action[raised][:, leg], dq[raised][:, leg] / env.action_scale, atol=1e-4)
         assert bool((s.prev_action[~raised] == 0).all())
 
+        before = int(raised.sum())
         _, raised = started(15)  # 6/11 of the way through the ramp: the share 0.5 (1 - 6/11)
         assert env.curriculum()["curriculum/start_on_foot"] == pytest.approx(0.5 * 5 / 11)
+        assert 0 < int(raised.sum()) < before
         for it in (20, None):  # at `full`, and outside training (evaluation): every ball in the rectangle
             _, raised = started(it)
             assert env.curriculum()["curriculum/start_on_foot"] == 0.0 and not raised.any()
@@ -186,10 +188,34 @@ def test_football_reverse_curriculum_starts_a_share_with_the_foot_raised_over_th
         env.close()
 
 
+def test_football_reverse_curriculum_at_share_zero_resets_exactly_as_without_it():
+    """Outside its share (evaluation, or past `full`) the curriculum draws nothing: the reset state and the
+    generator are bit for bit those of a run without it; a partial reset after a raised one targets q_default."""
+    plain = _football_env(num_envs=16)
+    on = _football_env("curriculum.start_on_object={share:1.0,ramp_iterations:[2,5]}", num_envs=16)
+    try:
+        for it in (None, 5, 50):
+            plain.set_training_iteration(it), on.set_training_iteration(it)
+            plain.reset(), on.reset()
+            assert torch.equal(plain._qpos, on._qpos) and torch.equal(plain._ctrl, on._ctrl)
+            assert torch.equal(plain.generator.get_state(), on.generator.get_state())
+        on.set_training_iteration(1)  # before the ramp, the full share: every row raised
+        on.reset()
+        assert not torch.equal(on._ctrl[0], on.q_default.double())
+        on.set_training_iteration(None)
+        on._reset_rows(torch.tensor([0, 1]))  # a partial reset outside training: back to q_default targets
+        assert torch.equal(on._ctrl[:2], on.q_default.double().expand(2, -1))
+        assert not torch.equal(on._ctrl[2], on.q_default.double())  # the others keep theirs
+    finally:
+        plain.close(), on.close()
+
+
 @pytest.mark.parametrize("entry, message", [
     ("0.3", "curriculum.start_on_object must be {share"),
-    ("{share:1.5,ramp_iterations:[0,10]}", r"curriculum.start_on_object.share must be a number in \[0, 1\]"),
+    ("{share:1.5,ramp_iterations:[0,10]}", r"start_on_object.share must be a number in \[0, 1\]"),
     ("{share:0.3,ramp_iterations:[10,0]}", "curriculum.start_on_object.ramp_iterations must be"),
+    ("{share:0.3,ramp_iterations:null}", r"ramp_iterations must be \[start, full\], got null"),
+    ("{share:true,ramp_iterations:[0,10]}", "curriculum.start_on_object.share must be a number"),
 ])
 def test_football_reverse_curriculum_rejects_a_bad_entry(entry, message):
     with pytest.raises(ConfigError, match=message):
@@ -200,8 +226,18 @@ def test_a_football_curriculum_on_another_task_is_refused_before_the_run_starts(
     from blinddex.config.schema import validated
 
     for key, value in (("start_on_object", "{share:0.3,ramp_iterations:[0,10]}"), ("spawn_ramp_iterations", "[0,10]")):
-        with pytest.raises(ConfigError, match=f"curriculum.{key}=.* does nothing for task=locomotion: it is football's"):
+        with pytest.raises(ConfigError,
+                           match=f"curriculum.{key}=.* does nothing for task=locomotion: it is football's"):
             validated(compose_train("task=locomotion", f"curriculum.{key}={value}"))
     with pytest.raises(ConfigError, match="curriculum.start_on_object.share must be a number"):
-        validated(compose_train("task=football", "variant=privileged", "curriculum.start_on_object={share:2,ramp_iterations:[0,10]}"))
-    validated(compose_train("task=football", "variant=privileged", "curriculum.start_on_object={share:0.3,ramp_iterations:[0,10]}"))
+        validated(compose_train("task=football", "variant=privileged",
+                            "curriculum.start_on_object={share:2,ramp_iterations:[0,10]}"))
+    validated(compose_train("task=football", "variant=privileged",
+                            "curriculum.start_on_object={share:0.3,ramp_iterations:[0,10]}"))
+
+
+def test_football_reverse_curriculum_checks_its_pose_ranges():
+    with pytest.raises(ConfigError, match=r"the ankle pitch -\(hip_pitch \+ knee\) offsets .* outside its limits"):
+        _football_env("task.ball.on_foot.knee=[0.1,0.8]", num_envs=2)  # the ankle pitch past its 0.524 limit
+    with pytest.raises(ConfigError, match=r"task.ball.on_foot.knee must be \[lo, hi\] with lo <= hi"):
+        _football_env("task.ball.on_foot.knee=[0.8,0.25]", num_envs=2)

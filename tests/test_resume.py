@@ -180,7 +180,8 @@ def test_a_config_from_before_a_key_was_added_still_resumes():
 
 
 def test_a_football_config_from_before_the_spawn_curriculum_still_resumes():
-    """Football's `task.ball.spawn.first` / `ramp_iterations` and `curriculum.spawn_ramp_iterations` came later:
+    """Football's `task.ball.spawn.first` / `ramp_iterations`, `curriculum.spawn_ramp_iterations` and the reverse
+    curriculum's keys came later:
     an older football config.yaml without them is the same config; the task default applies to football only."""
     import copy
 
@@ -191,6 +192,8 @@ def test_a_football_config_from_before_the_spawn_curriculum_still_resumes():
     for key in ("first", "ramp_iterations"):
         del old["task"]["ball"]["spawn"][key]
     del old["curriculum"]["spawn_ramp_iterations"]
+    del old["task"]["ball"]["on_foot"], old["task"]["ball"]["start_on_foot"]  # the reverse curriculum's, later
+    del old["curriculum"]["start_on_object"], old["task"]["rewards"]["foot_lift_near_ball"]
     assert config_differences(old, new) == []
     moved = copy.deepcopy(new)
     moved["task"]["ball"]["spawn"]["first"] = [0.3, -0.12]

@@ -45,12 +45,13 @@ ball:                      # FIFA size 5 (r 0.11 m, 410-450 g), one per environm
     ramp_iterations: ${curriculum.spawn_ramp_iterations}
   # Reverse curriculum (conf/train.yaml `curriculum.start_on_object`, null = off): a share of the training resets
   # starts with the right leg raised in a pose drawn from these offsets to q_default (rad; the ankle pitch takes
-  # -(hip_pitch + knee), the sole parallel to the floor, no joint noise on those three) and the ball at rest right
-  # under the sole centre, which then hovers 1-7 cm above the ball's top (0.22 m): 0.33-0.50 m ahead of the
-  # pelvis, inside the spawn rectangle's x range. The PD targets hold the pose until the policy's first action.
+  # -(hip_pitch + knee): the sole level in pitch, within the hip roll's tilt; those four joints without the reset's
+  # joint noise; every range is checked to keep the ankle within its limits) and the ball at rest right under the
+  # sole centre, which then hovers 1-8 cm above the ball's top (0.22 m), 0.33-0.53 m ahead of the pelvis (inside
+  # the spawn rectangle's x range). The PD targets hold that whole start pose until the policy's first action.
   on_foot:
     hip_pitch: [-1.12, -1.02]
-    knee: [0.2, 0.8]
+    knee: [0.25, 0.8]
     hip_roll: [-0.1, 0.1]
   start_on_foot: ${curriculum.start_on_object}   # {share, ramp_iterations} or null (training only)
 

@@ -399,8 +399,10 @@ def _flat(d: Any, prefix: str = "") -> dict[str, Any]:
 ADDED_KEYS = {"env.backend": "batch", "env.warp.device": "cpu", "env.warp.nconmax": 64, "env.warp.njmax": 320,
               "algo.adaptive_from": 1, "algo.min_lr": 1e-5, "algo.critic_warmup_iterations": 0}
 # the same for keys added to one task's config: defaulted only in an older config of that task (`task.name`);
-# football's `first` is read only with a spawn curriculum (null in every earlier run)
-ADDED_TASK_KEYS = {"football": {"task.ball.spawn.first": [0.27, -0.12]}}
+# football's `first` is read only with a spawn curriculum, `on_foot` only with a reverse curriculum (both null in
+# every earlier run)
+ADDED_TASK_KEYS = {"football": {"task.ball.spawn.first": [0.27, -0.12], "task.ball.on_foot.hip_pitch": [-1.12, -1.02],
+                                "task.ball.on_foot.knee": [0.25, 0.8], "task.ball.on_foot.hip_roll": [-0.1, 0.1]}}
 
 
 # where a run lives is not what it trains: the same directory spelled relative or absolute, with a trailing '/',

@@ -141,10 +141,16 @@ class Task:
     def check_curricula(cls, curriculum: Mapping[str, Any]) -> None:
         """Refuse, before any run directory exists, a task-specific curriculum this task does not read (it would
         silently do nothing) or a bad entry of one it does."""
-        for key in ("spawn_ramp_iterations", "start_on_object"):
+        from blinddex.envs.registry import all_tasks
+
+        readers: dict[str, list[str]] = {}
+        for task in all_tasks().values():
+            for key in task.curricula:
+                readers.setdefault(key, []).append(task.name)
+        for key, names in readers.items():
             if curriculum.get(key) is not None and key not in cls.curricula:
                 raise ConfigError(f"curriculum.{key}={curriculum[key]} does nothing for task={cls.name}: it is "
-                                  f"football's; set it to null")
+                                  f"{' and '.join(names)}'s; set it to null")
 
     def set_training_iteration(self, iteration: int | None) -> None:
         """The training iteration the next resets belong to, for the task's own curricula (None: not training,

@@ -148,6 +148,7 @@ class FootballTask(ObjectTask):
         side = cfg["kick_foot"].split("_")[0]  # "right": the kicking leg's joints
         self._leg_joints = tuple(env.robot.joint_names.index(f"{side}_{j}_joint")
                                  for j in ("hip_pitch", "knee", "ankle_pitch", "hip_roll"))
+        self._check_on_foot(cfg["ball"]["on_foot"])
         self._held: tuple[torch.Tensor, torch.Tensor] | None = None
         self.set_training_iteration(None)  # the full rectangle until training sets an iteration
 
@@ -168,15 +169,38 @@ class FootballTask(ObjectTask):
         if not isinstance(entry, dict) or set(entry) != {"share", "ramp_iterations"}:
             raise ConfigError(f"{where} must be {{share: S, ramp_iterations: [start, full]}} or null, got {entry!r}")
         share = entry["share"]
-        if not isinstance(share, (int, float)) or not 0.0 <= float(share) <= 1.0:
+        if isinstance(share, bool) or not isinstance(share, (int, float)) or not 0.0 <= float(share) <= 1.0:
             raise ConfigError(f"{where}.share must be a number in [0, 1], got {share!r}")
+        if entry["ramp_iterations"] is None:  # parse_ramp's null means "no curriculum": here it would start none
+            raise ConfigError(f"{where}.ramp_iterations must be [start, full], got null (to switch the reverse "
+                              f"curriculum off, set {where}=null)")
         return float(share), parse_ramp(entry["ramp_iterations"], f"{where}.ramp_iterations")
+
+    def _check_on_foot(self, c) -> None:
+        """`ball.on_foot`: each range [lo, hi] with lo <= hi, and the raised pose within the joint limits (the
+        ankle pitch's -(hip_pitch + knee) is what can leave them); one error naming the bound to change."""
+        for key in ("hip_pitch", "knee", "hip_roll"):
+            lo, hi = (float(v) for v in c[key])
+            if lo > hi:
+                raise ConfigError(f"task.ball.on_foot.{key} must be [lo, hi] with lo <= hi, got {list(c[key])}")
+        hip, knee, ankle, roll = self._leg_joints
+        qd, lower, upper = self.env.q_default, self.env.joint_lower, self.env.joint_upper
+        (h0, h1), (k0, k1), (r0, r1) = ((float(v) for v in c[k]) for k in ("hip_pitch", "knee", "hip_roll"))
+        extremes = {"hip_pitch": (h0, h1, hip), "knee": (k0, k1, knee), "hip_roll": (r0, r1, roll),
+                    "ankle pitch -(hip_pitch + knee)": (-(h1 + k1), -(h0 + k0), ankle)}
+        for name, (lo, hi, j) in extremes.items():
+            if float(qd[j]) + lo < float(lower[j]) or float(qd[j]) + hi > float(upper[j]):
+                limits = f"[{float(lower[j]) - float(qd[j]):.3f}, {float(upper[j]) - float(qd[j]):.3f}]"
+                raise ConfigError(f"task.ball.on_foot: the {name} offsets [{lo:.3f}, {hi:.3f}] take the joint outside "
+                                  f"its limits {limits} around q_default; narrow hip_pitch / knee / hip_roll")
 
     # -------------------------------------------------------------------- curriculum
     def set_training_iteration(self, iteration: int | None) -> None:
         """Spawn curriculum (`ball.spawn.ramp_iterations`): the rectangle, shrunk toward `ball.spawn.first` by
         the ramp's strength (a point before `start`), grows linearly to its full size at `full`. The bounds are
-        computed here, once per iteration, not at every reset."""
+        computed here, once per iteration, not at every reset. Reverse curriculum (`ball.start_on_foot`): the
+        share of resets that start on the ball, full before `start`, falling linearly to 0 at `full`; 0 outside
+        training."""
         self._on_foot_share = (0.0 if self._on_foot is None or iteration is None
                                else self._on_foot[0] * (1.0 - ramp_scale(self._on_foot[1], iteration)))
         self._spawn_scale = c = ramp_scale(self._spawn_ramp, iteration)
@@ -240,8 +264,7 @@ class FootballTask(ObjectTask):
         q[:, hip], q[:, knee] = qd[hip] + dh, qd[knee] + dk
         q[:, ankle] = qd[ankle] - (dh + dk)
         q[:, roll] = qd[roll] + self._uniform(k, c["hip_roll"]).float()
-        q = torch.maximum(torch.minimum(q, self.env.joint_upper), self.env.joint_lower)
-        self.env.set_joint_positions(rows, q)
+        self.env.set_joint_positions(rows, q)  # within the limits: `_check_on_foot`
         self.env.sim.forward(rows.numpy())
         self._held = (rows, q)
         body = self.extras["kick_foot_body"]
@@ -250,7 +273,10 @@ class FootballTask(ObjectTask):
         return (pos + mu.quat_rotate(quat, self.extras["sole_offset"].expand(k, 3)))[:, :2]
 
     def held_pose(self, ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor] | None:
-        return self._held
+        """The rows `place` raised in this reset and their whole start pose (one-shot: a later reset that raises
+        none targets q_default)."""
+        held, self._held = self._held, None
+        return held
 
     def post_physics(self, s: SimState) -> None:
         """Contact state, contact time and first-contact times, support-foot speed; once per control step."""

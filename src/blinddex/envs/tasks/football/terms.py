@@ -14,6 +14,7 @@ from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
 from blinddex.envs.object_task import body_point
 from blinddex.envs.state import SimState
+from blinddex.errors import ConfigError
 
 
 # ---------------------------------------------------------------------------- ball state
@@ -115,6 +116,9 @@ def rew_foot_lift_near_ball(s: SimState, std: float, height: float) -> torch.Ten
     kicking sole's height above the floor as a fraction of `height` (m; clipped to [0, 1]; the ball's top, 0.22,
     is where a trap puts it), times the gaussian kernel of its horizontal distance to the ball centre: lifting the
     foot pays only near the ball."""
+    if not (float(std) > 0.0 and float(height) > 0.0):
+        raise ConfigError(f"task.rewards.foot_lift_near_ball: std and height must be > 0 (m), got std={std} "
+                          f"height={height}")
     sole, ball = kick_foot_point(s), ball_pos_w(s)
     near = mu.exp_tracking(mu.l2(sole[:, :2] - ball[:, :2]), std)
     return near * (sole[:, 2] / float(height)).clamp(0.0, 1.0)
