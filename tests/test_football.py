@@ -277,3 +277,30 @@ def test_time_since_first_contact_by_hand():
     assert torch.allclose(since[[0, 1, 2]], torch.tensor([-0.02, 0.0, 0.02]))
     assert since[[3, 4]].isnan().all()  # never touched
     assert torch.allclose(since[[5, 6, 7]], torch.tensor([-0.04, -0.02, 0.0]))
+
+
+def test_foot_ball_approach_is_the_kernels_change_and_telescopes_over_an_episode(make_football_env):
+    from tensordict import TensorDict
+
+    env = make_football_env(num_envs=2)
+    env.reset()
+    st, std = env.task.state, 0.3
+    k = lambda d: torch.exp(-(d * d) / (std * std))  # noqa: E731
+    s0 = env.state()
+    d0 = (fb.kick_foot_point(s0)[:, :2] - fb.ball_pos_w(s0)[:, :2]).norm(dim=-1)
+    # at reset both distances are the start's: the first step's shaping starts from there, not from 0
+    assert torch.allclose(st.foot_ball_dist, d0, atol=1e-6) and torch.equal(st.foot_ball_dist, st.foot_ball_dist_prev)
+    total = torch.zeros(2)
+    torch.manual_seed(0)
+    for _ in range(20):
+        env.step(TensorDict({"action": 0.5 * torch.randn(2, 29)}, batch_size=[2]))
+        s = env.state()
+        d = (fb.kick_foot_point(s)[:, :2] - fb.ball_pos_w(s)[:, :2]).norm(dim=-1)
+        assert torch.allclose(st.foot_ball_dist, d, atol=1e-6)
+        r = fb.rew_foot_ball_approach(s, std=std)
+        assert torch.allclose(r, (k(st.foot_ball_dist) - k(st.foot_ball_dist_prev)) / s.dt, atol=1e-5)
+        total += r * s.dt
+        if bool(s.extras["terminated"].any()) or env.step_count.min() == 0:
+            pytest.skip("an episode ended during the rollout")  # the seeded rollout does not; a guard
+    # potential-based: the sum over the steps is k(d_T) - k(d_0), whatever the path
+    assert torch.allclose(total, k(st.foot_ball_dist) - k(d0), atol=1e-4)

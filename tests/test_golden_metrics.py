@@ -2,7 +2,8 @@
 before them. Walking's rows were recorded at commit a663925, before envs/core.py and config.py were split into
 modules (the split reproduced them). Football's were recorded again on 2026-12-18 when its critic gained the
 termination references (support foot start, ball spawn point; the critic's input and so its initialization
-changed), with the split already in place.
+changed), with the split already in place; re-recorded on 2026-12-18 (16b6432 and after) when two optional reward
+terms, switched off, added their (zero) `episode/reward/*` keys: every recorded value was unchanged.
 
 The recorded rows (tests/data/golden_<task>_<variant>.jsonl, timing fields left out) were written by
 

@@ -83,6 +83,8 @@ domain_randomization:      # robot and floor, resampled per environment at every
 rewards:
   foot_above_ball: {weight: 5.0, std: 0.2}   # the dominant terms: the right sole over the ball (a kernel wide
   foot_ball_contact: {weight: 10.0}          # enough to be felt from the rectangle's far corner) and touching it
+  foot_ball_approach: null  # shaping, off: the change of a distance kernel of the sole-ball distance per second
+                            # (potential-based: standing near the ball pays nothing), e.g. {weight: 10.0, std: 0.3}
   foot_lift_near_ball: null  # shaping toward a trap, off: the sole's height (a fraction of `height`, m) times a
                              # gaussian of its horizontal distance to the ball, e.g. {weight: 2.0, std: 0.2, height: 0.22}
   # Survival bonus. Without it the per-step balance and smoothness penalties (~ -0.09 per step under the initial

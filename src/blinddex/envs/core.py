@@ -262,6 +262,10 @@ class BlindDexEnv(EnvBase):
         """Joint positions (k, 29) of rows `ids`, in actuator order (float32)."""
         return self._qpos[ids[:, None], self._qpos_idx[None, :]].float()
 
+    def qpos_rows(self, ids: torch.Tensor) -> torch.Tensor:
+        """The whole qpos (k, nq) of rows `ids` (float32): an object's free joint included."""
+        return self._qpos[ids].float()
+
     def body_positions(self, ids: torch.Tensor) -> torch.Tensor:
         """World positions (k, nbody, 3) of the body frames of rows `ids`, as last computed (float32)."""
         return self._xpos[ids].float()

@@ -22,3 +22,5 @@ class FootballState(ObjectTaskState):
     support_foot_start_xy: torch.Tensor = per_env(2)  # where the support foot started (world, m)
     support_foot_prev_xy: torch.Tensor = per_env(2)  # the support foot one control step earlier
     support_foot_speed_sq: torch.Tensor = per_env()  # its horizontal speed squared (m^2/s^2)
+    foot_ball_dist: torch.Tensor = per_env()  # kicking sole centre to ball centre, horizontal (m), this step
+    foot_ball_dist_prev: torch.Tensor = per_env()  # the same one control step earlier (at reset: the start's)

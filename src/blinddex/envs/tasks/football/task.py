@@ -21,7 +21,7 @@ from blinddex.envs.tasks.football.terms import (_torso, ball_pos_w, edit_ball_po
                                                 edit_termination_references, kick_foot_point, obs_ball_drift,
                                                 obs_ball_pos, obs_foot_ball_contact, obs_object_state,
                                                 obs_support_foot_drift, rew_foot_above_ball, rew_foot_ball_contact,
-                                                rew_foot_lift_near_ball,
+                                                foot_ball_dist, rew_foot_ball_approach, rew_foot_lift_near_ball,
                                                 rew_support_foot_motion, term_ball_displacement, term_ball_force,
                                                 term_illegal_ball_contact, term_support_foot_motion)
 from blinddex.errors import ConfigError
@@ -94,6 +94,7 @@ class FootballTask(ObjectTask):
         "foot_above_ball": rew_foot_above_ball,
         "foot_ball_contact": rew_foot_ball_contact,
         "foot_lift_near_ball": rew_foot_lift_near_ball,
+        "foot_ball_approach": rew_foot_ball_approach,
         "support_foot_motion": rew_support_foot_motion,
     })
     termination_terms = {
@@ -290,12 +291,21 @@ class FootballTask(ObjectTask):
         xy = s.body_pos[:, self.extras["support_foot_body"], :2]
         st.support_foot_speed_sq = mu.l2((xy - st.support_foot_prev_xy) / s.dt)
         st.support_foot_prev_xy = xy.clone()
+        st.foot_ball_dist_prev = st.foot_ball_dist
+        st.foot_ball_dist = foot_ball_dist(s)
 
     def after_reset(self, ids: torch.Tensor) -> None:
         """Record where the support foot starts, once the reset state has been forwarded."""
         xy = self.env.body_positions(ids)[:, self.extras["support_foot_body"], :2]
         self.state.support_foot_start_xy[ids] = xy
         self.state.support_foot_prev_xy[ids] = xy
+        body = self.extras["kick_foot_body"]
+        sole = self.env.body_positions(ids)[:, body] + mu.quat_rotate(
+            self.env.body_quats(ids)[:, body], self.extras["sole_offset"].expand(len(ids), 3))
+        a = self.ball_qpos_adr
+        d = (sole[:, :2] - self.env.qpos_rows(ids)[:, a : a + 2]).norm(dim=-1)
+        self.state.foot_ball_dist[ids] = d
+        self.state.foot_ball_dist_prev[ids] = d
 
     # -------------------------------------------------------------------- metrics
     def estimate_marker(self, s: SimState, estimate: torch.Tensor) -> list[Marker]:
@@ -305,8 +315,7 @@ class FootballTask(ObjectTask):
         return [Marker("sphere", pos + mu.quat_rotate(quat, estimate[:, :3]), None, (r, r, r))]
 
     def step_metrics(self, s: SimState) -> dict[str, torch.Tensor]:
-        d = (kick_foot_point(s)[:, :2] - ball_pos_w(s)[:, :2]).norm(dim=-1)
-        return {"foot_ball_dist": d}
+        return {"foot_ball_dist": self.state.foot_ball_dist}
 
     def episode_metrics(self, rows: torch.Tensor) -> dict[str, torch.Tensor]:
         st = self.state

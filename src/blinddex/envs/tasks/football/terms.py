@@ -111,6 +111,21 @@ def rew_foot_above_ball(s: SimState, std: float, kernel: str = "gaussian",
     return mdp.distance_kernel(rel.norm(dim=-1), std, kernel)
 
 
+def foot_ball_dist(s: SimState) -> torch.Tensor:
+    """Horizontal distance (m) from the kicking foot's sole centre to the ball centre, (N,)."""
+    return (kick_foot_point(s)[:, :2] - ball_pos_w(s)[:, :2]).norm(dim=-1)
+
+
+def rew_foot_ball_approach(s: SimState, std: float, kernel: str = "gaussian") -> torch.Tensor:
+    """Progress toward the ball (optional, `task.rewards.foot_ball_approach={weight: W, std: S}`): the change of
+    the distance kernel k(d) of the sole-ball distance over this control step, per second, (k(d_t) - k(d_t-1)) /
+    dt: a potential-based shaping term (Ng et al. 1999), so an episode's sum is k(d_T) - k(d_0) whatever the path,
+    and standing near the ball pays nothing per step, unlike `foot_above_ball`."""
+    st = s.task_state
+    k = lambda d: mdp.distance_kernel(d, std, kernel)  # noqa: E731
+    return (k(st.foot_ball_dist) - k(st.foot_ball_dist_prev)) / s.dt
+
+
 def rew_foot_lift_near_ball(s: SimState, std: float, height: float) -> torch.Tensor:
     """Shaping toward a trap (optional, `+task.rewards.foot_lift_near_ball={weight: W, std: S, height: H}`): the
     kicking sole's height above the floor as a fraction of `height` (m; clipped to [0, 1]; the ball's top, 0.22,
