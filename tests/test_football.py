@@ -304,3 +304,9 @@ def test_foot_ball_approach_is_the_kernels_change_and_telescopes_over_an_episode
             pytest.skip("an episode ended during the rollout")  # the seeded rollout does not; a guard
     # potential-based: the sum over the steps is k(d_T) - k(d_0), whatever the path
     assert torch.allclose(total, k(st.foot_ball_dist) - k(d0), atol=1e-4)
+    # a failing step takes the whole potential back: the terminal state's potential is 0
+    s.extras["terminated"] = torch.tensor([True, False])
+    r = fb.rew_foot_ball_approach(s, std=std)
+    assert r[0].item() == pytest.approx(-k(st.foot_ball_dist_prev[0]).item() / s.dt, rel=1e-5)
+    assert r[1].item() == pytest.approx(((k(st.foot_ball_dist) - k(st.foot_ball_dist_prev)) / s.dt)[1].item(),
+                                        rel=1e-5, abs=1e-6)

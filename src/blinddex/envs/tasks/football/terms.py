@@ -119,11 +119,15 @@ def foot_ball_dist(s: SimState) -> torch.Tensor:
 def rew_foot_ball_approach(s: SimState, std: float, kernel: str = "gaussian") -> torch.Tensor:
     """Progress toward the ball (optional, `task.rewards.foot_ball_approach={weight: W, std: S}`): the change of
     the distance kernel k(d) of the sole-ball distance over this control step, per second, (k(d_t) - k(d_t-1)) /
-    dt: a potential-based shaping term (Ng et al. 1999), so an episode's sum is k(d_T) - k(d_0) whatever the path,
-    and standing near the ball pays nothing per step, unlike `foot_above_ball`."""
+    dt: a potential-based shaping term (Ng et al. 1999) with the potential 0 in a terminal state, so a step that
+    ends the episode as a failure pays -k(d_t-1) / dt. An episode's sum is then k(d_T) - k(d_0) when it times out
+    and -k(d_0) when it fails, whatever the path: standing near the ball pays nothing per step (unlike
+    `foot_above_ball`), and neither does diving at the ball and falling (measured: with the potential kept at a
+    failure, 99.7 % of the training episodes ended by a fall within 0.5 s, iterations 170-189)."""
     st = s.task_state
     k = lambda d: mdp.distance_kernel(d, std, kernel)  # noqa: E731
-    return (k(st.foot_ball_dist) - k(st.foot_ball_dist_prev)) / s.dt
+    after = torch.where(s.extras["terminated"], torch.zeros_like(st.foot_ball_dist), k(st.foot_ball_dist))
+    return (after - k(st.foot_ball_dist_prev)) / s.dt
 
 
 def rew_foot_lift_near_ball(s: SimState, std: float, height: float) -> torch.Tensor:
