@@ -3,7 +3,7 @@ runs_root: docs/results
 run_dir: docs/results/football/privileged/seed0
 force: false
 teacher: null
-init_from: prior
+init_from: null
 init_from_parts:
 - actor
 - critic
@@ -17,7 +17,7 @@ env:
     nconmax: 64
     njmax: 320
 train:
-  iterations: 800
+  iterations: 1000
   checkpoint_every: 50
   torch_threads: 0
   max_diverged_frac: 0.05
@@ -29,13 +29,24 @@ curriculum:
   push_ramp_iterations:
   - 100
   - 300
-  spawn_ramp_iterations:
-  - 0
-  - 400
+  spawn_ramp_iterations: null
   soft_terminations:
+    support_foot_motion:
+      param: max_distance
+      start_value: 0.4
+      ramp_iterations:
+      - 150
+      - 400
+    ball_displacement:
+      param: max_distance
+      start_value: 1.0
+      ramp_iterations:
+      - 150
+      - 400
     illegal_ball_contact:
-      penalty: -0.02
-      until_iteration: 300
+      penalty: -0.001
+      until_iteration: 400
+  start_on_object: null
 estimator:
   hidden:
   - 256
@@ -74,13 +85,13 @@ task:
     - 0.9
     - 1.1
   rewards:
-    foot_above_ball:
-      weight: 5.0
-      std: 0.5
-      target_height: 0.11
-      kernel: linear
+    foot_above_ball: null
     foot_ball_contact:
       weight: 10.0
+    foot_ball_approach:
+      weight: 10.0
+      std: 0.3
+    foot_lift_near_ball: null
     alive:
       weight: 1.0
     support_foot_motion:
@@ -116,9 +127,21 @@ task:
     support_foot_motion:
       max_distance: 0.15
   soft_terminations:
+    support_foot_motion:
+      param: max_distance
+      start_value: 0.4
+      ramp_iterations:
+      - 150
+      - 400
+    ball_displacement:
+      param: max_distance
+      start_value: 1.0
+      ramp_iterations:
+      - 150
+      - 400
     illegal_ball_contact:
-      penalty: -0.02
-      until_iteration: 300
+      penalty: -0.001
+      until_iteration: 400
   events: {}
   success_contact_s: 1.0
   kick_foot: right_ankle_roll_link
@@ -154,9 +177,18 @@ task:
       first:
       - 0.27
       - -0.12
-      ramp_iterations:
-      - 0
-      - 400
+      ramp_iterations: null
+    on_foot:
+      hip_pitch:
+      - -1.12
+      - -1.02
+      knee:
+      - 0.25
+      - 0.8
+      hip_roll:
+      - -0.1
+      - 0.1
+    start_on_foot: null
 variant:
   name: privileged
   label: Privileged
@@ -278,7 +310,7 @@ algo:
   adaptive_from: 800
   min_lr: 0.0001
   init_noise_std: 0.5
-  critic_warmup_iterations: 10
+  critic_warmup_iterations: 0
   actor_hidden:
   - 1024
   - 512
@@ -294,43 +326,9 @@ logger:
   project: null
   entity: null
 device_resolved: cpu
-init_from_resolved:
-  path: priors/g1_walking.pt
-  task: locomotion
-  variant: imu_pe
-  iteration: 400
-  frames: 2457600
-  commit: 1d0dbf22f7988081220aee709cc57a6078a419a3
-  parts:
-  - actor
-  - critic
-  actor:
-    copied:
-    - projected_gravity
-    - ang_vel
-    - q_rel
-    - qd
-    - last_action
-    folded:
-    - command
-    left_out: []
-    zero:
-    - object_state
-  critic:
-    copied:
-    - projected_gravity
-    - ang_vel
-    - q_rel
-    - qd
-    - last_action
-    - base_lin_vel
-    - base_height
-    - feet_contact
-    folded:
-    - command
-    left_out: []
-    zero:
-    - object_state
-    - foot_ball_contact
-    - support_foot_drift
-    - ball_drift
+history:
+- iteration: 500
+  changed:
+    train.iterations:
+    - 500
+    - 1000
