@@ -18,11 +18,10 @@ from blinddex.envs.tasks.football.state import FootballState
 from blinddex.envs.tasks.football.task import BallCfg, FootballCfg, FootballTask, SpawnCfg
 from blinddex.envs.tasks.football.terms import (ball_ang_vel_w, ball_pos_torso, ball_pos_w, ball_vel_w,
                                                 edit_ball_pose_and_velocity, edit_termination_references,
-                                                kick_foot_point, obs_ball_drift, obs_ball_pos,
+                                                foot_ball_dist, kick_foot_point, obs_ball_drift, obs_ball_pos,
                                                 obs_foot_ball_contact, obs_object_state, obs_support_foot_drift,
-                                                foot_ball_dist, rew_foot_above_ball, rew_foot_ball_approach, rew_foot_ball_contact,
-                                                rew_foot_lift_near_ball,
-                                                rew_support_foot_motion,
+                                                rew_foot_above_ball, rew_foot_ball_approach, rew_foot_ball_contact,
+                                                rew_foot_lift_near_ball, rew_support_foot_motion,
                                                 term_ball_displacement, term_ball_force, term_illegal_ball_contact,
                                                 term_support_foot_motion)
 
@@ -30,5 +29,5 @@ __all__ = ["BALL_BODY", "BALL_GEOM", "BALL_JOINT", "BallCfg", "FootballCfg", "Fo
            "SpawnCfg", "ball_ang_vel_w", "ball_pos_torso", "ball_pos_w", "ball_vel_w", "edit_ball_pose_and_velocity",
            "edit_termination_references", "foot_ball_dist", "kick_foot_point", "obs_ball_drift", "obs_ball_pos",
            "obs_foot_ball_contact", "obs_object_state", "obs_support_foot_drift", "rew_foot_above_ball",
-           "rew_foot_ball_approach", "rew_foot_ball_contact", "rew_foot_lift_near_ball", "rew_support_foot_motion", "term_ball_displacement",
-           "term_ball_force", "term_illegal_ball_contact", "term_support_foot_motion"]
+           "rew_foot_ball_approach", "rew_foot_ball_contact", "rew_foot_lift_near_ball", "rew_support_foot_motion",
+           "term_ball_displacement", "term_ball_force", "term_illegal_ball_contact", "term_support_foot_motion"]

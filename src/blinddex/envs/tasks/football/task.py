@@ -17,11 +17,10 @@ from blinddex.envs.state import SimState
 from blinddex.envs.task import Marker, TaskCfg
 from blinddex.envs.tasks.football import scene
 from blinddex.envs.tasks.football.state import FootballState
-from blinddex.envs.tasks.football.terms import (_torso, ball_pos_w, edit_ball_pose_and_velocity,
-                                                edit_termination_references, kick_foot_point, obs_ball_drift,
-                                                obs_ball_pos, obs_foot_ball_contact, obs_object_state,
-                                                obs_support_foot_drift, rew_foot_above_ball, rew_foot_ball_contact,
-                                                foot_ball_dist, rew_foot_ball_approach, rew_foot_lift_near_ball,
+from blinddex.envs.tasks.football.terms import (_torso, edit_ball_pose_and_velocity, edit_termination_references,
+                                                foot_ball_dist, obs_ball_drift, obs_ball_pos, obs_foot_ball_contact,
+                                                obs_object_state, obs_support_foot_drift, rew_foot_above_ball,
+                                                rew_foot_ball_approach, rew_foot_ball_contact, rew_foot_lift_near_ball,
                                                 rew_support_foot_motion, term_ball_displacement, term_ball_force,
                                                 term_illegal_ball_contact, term_support_foot_motion)
 from blinddex.errors import ConfigError

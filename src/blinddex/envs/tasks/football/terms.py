@@ -125,13 +125,16 @@ def rew_foot_ball_approach(s: SimState, std: float, kernel: str = "gaussian") ->
     `foot_above_ball`), and neither does diving at the ball and falling (measured: with the potential kept at a
     failure, 99.7 % of the training episodes ended by a fall within 0.5 s, iterations 170-189)."""
     st = s.task_state
-    k = lambda d: mdp.distance_kernel(d, std, kernel)  # noqa: E731
+    def k(d):
+        return mdp.distance_kernel(d, std, kernel)
+
     after = torch.where(s.extras["terminated"], torch.zeros_like(st.foot_ball_dist), k(st.foot_ball_dist))
     return (after - k(st.foot_ball_dist_prev)) / s.dt
 
 
 def rew_foot_lift_near_ball(s: SimState, std: float, height: float) -> torch.Tensor:
-    """Shaping toward a trap (optional, `+task.rewards.foot_lift_near_ball={weight: W, std: S, height: H}`): the
+    """Shaping toward a trap (optional, off in the yaml;
+    `task.rewards.foot_lift_near_ball={weight: W, std: S, height: H}`): the
     kicking sole's height above the floor as a fraction of `height` (m; clipped to [0, 1]; the ball's top, 0.22,
     is where a trap puts it), times the gaussian kernel of its horizontal distance to the ball centre: lifting the
     foot pays only near the ball."""
