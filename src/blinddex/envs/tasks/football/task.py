@@ -267,10 +267,15 @@ class FootballTask(ObjectTask):
         self.env.set_joint_positions(rows, q)  # within the limits: `_check_on_foot`
         self.env.sim.forward(rows.numpy())
         self._held = (rows, q)
+        return self._kick_sole(rows)[:, :2]
+
+    def _kick_sole(self, rows: torch.Tensor) -> torch.Tensor:
+        """The kicking sole's centre (k, 3) of rows `rows` from their last forwarded body poses (during a reset,
+        before a `SimState` exists; `terms.kick_foot_point` is the same point from a state)."""
         body = self.extras["kick_foot_body"]
-        pos = self.env.body_positions(rows)[:, body]
         quat = self.env.body_quats(rows)[:, body]
-        return (pos + mu.quat_rotate(quat, self.extras["sole_offset"].expand(k, 3)))[:, :2]
+        return self.env.body_positions(rows)[:, body] + mu.quat_rotate(
+            quat, self.extras["sole_offset"].expand(len(rows), 3))
 
     def held_pose(self, ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor] | None:
         """The rows `place` raised in this reset and their whole start pose (one-shot: a later reset that raises
@@ -298,11 +303,8 @@ class FootballTask(ObjectTask):
         xy = self.env.body_positions(ids)[:, self.extras["support_foot_body"], :2]
         self.state.support_foot_start_xy[ids] = xy
         self.state.support_foot_prev_xy[ids] = xy
-        body = self.extras["kick_foot_body"]
-        sole = self.env.body_positions(ids)[:, body] + mu.quat_rotate(
-            self.env.body_quats(ids)[:, body], self.extras["sole_offset"].expand(len(ids), 3))
         a = self.ball_qpos_adr
-        d = (sole[:, :2] - self.env.qpos_rows(ids)[:, a : a + 2]).norm(dim=-1)
+        d = (self._kick_sole(ids)[:, :2] - self.env.qpos_rows(ids)[:, a : a + 2]).norm(dim=-1)
         self.state.foot_ball_dist[ids] = d
         self.state.foot_ball_dist_prev[ids] = d
 
