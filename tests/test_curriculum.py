@@ -225,7 +225,8 @@ def test_football_reverse_curriculum_rejects_a_bad_entry(entry, message):
 def test_a_football_curriculum_on_another_task_is_refused_before_the_run_starts():
     from blinddex.config.schema import validated
 
-    for key, value in (("start_on_object", "{share:0.3,ramp_iterations:[0,10]}"), ("spawn_ramp_iterations", "[0,10]")):
+    for key, value in (("start_on_object", "{share:0.3,ramp_iterations:[0,10]}"), ("spawn_ramp_iterations", "[0,10]"),
+                       ("object_damping", "{start_value:5.0,ramp_iterations:[0,10]}")):
         with pytest.raises(ConfigError,
                            match=f"curriculum.{key}=.* does nothing for task=locomotion: it is football's"):
             validated(compose_train("task=locomotion", f"curriculum.{key}={value}"))
@@ -241,3 +242,61 @@ def test_football_reverse_curriculum_checks_its_pose_ranges():
         _football_env("task.ball.on_foot.knee=[0.1,0.8]", num_envs=2)  # the ankle pitch past its 0.524 limit
     with pytest.raises(ConfigError, match=r"task.ball.on_foot.knee must be \[lo, hi\] with lo <= hi"):
         _football_env("task.ball.on_foot.knee=[0.8,0.25]", num_envs=2)
+
+
+def _rolled(env, speed: float = 1.0, seconds: float = 1.0) -> torch.Tensor:
+    """Every env's ball put 1 m ahead of the robot and sent rolling along +x at `speed` (the spin of rolling
+    without slipping, about +y); the distance (m) it has gone after `seconds` of physics (the robot's PD targets
+    held, far from the ball)."""
+    env.reset()
+    ball, r = env.task.ball, float(env.task_cfg["ball"]["radius"])
+    ball.set_pose(None, pos=torch.tensor([1.0, 0.0, r]), quat=torch.tensor([1.0, 0.0, 0.0, 0.0]))
+    ball.set_velocity(None, lin=torch.tensor([speed, 0.0, 0.0]), ang=torch.tensor([0.0, speed / r, 0.0]))
+    x0 = env._qpos[:, ball.qpos_adr].clone()
+    env.sim.forward()
+    env.sim.step(round(seconds / float(env.model.opt.timestep)))
+    return env._qpos[:, ball.qpos_adr] - x0
+
+
+def test_football_slow_ball_damps_the_ball_over_its_ramp_and_never_in_evaluation():
+    """`curriculum.object_damping`: the ball's three translational dofs get the damping D = start_value x (1 -
+    ramp) at each training reset. A ball sent off at 1 m/s then stops within v m_eff / D (a rolling shell's
+    effective mass m (1 + 2/3) ~ 0.72 kg: 0.14 m at D = 5) instead of rolling on for metres; the robot's dofs
+    are untouched and evaluation plays the real ball."""
+    plain = _football_env(num_envs=4)
+    env = _football_env("curriculum.object_damping={start_value:5.0,ramp_iterations:[10,20]}", num_envs=4)
+    try:
+        assert plain.task._dof_damping is None  # off: the model stays shared, nothing expanded
+        a = env.task.ball.qvel_adr
+        shared = torch.as_tensor(env.sim.get_model(0).dof_damping).clone()
+        env.set_training_iteration(1)
+        slow = _rolled(env)
+        assert env.curriculum()["curriculum/ball_damping"] == 5.0
+        damping = env.task._dof_damping
+        assert torch.equal(damping[:, a : a + 3], torch.full((4, 3), 5.0, dtype=damping.dtype))
+        robot = [i for i in range(damping.shape[1]) if not a <= i < a + 3]
+        assert torch.equal(damping[:, robot], shared[robot].expand(4, -1).to(damping.dtype))
+        assert bool((slow > 0.08).all() and (slow < 0.16).all()), slow  # ~v m_eff / D = 0.14 m
+        free = _rolled(plain)
+        assert bool((free > 0.5).all()), free  # the real ball rolls on (rolling resistance 0.001-0.005 m)
+        env.set_training_iteration(15)  # 6/11 of the ramp
+        env.reset()
+        assert float(damping[0, a]) == pytest.approx(5.0 * 5 / 11)
+        for it in (20, None):  # at `full` and outside training: the real ball
+            env.set_training_iteration(it)
+            assert bool((_rolled(env) > 0.5).all()) and env.curriculum()["curriculum/ball_damping"] == 0.0
+            assert bool((damping[:, a : a + 3] == 0.0).all())
+    finally:
+        plain.close(), env.close()
+
+
+@pytest.mark.parametrize("entry, message", [
+    ("5.0", "curriculum.object_damping must be {start_value"),
+    ("{start_value:-1.0,ramp_iterations:[0,10]}", "object_damping.start_value must be a damping >= 0"),
+    ("{start_value:true,ramp_iterations:[0,10]}", "object_damping.start_value must be a damping >= 0"),
+    ("{start_value:5.0,ramp_iterations:[10,0]}", "curriculum.object_damping.ramp_iterations must be"),
+    ("{start_value:5.0,ramp_iterations:null}", r"ramp_iterations must be \[start, full\], got null"),
+])
+def test_football_slow_ball_rejects_a_bad_entry(entry, message):
+    with pytest.raises(ConfigError, match=message):
+        _football_env(f"curriculum.object_damping={entry}", num_envs=2)

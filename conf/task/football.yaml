@@ -54,6 +54,10 @@ ball:                      # FIFA size 5 (r 0.11 m, 410-450 g), one per environm
     knee: [0.25, 0.8]
     hip_roll: [-0.1, 0.1]
   start_on_foot: ${curriculum.start_on_object}   # {share, ramp_iterations} or null (training only)
+  # Slow ball (conf/train.yaml `curriculum.object_damping`, null = off): during training the ball's translational
+  # dofs get a damping D (N s/m) at each reset, from start_value falling linearly to 0 over the ramp; evaluation
+  # and rendering always play the real ball (D = 0).
+  slow_ball: ${curriculum.object_damping}   # {start_value, ramp_iterations} or null (training only)
 
 init:                      # the robot starts standing in the default pose
   joint_pos_noise: 0.05    # rad, uniform around q_default

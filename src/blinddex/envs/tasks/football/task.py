@@ -56,6 +56,7 @@ class BallCfg:
     spawn: SpawnCfg = field(default_factory=SpawnCfg)
     on_foot: OnFootCfg = field(default_factory=OnFootCfg)
     start_on_foot: Any = MISSING  # curriculum.start_on_object: {share, ramp_iterations} or null
+    slow_ball: Any = MISSING  # curriculum.object_damping: {start_value, ramp_iterations} or null
 
 
 @dataclass
@@ -145,6 +146,9 @@ class FootballTask(ObjectTask):
                 raise ConfigError(f"task.ball.spawn.first must be an (x, y) inside the spawn rectangle x {list(spawn['x'])}"
                                   f" y {list(spawn['y'])} when a spawn curriculum is set, got {first}")
         self._on_foot = self._parse_start_on_foot(cfg["ball"].get("start_on_foot"))
+        self._slow = self._parse_object_damping(cfg["ball"].get("slow_ball"))
+        # the ball's free-joint dof damping, per simulation, only with the curriculum (a shared model otherwise)
+        self._dof_damping = env.expanded("dof_damping") if self._slow is not None else None
         side = cfg["kick_foot"].split("_")[0]  # "right": the kicking leg's joints
         self._leg_joints = tuple(env.robot.joint_names.index(f"{side}_{j}_joint")
                                  for j in ("hip_pitch", "knee", "ankle_pitch", "hip_roll"))
@@ -152,12 +156,13 @@ class FootballTask(ObjectTask):
         self._held: tuple[torch.Tensor, torch.Tensor] | None = None
         self.set_training_iteration(None)  # the full rectangle until training sets an iteration
 
-    curricula = ("spawn_ramp_iterations", "start_on_object")
+    curricula = ("spawn_ramp_iterations", "start_on_object", "object_damping")
 
     @classmethod
     def check_curricula(cls, curriculum) -> None:
         super().check_curricula(curriculum)
         cls._parse_start_on_foot(curriculum.get("start_on_object"))
+        cls._parse_object_damping(curriculum.get("object_damping"))
         parse_ramp(curriculum.get("spawn_ramp_iterations"), "curriculum.spawn_ramp_iterations")
 
     @staticmethod
@@ -175,6 +180,23 @@ class FootballTask(ObjectTask):
             raise ConfigError(f"{where}.ramp_iterations must be [start, full], got null (to switch the reverse "
                               f"curriculum off, set {where}=null)")
         return float(share), parse_ramp(entry["ramp_iterations"], f"{where}.ramp_iterations")
+
+    @staticmethod
+    def _parse_object_damping(entry) -> tuple[float, tuple[int, int]] | None:
+        """`curriculum.object_damping` for football: (start_value N s/m, [start, full]) or None; one error else."""
+        where = "curriculum.object_damping"
+        if entry is None:
+            return None
+        if not isinstance(entry, dict) or set(entry) != {"start_value", "ramp_iterations"}:
+            raise ConfigError(f"{where} must be {{start_value: D, ramp_iterations: [start, full]}} or null, "
+                              f"got {entry!r}")
+        value = entry["start_value"]
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 <= float(value) < float("inf"):
+            raise ConfigError(f"{where}.start_value must be a damping >= 0 (N s/m), got {value!r}")
+        if entry["ramp_iterations"] is None:
+            raise ConfigError(f"{where}.ramp_iterations must be [start, full], got null (to switch the slow ball "
+                              f"off, set {where}=null)")
+        return float(value), parse_ramp(entry["ramp_iterations"], f"{where}.ramp_iterations")
 
     def _check_on_foot(self, c) -> None:
         """`ball.on_foot`: each range [lo, hi] with lo <= hi, and the raised pose within the joint limits (the
@@ -200,9 +222,12 @@ class FootballTask(ObjectTask):
         the ramp's strength (a point before `start`), grows linearly to its full size at `full`. The bounds are
         computed here, once per iteration, not at every reset. Reverse curriculum (`ball.start_on_foot`): the
         share of resets that start on the ball, full before `start`, falling linearly to 0 at `full`; 0 outside
-        training."""
+        training. Slow ball (`ball.slow_ball`): the ball's linear damping at the next resets, `start_value`
+        before `start`, falling linearly to 0 (the real ball) at `full`; 0 outside training."""
         self._on_foot_share = (0.0 if self._on_foot is None or iteration is None
                                else self._on_foot[0] * (1.0 - ramp_scale(self._on_foot[1], iteration)))
+        self._ball_damping = (0.0 if self._slow is None or iteration is None
+                              else self._slow[0] * (1.0 - ramp_scale(self._slow[1], iteration)))
         self._spawn_scale = c = ramp_scale(self._spawn_ramp, iteration)
         spawn = self.cfg["ball"]["spawn"]
         if c >= 1.0:  # exactly the configured floats (no rounding through the scaling)
@@ -215,6 +240,8 @@ class FootballTask(ObjectTask):
         out = {} if self._spawn_ramp is None else {"ball_spawn": self._spawn_scale}
         if self._on_foot is not None:
             out["start_on_foot"] = self._on_foot_share
+        if self._slow is not None:
+            out["ball_damping"] = self._ball_damping
         return out
 
     def spawn_bounds(self) -> tuple[tuple[float, float], tuple[float, float]]:
@@ -224,7 +251,8 @@ class FootballTask(ObjectTask):
 
     # -------------------------------------------------------------------- events
     def randomize(self, ids: torch.Tensor) -> None:
-        """Per-env ball physics: mass (inertia follows, a shell), sliding and rolling friction, bounciness."""
+        """Per-env ball physics: mass (inertia follows, a shell), sliding and rolling friction, bounciness; with
+        the slow-ball curriculum, the damping of the ball's three translational dofs (a force -D v, N s/m)."""
         b, k = self.cfg["ball"], len(ids)
         r = float(b["radius"])
         mass = self._uniform(k, b["mass"])
@@ -235,6 +263,9 @@ class FootballTask(ObjectTask):
         self._friction[ids, self.ball_geom, 2] = self._uniform(k, b["rolling_friction"])
         self._solref[ids, self.ball_geom, 0] = float(b["solref_timeconst"])
         self._solref[ids, self.ball_geom, 1] = self._uniform(k, b["dampratio"])
+        if self._dof_damping is not None:
+            a = self.ball_qvel_adr
+            self._dof_damping[ids, a : a + 3] = self._ball_damping
 
     def place(self, ids: torch.Tensor) -> None:
         """The ball at rest inside the spawn rectangle (as the curriculum has grown it, during training), its
