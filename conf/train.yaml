@@ -83,11 +83,12 @@ curriculum:                              # training-only schedules (evaluation a
                                          # task.ball.on_foot), the share falling linearly to 0 over [start, full];
                                          # evaluation never does; null = off (football only)
   object_damping: null                   # {start_value: 5.0, ramp_iterations: [start, full]}: a slow object,
-                                         # the training resets give it a linear damping (N s/m: a force -D v on
-                                         # its centre) falling linearly from start_value to 0 (the real object)
-                                         # over [start, full]; a touch then moves it only while it is pushed
-                                         # (football, 5 N s/m: a ball hit at 1 m/s stops within ~0.15 m instead
-                                         # of rolling metres); evaluation never; null = off (football only)
+                                         # each training reset gives it a damping of its translation, vertical
+                                         # included (N s/m: a force -D v on its centre), falling linearly from
+                                         # start_value to 0 (the real object) over [start, full]; a touched ball
+                                         # stops ~0.14 s after the last touch (football, 5 N s/m: sent at 1 m/s,
+                                         # it stops within ~0.14 m instead of rolling metres); evaluation never;
+                                         # null = off (football only)
 estimator:                               # proprioceptive state estimator (paper), trained beside every policy
   hidden: [256, 256, 256, 128]           # ELU MLP on exactly the actor's input
   input_eps: 1.0e-2                      # input standardization (x - mean) / (std + eps), as the actor's

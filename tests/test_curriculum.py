@@ -292,8 +292,9 @@ def test_football_slow_ball_damps_the_ball_over_its_ramp_and_never_in_evaluation
 
 @pytest.mark.parametrize("entry, message", [
     ("5.0", "curriculum.object_damping must be {start_value"),
-    ("{start_value:-1.0,ramp_iterations:[0,10]}", "object_damping.start_value must be a damping >= 0"),
-    ("{start_value:true,ramp_iterations:[0,10]}", "object_damping.start_value must be a damping >= 0"),
+    ("{start_value:-1.0,ramp_iterations:[0,10]}", "object_damping.start_value must be a damping > 0"),
+    ("{start_value:0.0,ramp_iterations:[0,10]}", "object_damping.start_value must be a damping > 0"),
+    ("{start_value:true,ramp_iterations:[0,10]}", "object_damping.start_value must be a damping > 0"),
     ("{start_value:5.0,ramp_iterations:[10,0]}", "curriculum.object_damping.ramp_iterations must be"),
     ("{start_value:5.0,ramp_iterations:null}", r"ramp_iterations must be \[start, full\], got null"),
 ])

@@ -191,8 +191,9 @@ class FootballTask(ObjectTask):
             raise ConfigError(f"{where} must be {{start_value: D, ramp_iterations: [start, full]}} or null, "
                               f"got {entry!r}")
         value = entry["start_value"]
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 <= float(value) < float("inf"):
-            raise ConfigError(f"{where}.start_value must be a damping >= 0 (N s/m), got {value!r}")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 < float(value) < float("inf"):
+            raise ConfigError(f"{where}.start_value must be a damping > 0 (N s/m; null switches the slow ball off), "
+                              f"got {value!r}")
         if entry["ramp_iterations"] is None:
             raise ConfigError(f"{where}.ramp_iterations must be [start, full], got null (to switch the slow ball "
                               f"off, set {where}=null)")
