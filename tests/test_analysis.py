@@ -295,3 +295,18 @@ def test_compare_loads_a_cut_run_and_every_tasks_metrics(tmp_path, capsys):
     assert loco[:2] == ball[:2] == ["episode/length", "episode/survived"] and "episode/lin_vel_err" in loco
     assert "episode/success" in ball and "episode/success" not in loco
     assert [k for k, *_ in compare_keys({"task": None})] == ["episode/length", "episode/survived"]
+
+
+def test_a_figure_names_a_run_without_the_machines_path(tmp_path, monkeypatch):
+    """The learning curve's title: a run inside the working directory by its relative path, one outside it by its
+    last three parts only (a published PNG must not carry a home or /tmp path)."""
+    from blinddex.plot import run_name
+
+    run = tmp_path / "elsewhere" / "football" / "privileged" / "seed0"
+    run.mkdir(parents=True)
+    monkeypatch.chdir(tmp_path / "elsewhere")
+    assert run_name(run) == "football/privileged/seed0"
+    assert run_name(Path("football/privileged/seed0")) == "football/privileged/seed0"
+    monkeypatch.chdir(REPO)
+    assert run_name(run) == "…/football/privileged/seed0"
+    assert str(tmp_path) not in run_name(run)

@@ -334,6 +334,16 @@ def _row_problem(row) -> str | None:
     return None
 
 
+def run_name(run_dir: Path) -> str:
+    """How a figure names a run: its path relative to the working directory when it lies inside it, else its last
+    three parts (`<task>/<variant>/<seed dir>`) after "…/", so that a published figure carries no machine's path."""
+    path = Path(run_dir)
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return "…/" + "/".join(path.resolve().parts[-3:])
+
+
 def plot_run(run_dir: Path, out: Path | None = None) -> Path:
     """Write the learning-curve PNG of one run; returns its path."""
     import matplotlib
@@ -363,7 +373,8 @@ def plot_run(run_dir: Path, out: Path | None = None) -> Path:
         if key in ("lr_mean", "kl", "dagger/action_err"):
             ax.set_yscale("log")
     label = ((cfg or {}).get("variant") or {}).get("label")
-    fig.suptitle(f"{run_dir}{f'  [{label}]' if label else ''}  ({rows[-1]['frames']:,} frames)", fontsize=10)
+    fig.suptitle(f"{run_name(run_dir)}{f'  [{label}]' if label else ''}  ({rows[-1]['frames']:,} frames)",
+                 fontsize=10)
     out = out or run_dir / "learning_curve.png"
     return _save(fig, out, "the learning curve")
 
