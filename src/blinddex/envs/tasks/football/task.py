@@ -166,38 +166,34 @@ class FootballTask(ObjectTask):
         parse_ramp(curriculum.get("spawn_ramp_iterations"), "curriculum.spawn_ramp_iterations")
 
     @staticmethod
-    def _parse_start_on_foot(entry) -> tuple[float, tuple[int, int]] | None:
-        """`curriculum.start_on_object` for football: (share, [start, full]) or None; a bad entry is one error."""
-        where = "curriculum.start_on_object"
+    def _parse_ramped(entry, where: str, key: str, ok, what: str, name: str) -> tuple[float, tuple[int, int]] | None:
+        """A training curriculum `{key: value, ramp_iterations: [start, full]}` (or null: None) as (value, ramp);
+        `ok(value)` says whether the value is valid, `what` describes a valid one, `name` the curriculum (for
+        the hint that null switches it off); anything wrong is one ConfigError."""
         if entry is None:
             return None
-        if not isinstance(entry, dict) or set(entry) != {"share", "ramp_iterations"}:
-            raise ConfigError(f"{where} must be {{share: S, ramp_iterations: [start, full]}} or null, got {entry!r}")
-        share = entry["share"]
-        if isinstance(share, bool) or not isinstance(share, (int, float)) or not 0.0 <= float(share) <= 1.0:
-            raise ConfigError(f"{where}.share must be a number in [0, 1], got {share!r}")
-        if entry["ramp_iterations"] is None:  # parse_ramp's null means "no curriculum": here it would start none
-            raise ConfigError(f"{where}.ramp_iterations must be [start, full], got null (to switch the reverse "
-                              f"curriculum off, set {where}=null)")
-        return float(share), parse_ramp(entry["ramp_iterations"], f"{where}.ramp_iterations")
-
-    @staticmethod
-    def _parse_object_damping(entry) -> tuple[float, tuple[int, int]] | None:
-        """`curriculum.object_damping` for football: (start_value N s/m, [start, full]) or None; one error else."""
-        where = "curriculum.object_damping"
-        if entry is None:
-            return None
-        if not isinstance(entry, dict) or set(entry) != {"start_value", "ramp_iterations"}:
-            raise ConfigError(f"{where} must be {{start_value: D, ramp_iterations: [start, full]}} or null, "
-                              f"got {entry!r}")
-        value = entry["start_value"]
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 < float(value) < float("inf"):
-            raise ConfigError(f"{where}.start_value must be a damping > 0 (N s/m; null switches the slow ball off), "
-                              f"got {value!r}")
-        if entry["ramp_iterations"] is None:
-            raise ConfigError(f"{where}.ramp_iterations must be [start, full], got null (to switch the slow ball "
-                              f"off, set {where}=null)")
+        if not isinstance(entry, dict) or set(entry) != {key, "ramp_iterations"}:
+            raise ConfigError(f"{where} must be {{{key}: ..., ramp_iterations: [start, full]}} or null, got {entry!r}")
+        value = entry[key]
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not ok(float(value)):
+            raise ConfigError(f"{where}.{key} must be {what}, got {value!r}")
+        if entry["ramp_iterations"] is None:  # parse_ramp's null means "no curriculum": here it would do nothing
+            raise ConfigError(f"{where}.ramp_iterations must be [start, full], got null (to switch the {name} off, "
+                              f"set {where}=null)")
         return float(value), parse_ramp(entry["ramp_iterations"], f"{where}.ramp_iterations")
+
+    @classmethod
+    def _parse_start_on_foot(cls, entry) -> tuple[float, tuple[int, int]] | None:
+        """`curriculum.start_on_object` for football: (share, [start, full]) or None."""
+        return cls._parse_ramped(entry, "curriculum.start_on_object", "share", lambda v: 0.0 <= v <= 1.0,
+                                 "a number in [0, 1]", "reverse curriculum")
+
+    @classmethod
+    def _parse_object_damping(cls, entry) -> tuple[float, tuple[int, int]] | None:
+        """`curriculum.object_damping` for football: (start_value N s/m, [start, full]) or None."""
+        return cls._parse_ramped(entry, "curriculum.object_damping", "start_value",
+                                 lambda v: 0.0 < v < float("inf"),
+                                 "a damping > 0 (N s/m; null switches the slow ball off)", "slow ball")
 
     def _check_on_foot(self, c) -> None:
         """`ball.on_foot`: each range [lo, hi] with lo <= hi, and the raised pose within the joint limits (the
