@@ -221,10 +221,8 @@ class FootballTask(ObjectTask):
         share of resets that start on the ball, full before `start`, falling linearly to 0 at `full`; 0 outside
         training. Slow ball (`ball.slow_ball`): the ball's linear damping at the next resets, `start_value`
         before `start`, falling linearly to 0 (the real ball) at `full`; 0 outside training."""
-        self._on_foot_share = (0.0 if self._on_foot is None or iteration is None
-                               else self._on_foot[0] * (1.0 - ramp_scale(self._on_foot[1], iteration)))
-        self._ball_damping = (0.0 if self._slow is None or iteration is None
-                              else self._slow[0] * (1.0 - ramp_scale(self._slow[1], iteration)))
+        self._on_foot_share = _fading(self._on_foot, iteration)
+        self._ball_damping = _fading(self._slow, iteration)
         self._spawn_scale = c = ramp_scale(self._spawn_ramp, iteration)
         spawn = self.cfg["ball"]["spawn"]
         if c >= 1.0:  # exactly the configured floats (no rounding through the scaling)
@@ -369,3 +367,9 @@ class FootballTask(ObjectTask):
         out["contact_pct"] = 100.0 * float((~first.isnan()).float().mean())
         out["first_contact_s"] = float(first.nanmean()) if (~first.isnan()).any() else float("nan")
         return out
+
+
+def _fading(parsed: tuple[float, tuple[int, int]] | None, iteration: int | None) -> float:
+    """A curriculum's value at `iteration`: its full value before the ramp's start, falling linearly to 0 at
+    `full`; 0 when it is off (None) or outside training (`ramp_scale` is 1 there)."""
+    return 0.0 if parsed is None else parsed[0] * (1.0 - ramp_scale(parsed[1], iteration))
