@@ -240,6 +240,30 @@ def test_object_state_and_foot_above_ball_by_hand(make_football_env):
     assert fb.rew_foot_lift_near_ball(s, std=0.1, height=0.22).item() == 0.0
 
 
+def test_contact_reward_from_above_only_pays_a_touch_over_the_ball_centre(make_football_env):
+    """`foot_ball_contact.min_sole_height`: a touch pays only while the sole centre is that high over the ball
+    centre; no touch pays nothing however high the sole; without it every touch pays."""
+    from types import SimpleNamespace
+
+    env = make_football_env(num_envs=1)
+    env.reset()
+    m, ex = env.model, env.task.extras
+    a = env.task.ball_qpos_adr
+    s = make_state(n=3, nbody=m.nbody, nq=m.nq, nv=m.nv, extras=ex,
+                   task_state=SimpleNamespace(foot_ball_contact=torch.tensor([True, True, False])))
+    s.qpos[:, a : a + 3] = torch.tensor([0.40, -0.12, 0.11])  # the ball on the floor
+    # the sole centre (ankle link + 0.034 m down, the link level) on the ball's top, at its side near the floor,
+    # and high above a ball it does not touch: 0.11, -0.08 and 0.30 m over the ball centre
+    s.body_pos[:, ex["kick_foot_body"]] = torch.tensor([[0.36, -0.12, 0.254], [0.26, -0.12, 0.064],
+                                                        [0.36, -0.12, 0.444]])
+    sole_over = fb.kick_foot_point(s)[:, 2] - 0.11
+    assert sole_over.tolist() == pytest.approx([0.11, -0.08, 0.30], abs=1e-5)
+    assert fb.rew_foot_ball_contact(s).tolist() == [1.0, 1.0, 0.0]
+    assert fb.rew_foot_ball_contact(s, min_sole_height=0.05).tolist() == [1.0, 0.0, 0.0]
+    assert fb.rew_foot_ball_contact(s, min_sole_height=0.12).tolist() == [0.0, 0.0, 0.0]  # 0.11 < 0.12
+    assert fb.rew_foot_ball_contact(s, min_sole_height=-0.1).tolist() == [1.0, 1.0, 0.0]  # any touch over -0.1
+
+
 def test_estimator_target_is_the_ball_in_the_torso_frame(make_football_env):
     env = make_football_env(num_envs=3)
     td = env.reset()

@@ -86,7 +86,9 @@ domain_randomization:      # robot and floor, resampled per environment at every
 
 rewards:
   foot_above_ball: {weight: 5.0, std: 0.2}   # the dominant terms: the right sole over the ball (a kernel wide
-  foot_ball_contact: {weight: 10.0}          # enough to be felt from the rectangle's far corner) and touching it
+  foot_ball_contact: {weight: 10.0, min_sole_height: null}  # enough to be felt from the rectangle's far corner)
+                            # and touching it; min_sole_height h (m): only a touch from above pays, the sole
+                            # centre >= h over the ball centre (a trap's sole is 0.11 over it); null = any touch
   foot_ball_approach: null  # shaping, off: the change of a distance kernel of the sole-ball distance per second
                             # (potential-based: standing near the ball pays nothing), e.g. {weight: 10.0, std: 0.3}
   foot_lift_near_ball: null  # shaping toward a trap, off: the sole's height (a fraction of `height`, m) times a

@@ -146,9 +146,18 @@ def rew_foot_lift_near_ball(s: SimState, std: float, height: float) -> torch.Ten
     return near * (sole[:, 2] / float(height)).clamp(0.0, 1.0)
 
 
-def rew_foot_ball_contact(s: SimState) -> torch.Tensor:
-    """1 while the kicking foot touches the ball."""
-    return s.task_state.foot_ball_contact.float()
+def rew_foot_ball_contact(s: SimState, min_sole_height: float | None = None) -> torch.Tensor:
+    """1 while the kicking foot touches the ball; with `min_sole_height` h (m), only while the sole centre is also
+    at least h above the ball centre: a touch from above, where a trap presses the ball into the floor (a sole
+    flat on the ball's top is r = 0.11 m above its centre; a foot pushing its side from the floor is below it).
+    A slow (damped) ball can be held by pressing its side, which a real ball does not allow; this pays only the
+    contact that traps both (`task.rewards.foot_ball_contact.min_sole_height`; the success metric counts every
+    right-foot contact either way)."""
+    touching = s.task_state.foot_ball_contact
+    if min_sole_height is None:
+        return touching.float()
+    above = kick_foot_point(s)[:, 2] - ball_pos_w(s)[:, 2] >= float(min_sole_height)
+    return (touching & above).float()
 
 
 def rew_support_foot_motion(s: SimState) -> torch.Tensor:
