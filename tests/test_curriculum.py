@@ -228,13 +228,55 @@ def test_a_football_curriculum_on_another_task_is_refused_before_the_run_starts(
     for key, value in (("start_on_object", "{share:0.3,ramp_iterations:[0,10]}"), ("spawn_ramp_iterations", "[0,10]"),
                        ("object_damping", "{start_value:5.0,ramp_iterations:[0,10]}")):
         with pytest.raises(ConfigError,
-                           match=f"curriculum.{key}=.* does nothing for task=locomotion: it is football's"):
+                           match=f"curriculum.{key}=.* does nothing for task=locomotion: it is football"):
             validated(compose_train("task=locomotion", f"curriculum.{key}={value}"))
     with pytest.raises(ConfigError, match="curriculum.start_on_object.share must be a number"):
         validated(compose_train("task=football", "variant=privileged",
                             "curriculum.start_on_object={share:2,ramp_iterations:[0,10]}"))
     validated(compose_train("task=football", "variant=privileged",
                             "curriculum.start_on_object={share:0.3,ramp_iterations:[0,10]}"))
+
+
+def test_suitcase_spawn_curriculum_starts_unrotated_at_first_and_grows_to_the_square():
+    from blinddex.envs import make_env
+    from blinddex.envs.tasks.suitcase import terms as sc
+
+    cfg = compose_train("task=suitcase", "variant=privileged", "curriculum.spawn_ramp_iterations=[10,20]")
+    cfg["task"]["noise"], cfg["task"]["domain_randomization"] = {}, {}
+    env = make_env(cfg, num_envs=64, seed=0, nthread=1)
+    try:
+        spawn = env.task_cfg["case"]["spawn"]
+        assert spawn["first"] == [0.48, -0.10] and spawn["yaw_deg"] == 45.0
+
+        def placed(iteration):
+            env.set_training_iteration(iteration)
+            env.reset()
+            s = env.state()
+            q = sc.case_quat_w(s).double()  # upright: a yaw about z only
+            yaw = torch.rad2deg(2 * torch.atan2(q[:, 3], q[:, 0]))
+            yaw = (yaw + 180) % 360 - 180
+            return sc.case_pos_w(s)[:, :2].double(), yaw
+
+        xy, yaw = placed(1)  # before the ramp: every case at `first`, unrotated
+        assert torch.allclose(xy, torch.tensor([0.48, -0.10], dtype=torch.float64), atol=1e-6)
+        assert yaw.abs().max() < 1e-3 and env.task.curriculum() == {"case_spawn": 0.0}
+        c = 6 / 11  # ramp_scale of iteration 15 in [10, 20] (the ramp counts both ends)
+        xy, yaw = placed(15)  # c of the square around `first` (x 0.48-0.68, y -0.15-0.05), yaw within c x 45 deg
+        assert xy[:, 0].min() >= 0.48 - 1e-6 and xy[:, 0].max() <= 0.48 + 0.20 * c + 1e-6
+        assert xy[:, 1].min() >= -0.10 - 0.05 * c - 1e-6 and xy[:, 1].max() <= -0.10 + 0.15 * c + 1e-6
+        assert xy[:, 0].max() > 0.48 + 0.15 * c and xy[:, 1].max() > -0.10 + 0.1 * c  # and it fills it
+        assert 0.8 * 45 * c < yaw.abs().max() <= 45 * c + 1e-3
+        xy, yaw = placed(None)  # outside training: the paper's square and yaw range
+        assert xy[:, 0].max() > 0.6 and xy[:, 1].max() > 0.0 and yaw.abs().max() > 30.0
+        assert env.task.curriculum() == {"case_spawn": 1.0}
+    finally:
+        env.close()
+    off = compose_train("task=suitcase", "variant=privileged")
+    assert off["curriculum"]["spawn_ramp_iterations"] is None and off["task"]["case"]["spawn"]["ramp_iterations"] is None
+    bad = compose_train("task=suitcase", "variant=privileged", "curriculum.spawn_ramp_iterations=[10,20]",
+                        "task.case.spawn.first=[0.3,-0.1]")
+    with pytest.raises(ConfigError, match=r"task.case.spawn.first must be an \(x, y\) inside the spawn square"):
+        make_env(bad, num_envs=2, seed=0, nthread=1)
 
 
 def test_football_reverse_curriculum_checks_its_pose_ranges():

@@ -205,6 +205,22 @@ def test_a_football_config_from_before_the_spawn_curriculum_still_resumes():
     assert "task.ball.spawn.first" in config_differences(walking, new)  # another task is still another config
 
 
+def test_a_suitcase_config_from_before_its_spawn_curriculum_still_resumes():
+    """Suitcase's `task.case.spawn.first` and `ramp_iterations` came later: an older suitcase config.yaml without
+    them is the same config, unless `first` is moved."""
+    import copy
+
+    from blinddex.runs import config_differences
+
+    new = compose_train("task=suitcase")
+    old = copy.deepcopy(new)
+    del old["task"]["case"]["spawn"]["first"], old["task"]["case"]["spawn"]["ramp_iterations"]
+    assert config_differences(old, new) == []
+    moved = copy.deepcopy(new)
+    moved["task"]["case"]["spawn"]["first"] = [0.5, -0.10]
+    assert config_differences(old, moved) == ["task.case.spawn.first"]
+
+
 def test_progress_eta_follows_the_recent_pace(monkeypatch):
     """The ETA is the remaining iterations x the mean of the last `window` iteration times: a run that was slow
     (or paused) early is not predicted at its old pace."""

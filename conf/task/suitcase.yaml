@@ -44,6 +44,12 @@ case:                      # src/blinddex/envs/tasks/suitcase/scene.py: the geom
     x: [0.48, 0.68]
     y: [-0.15, 0.05]       # was [-0.25, -0.05]
     yaw_deg: 45.0
+    # Training curriculum (conf/train.yaml `curriculum.spawn_ramp_iterations`, null = off): before `start` every
+    # case stands at `first`, unrotated: the square's near edge, in front of the right shoulder (y = -0.10), the
+    # nearest and straightest reach; the square and the yaw range then grow linearly around it to the full ones
+    # at `full`. Evaluation always uses the full ones.
+    first: [0.48, -0.10]
+    ramp_iterations: ${curriculum.spawn_ramp_iterations}
 
 table:                     # a mocap body: its height is state, drawn at every reset
   # Heights: the standing G1's hands (elbows bent) hang at 0.6-0.75 m, 0.1-0.25 m ahead of the pelvis: a top at

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, List
+from typing import TYPE_CHECKING, Any, List, Optional
 
 import torch
 from omegaconf import MISSING
 
 from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
+from blinddex.envs.events import parse_ramp, ramp_scale
 from blinddex.envs.math_utils import rotation_angle_deg
 from blinddex.envs.object_task import (ObjectTask, object_obs_terms, object_plot_panels, object_reward_terms,
                                        term_illegal_ground_contact)
@@ -26,6 +27,7 @@ from blinddex.envs.tasks.suitcase.terms import (case_tilt_cos, edit_case_and_tab
                                                 term_feet_off_ground, term_foot_slide, term_illegal_case_contact,
                                                 term_illegal_table_contact, term_joint_velocity, term_suitcase_drop,
                                                 term_suitcase_tilt)
+from blinddex.errors import ConfigError
 
 if TYPE_CHECKING:
     import mujoco
@@ -36,6 +38,8 @@ class CaseSpawnCfg:
     x: List[float] = MISSING
     y: List[float] = MISSING
     yaw_deg: float = MISSING
+    first: Optional[List[float]] = MISSING  # (x, y) inside the square: where a spawn curriculum starts (yaw 0)
+    ramp_iterations: Any = MISSING  # [start, full] or null (the full square and yaw range); Any: an interpolation
 
 
 @dataclass
@@ -161,6 +165,39 @@ class SuitcaseTask(ObjectTask):
             joint_velocity_limits(self.extras["joint_names"], **jv)
         self._size = env.expanded("geom_size")
         self._gpos = env.expanded("geom_pos")
+        spawn = c["spawn"]
+        self._spawn_ramp = parse_ramp(spawn.get("ramp_iterations"), "task.case.spawn.ramp_iterations")
+        if self._spawn_ramp is not None:
+            first = spawn.get("first")
+            if first is None or len(first) != 2 or not all(
+                    float(lo) <= float(v) <= float(hi) for v, (lo, hi) in zip(first, (spawn["x"], spawn["y"]))):
+                raise ConfigError(f"task.case.spawn.first must be an (x, y) inside the spawn square x {list(spawn['x'])}"
+                                  f" y {list(spawn['y'])} when a spawn curriculum is set, got {first}")
+        self.set_training_iteration(None)  # the full square and yaw range until training sets an iteration
+
+    curricula = ("spawn_ramp_iterations",)
+
+    @classmethod
+    def check_curricula(cls, curriculum) -> None:
+        super().check_curricula(curriculum)
+        parse_ramp(curriculum.get("spawn_ramp_iterations"), "curriculum.spawn_ramp_iterations")
+
+    def set_training_iteration(self, iteration: int | None) -> None:
+        """Spawn curriculum (`case.spawn.ramp_iterations`): the square shrunk toward `case.spawn.first` and the
+        yaw range toward 0 by the ramp's strength (the case at `first`, unrotated, before `start`), both growing
+        linearly to the configured ones at `full`; the full ones outside training."""
+        self._spawn_scale = c = ramp_scale(self._spawn_ramp, iteration)
+        spawn = self.cfg["case"]["spawn"]
+        if c >= 1.0:  # exactly the configured floats
+            self._spawn_bounds = tuple(map(float, spawn["x"])), tuple(map(float, spawn["y"]))
+            self._yaw_max_deg = float(spawn["yaw_deg"])
+        else:
+            self._spawn_bounds = tuple(tuple(float(f) + c * (float(b) - float(f)) for b in bounds)
+                                       for f, bounds in zip(spawn["first"], (spawn["x"], spawn["y"])))
+            self._yaw_max_deg = c * float(spawn["yaw_deg"])
+
+    def curriculum(self) -> dict[str, float]:
+        return {} if self._spawn_ramp is None else {"case_spawn": self._spawn_scale}
 
     def randomize(self, ids: torch.Tensor) -> None:
         """Per-env case: size (geoms resized and moved), mass and the inertia of a solid box of that size; the
@@ -189,9 +226,9 @@ class SuitcaseTask(ObjectTask):
         k = len(ids)
         top = self._uniform(k, t["height"])
         self.mocap_pos[ids, self.table_mocap, 2] = top - self.table_half_z
-        sp = c["spawn"]
-        xy = torch.stack([self._uniform(k, sp["x"]), self._uniform(k, sp["y"])], -1)
-        yaw_max = math.radians(float(sp["yaw_deg"]))
+        (x, y) = self._spawn_bounds  # the spawn square (a curriculum's share of it in training)
+        xy = torch.stack([self._uniform(k, x), self._uniform(k, y)], -1)
+        yaw_max = math.radians(self._yaw_max_deg)
         yaw = self._uniform(k, [-yaw_max, yaw_max])
         st = self.state
         z = top + st.case_size[ids, 2].double() / 2
