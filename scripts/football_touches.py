@@ -4,20 +4,18 @@ terminations) or the evaluation's task, and prints, over the control steps with 
 centre's height above the ball centre and its horizontal distance to it (a sole on the ball's top is ~0.11 m
 above the centre; a foot on the floor pressing the ball's side is ~0.1 m below it).
 
-    .venv/bin/python scripts/football_touches.py RUN [checkpoint=FILE] [iteration=N|none] [envs=128] [seed=7]
-
-RUN is a football run directory (its config.yaml; its checkpoint.pt unless `checkpoint=` names another file).
+    .venv/bin/python scripts/football_touches.py RUN [checkpoint=FILE] [iteration=N] [envs=128] [seed=7]
 """
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
 import torch
 
-USAGE = __doc__.strip().splitlines()[-3]
+from blinddex import cli
+from blinddex.errors import ConfigError, exit_on_user_error
 
 
 def touch_geometry(env, actor) -> dict[str, np.ndarray | float]:
@@ -34,55 +32,54 @@ def touch_geometry(env, actor) -> dict[str, np.ndarray | float]:
     td = env.reset()
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         for _ in range(env.max_episode_steps):
-            td = actor(td)
-            td, td_next = env.step_and_maybe_reset(td)
+            td = env.step(actor(td))  # no reset: the state after this step, an episode's last one included
             s = env.state()
-            touching = s.task_state.foot_ball_contact & running  # the state after this step (before any reset)
+            touching = s.task_state.foot_ball_contact & running
             sole, ball = fb.kick_foot_point(s), fb.ball_pos_w(s)
             over.append((sole[touching, 2] - ball[touching, 2]).numpy())
             horizontal.append((sole[touching, :2] - ball[touching, :2]).norm(dim=-1).numpy())
             contact_s += touching.float() * env.dt
-            running &= ~td["next", "done"].reshape(-1)
-            td = td_next
+            running &= ~td["next", "done"].reshape(-1)  # a finished episode's env steps on, left out from here
             if not running.any():
                 break
+            td = env.step_mdp(td)
     return {"over": np.concatenate(over), "horizontal": np.concatenate(horizontal), "contact_s": contact_s.numpy()}
 
 
-def main(argv: list[str]) -> int:
-    import yaml
-
+@exit_on_user_error
+def main(argv: list[str] | None = None) -> None:
     from blinddex.checkpoint import Checkpoint
     from blinddex.envs import make_env
     from blinddex.evaluate import load_policy
+    from blinddex.runs import read_run_config
 
-    if not argv or argv[0] in ("-h", "--help"):
-        print(__doc__)
-        return 0 if argv else 2
-    run, opts = Path(argv[0]), dict(a.split("=", 1) for a in argv[1:] if "=" in a)
-    unknown = [a for a in argv[1:] if "=" not in a or a.split("=", 1)[0] not in ("checkpoint", "iteration", "envs", "seed")]
-    if unknown or not (run / "config.yaml").is_file():
-        print(f"football_touches: {'unknown argument ' + unknown[0] if unknown else f'{run} holds no config.yaml'}; "
-              f"usage: {USAGE.strip()}", file=sys.stderr)
-        return 2
-    cfg = yaml.safe_load((run / "config.yaml").read_text())
-    env = make_env(cfg, num_envs=int(opts.get("envs", 128)), seed=int(opts.get("seed", 7)), nthread=0)
-    iteration = opts.get("iteration", "none")
-    if iteration != "none":
-        env.set_training_iteration(int(iteration))
-    actor, _ = load_policy(cfg, Checkpoint.load(opts.get("checkpoint", run / "checkpoint.pt")), env)
+    args = cli.parse(
+        argv, "scripts/football_touches.py", __doc__,
+        cli.Key("run", type=Path, positional=True, required=True, help="a football run directory"),
+        cli.Key("checkpoint", None, "checkpoint file (default: the run's checkpoint.pt)", type=Path, metavar="FILE"),
+        cli.Key("iteration", None, "play the training curriculum of this iteration (default: the evaluation)",
+                type=cli.positive(int), metavar="N"),
+        cli.Key("envs", 128, "episodes, one per environment", type=cli.positive(int), metavar="N"),
+        cli.Key("seed", 7, "environment seed", type=cli.non_negative_int, metavar="N"))
+    cfg = read_run_config(args.run)
+    if cfg["task"]["name"] != "football":
+        raise ConfigError(f"run={args.run} is a {cfg['task']['name']} run; this probe reads football's ball")
+    ckpt = Checkpoint.load(args.checkpoint or args.run / "checkpoint.pt")
+    env = make_env(cfg, num_envs=args.envs, seed=args.seed, nthread=0)
+    if args.iteration is not None:
+        env.set_training_iteration(args.iteration)
+    actor, _ = load_policy(cfg, ckpt, env)
     g = touch_geometry(env, actor)
-    c = g["contact_s"]
-    print(f"{run} ({'training curriculum of iteration ' + iteration if iteration != 'none' else 'evaluation'}): "
-          f"{len(g['over'])} contact steps over {len(c)} episodes; contact {c.mean():.3f} s per episode, "
-          f"> 1 s in {(c > 1.0).mean() * 100:.1f} % of them")
+    c, where = g["contact_s"], (f"training curriculum of iteration {args.iteration}" if args.iteration else "evaluation")
+    print(f"{args.run} ({where}): {len(g['over'])} contact steps over {len(c)} episodes; contact {c.mean():.3f} s "
+          f"per episode, > 1 s in {(c > 1.0).mean() * 100:.1f} % of them")
     if len(g["over"]):
-        q = lambda a: " / ".join(f"{v:.3f}" for v in np.percentile(a, [10, 50, 90]))  # noqa: E731
+        def q(a):
+            return " / ".join(f"{v:.3f}" for v in np.percentile(a, [10, 50, 90]))
         print(f"  sole centre above the ball centre (m), p10 / p50 / p90: {q(g['over'])}")
         print(f"  sole centre to ball centre, horizontal (m), p10 / p50 / p90: {q(g['horizontal'])}")
         print(f"  contact steps with the sole >= 0.05 m above the ball centre: {(g['over'] >= 0.05).mean() * 100:.1f} %")
-    return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    main()
