@@ -41,6 +41,28 @@ def ramp_scale(ramp: tuple[int, int] | None, iteration: int | None) -> float:
     return 1.0 if iteration >= full else (0.0 if iteration < start else (iteration - start + 1) / (full - start + 1))
 
 
+def parse_spawn_ramp(spawn, where: str, region: str) -> tuple[int, int] | None:
+    """An object task's spawn curriculum (`<where>.ramp_iterations`, None: off); with one, `<where>.first` must be
+    an (x, y) inside the spawn region's x and y ranges (`region` names it in the error)."""
+    ramp = parse_ramp(spawn.get("ramp_iterations"), f"{where}.ramp_iterations")
+    if ramp is not None:
+        first = spawn.get("first")
+        if first is None or len(first) != 2 or not all(
+                float(lo) <= float(v) <= float(hi) for v, (lo, hi) in zip(first, (spawn["x"], spawn["y"]))):
+            raise ConfigError(f"{where}.first must be an (x, y) inside the spawn {region} x {list(spawn['x'])}"
+                              f" y {list(spawn['y'])} when a spawn curriculum is set, got {first}")
+    return ramp
+
+
+def spawn_bounds_at(spawn, scale: float) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The x and y ranges of a spawn region shrunk toward its `first` point by a curriculum's strength `scale`
+    (a point at 0); at 1, exactly the configured floats (no rounding through the scaling)."""
+    if scale >= 1.0:
+        return tuple(map(float, spawn["x"])), tuple(map(float, spawn["y"]))
+    return tuple(tuple(float(f) + scale * (float(b) - float(f)) for b in bounds)
+                 for f, bounds in zip(spawn["first"], (spawn["x"], spawn["y"])))
+
+
 class IntervalEvent:
     """An event term run on the rows whose countdown (in control steps) reaches 0; re-armed from U[lo, hi] s.
 

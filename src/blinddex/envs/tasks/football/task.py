@@ -10,7 +10,7 @@ from omegaconf import MISSING
 
 from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
-from blinddex.envs.events import parse_ramp, ramp_scale
+from blinddex.envs.events import parse_ramp, parse_spawn_ramp, ramp_scale, spawn_bounds_at
 from blinddex.envs.object_task import (ObjectTask, object_obs_terms, object_plot_panels, object_reward_terms,
                                        term_illegal_ground_contact)
 from blinddex.envs.state import SimState
@@ -138,13 +138,7 @@ class FootballTask(ObjectTask):
         })
         self._solref = env.expanded("geom_solref")
         spawn = cfg["ball"]["spawn"]
-        self._spawn_ramp = parse_ramp(spawn.get("ramp_iterations"), "task.ball.spawn.ramp_iterations")
-        if self._spawn_ramp is not None:
-            first = spawn.get("first")
-            if first is None or len(first) != 2 or not all(
-                    float(lo) <= float(v) <= float(hi) for v, (lo, hi) in zip(first, (spawn["x"], spawn["y"]))):
-                raise ConfigError(f"task.ball.spawn.first must be an (x, y) inside the spawn rectangle x {list(spawn['x'])}"
-                                  f" y {list(spawn['y'])} when a spawn curriculum is set, got {first}")
+        self._spawn_ramp = parse_spawn_ramp(spawn, "task.ball.spawn", "rectangle")
         self._on_foot = self._parse_start_on_foot(cfg["ball"].get("start_on_foot"))
         self._slow = self._parse_object_damping(cfg["ball"].get("slow_ball"))
         # the ball's free-joint dof damping, per simulation, only with the curriculum (a shared model otherwise)
@@ -223,13 +217,8 @@ class FootballTask(ObjectTask):
         before `start`, falling linearly to 0 (the real ball) at `full`; 0 outside training."""
         self._on_foot_share = _fading(self._on_foot, iteration)
         self._ball_damping = _fading(self._slow, iteration)
-        self._spawn_scale = c = ramp_scale(self._spawn_ramp, iteration)
-        spawn = self.cfg["ball"]["spawn"]
-        if c >= 1.0:  # exactly the configured floats (no rounding through the scaling)
-            self._spawn_bounds = tuple(map(float, spawn["x"])), tuple(map(float, spawn["y"]))
-        else:
-            self._spawn_bounds = tuple(tuple(float(f) + c * (float(b) - float(f)) for b in bounds)
-                                       for f, bounds in zip(spawn["first"], (spawn["x"], spawn["y"])))
+        self._spawn_scale = ramp_scale(self._spawn_ramp, iteration)
+        self._spawn_bounds = spawn_bounds_at(self.cfg["ball"]["spawn"], self._spawn_scale)
 
     def curriculum(self) -> dict[str, float]:
         out = {} if self._spawn_ramp is None else {"ball_spawn": self._spawn_scale}

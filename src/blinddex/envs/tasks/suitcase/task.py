@@ -11,7 +11,7 @@ from omegaconf import MISSING
 
 from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
-from blinddex.envs.events import parse_ramp, ramp_scale
+from blinddex.envs.events import parse_ramp, parse_spawn_ramp, ramp_scale, spawn_bounds_at
 from blinddex.envs.math_utils import rotation_angle_deg
 from blinddex.envs.object_task import (ObjectTask, object_obs_terms, object_plot_panels, object_reward_terms,
                                        term_illegal_ground_contact)
@@ -27,7 +27,6 @@ from blinddex.envs.tasks.suitcase.terms import (case_tilt_cos, edit_case_and_tab
                                                 term_feet_off_ground, term_foot_slide, term_illegal_case_contact,
                                                 term_illegal_table_contact, term_joint_velocity, term_suitcase_drop,
                                                 term_suitcase_tilt)
-from blinddex.errors import ConfigError
 
 if TYPE_CHECKING:
     import mujoco
@@ -166,13 +165,7 @@ class SuitcaseTask(ObjectTask):
         self._size = env.expanded("geom_size")
         self._gpos = env.expanded("geom_pos")
         spawn = c["spawn"]
-        self._spawn_ramp = parse_ramp(spawn.get("ramp_iterations"), "task.case.spawn.ramp_iterations")
-        if self._spawn_ramp is not None:
-            first = spawn.get("first")
-            if first is None or len(first) != 2 or not all(
-                    float(lo) <= float(v) <= float(hi) for v, (lo, hi) in zip(first, (spawn["x"], spawn["y"]))):
-                raise ConfigError(f"task.case.spawn.first must be an (x, y) inside the spawn square x {list(spawn['x'])}"
-                                  f" y {list(spawn['y'])} when a spawn curriculum is set, got {first}")
+        self._spawn_ramp = parse_spawn_ramp(spawn, "task.case.spawn", "square")
         self.set_training_iteration(None)  # the full square and yaw range until training sets an iteration
 
     curricula = ("spawn_ramp_iterations",)
@@ -188,13 +181,8 @@ class SuitcaseTask(ObjectTask):
         linearly to the configured ones at `full`; the full ones outside training."""
         self._spawn_scale = c = ramp_scale(self._spawn_ramp, iteration)
         spawn = self.cfg["case"]["spawn"]
-        if c >= 1.0:  # exactly the configured floats
-            self._spawn_bounds = tuple(map(float, spawn["x"])), tuple(map(float, spawn["y"]))
-            self._yaw_max_deg = float(spawn["yaw_deg"])
-        else:
-            self._spawn_bounds = tuple(tuple(float(f) + c * (float(b) - float(f)) for b in bounds)
-                                       for f, bounds in zip(spawn["first"], (spawn["x"], spawn["y"])))
-            self._yaw_max_deg = c * float(spawn["yaw_deg"])
+        self._spawn_bounds = spawn_bounds_at(spawn, c)
+        self._yaw_max_deg = float(spawn["yaw_deg"]) * (1.0 if c >= 1.0 else c)
 
     def curriculum(self) -> dict[str, float]:
         return {} if self._spawn_ramp is None else {"case_spawn": self._spawn_scale}
