@@ -182,7 +182,7 @@ class SuitcaseTask(ObjectTask):
         self._spawn_scale = c = ramp_scale(self._spawn_ramp, iteration)
         spawn = self.cfg["case"]["spawn"]
         self._spawn_bounds = spawn_bounds_at(spawn, c)
-        self._yaw_max_deg = float(spawn["yaw_deg"]) * (1.0 if c >= 1.0 else c)
+        self._yaw_max_deg = float(spawn["yaw_deg"]) * c  # c <= 1; exactly the configured value at 1
 
     def curriculum(self) -> dict[str, float]:
         return {} if self._spawn_ramp is None else {"case_spawn": self._spawn_scale}
