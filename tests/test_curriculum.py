@@ -343,3 +343,104 @@ def test_football_slow_ball_damps_the_ball_over_its_ramp_and_never_in_evaluation
 def test_football_slow_ball_rejects_a_bad_entry(entry, message):
     with pytest.raises(ConfigError, match=message):
         _football_env(f"curriculum.object_damping={entry}", num_envs=2)
+
+
+def _raised_leg_tilts(env, steps: int = 60) -> tuple[torch.Tensor, torch.Tensor]:
+    """Every env from the standing start with the right leg raised forward by its PD targets (hip pitch -1.1,
+    knee +0.8, ankle pitch +0.3 rad from q_default) and held: (fell within `steps`, max pelvis tilt in degrees
+    before the first episode ended). The ball's terminations are off (`_harness_env`): only falls end one."""
+    from blinddex.envs import math_utils as mu
+
+    names = env.robot.joint_names
+    action = torch.zeros(env.num_envs, env.action_spec.shape[-1])
+    for joint, offset in (("hip_pitch", -1.1), ("knee", 0.8), ("ankle_pitch", 0.3)):
+        action[:, names.index(f"right_{joint}_joint")] = offset / env.action_scale
+    td = env.reset()
+    running = torch.ones(env.num_envs, dtype=torch.bool)
+    fell, tilt = torch.zeros_like(running), torch.zeros(env.num_envs)
+    for _ in range(steps):
+        td.set("action", action)
+        td = env.step(td)
+        g = mu.projected_gravity(env.root.qpos()[:, 3:7].float())
+        tilt = torch.where(running, torch.maximum(tilt, torch.rad2deg(torch.arccos((-g[:, 2]).clamp(-1, 1)))), tilt)
+        done = td["next", "done"].squeeze(-1)
+        fell |= running & done & env._last_parts["fall"].bool()
+        running &= ~done
+        td = td["next"]
+    return fell, tilt
+
+
+def _harness_env(*overrides: str, num_envs: int = 8):
+    off = [f"task.terminations.{k}=null" for k in
+           ("ball_displacement", "illegal_ball_contact", "ball_force", "support_foot_motion")]
+    return _football_env(*off, *overrides, num_envs=num_envs)
+
+
+def test_balance_assist_holds_a_raised_leg_pose_up_only_in_training():
+    """`curriculum.balance_assist` (envs/assist.py): held by its PD targets alone, the raised-leg pose falls
+    within 1.2 s in every env; with the harness (K 300 N m/rad, H 3000 N/m) none falls and the pelvis tilts
+    < 20 deg; halfway through the ramp the strength is 1/2; at its end and outside training the robot falls
+    as without it (nothing left applied)."""
+    plain = _harness_env()
+    env = _harness_env("curriculum.balance_assist={tilt_stiffness:300.0,height_stiffness:3000.0,"
+                       "ramp_iterations:[10,19]}")
+    try:
+        plain.set_training_iteration(1)
+        fell, _ = _raised_leg_tilts(plain)
+        assert bool(fell.all())
+        env.set_training_iteration(1)
+        assert env.curriculum()["curriculum/balance_assist"] == 1.0
+        fell, tilt = _raised_leg_tilts(env)
+        assert not bool(fell.any()) and float(tilt.max()) < 20.0, tilt
+        env.set_training_iteration(14)
+        assert env.curriculum()["curriculum/balance_assist"] == pytest.approx(0.5)
+        for it in (19, None):
+            env.set_training_iteration(it)
+            assert env.curriculum()["curriculum/balance_assist"] == 0.0
+            fell, _ = _raised_leg_tilts(env)
+            assert bool(fell.all())
+            assert bool((env.sim.view("xfrc_applied") == 0.0).all())
+        assert "curriculum/balance_assist" not in plain.curriculum()
+    finally:
+        plain.close(), env.close()
+
+
+def test_balance_assist_wrench_by_hand():
+    """tau = K (z_b x e_z - 0.02 s omega_xy), f_z = H ((h0 - z) - 0.02 s v_z) below h0 only, from the base's
+    state: a base tilted by theta about x spinning at omega_body = (1, 0, 2) rad/s."""
+    import math
+
+    from blinddex.envs.assist import BalanceAssist
+
+    env = _harness_env("curriculum.balance_assist={tilt_stiffness:300.0,height_stiffness:3000.0,"
+                       "ramp_iterations:[10,20]}", num_envs=2)
+    try:
+        assist = env.task._assist
+        assert isinstance(assist, BalanceAssist) and assist.height == 0.76
+        env.set_training_iteration(1)
+        th = 0.2
+        qpos = torch.tensor([[0.0, 0.0, 0.66, math.cos(th / 2), math.sin(th / 2), 0.0, 0.0],
+                             [0.0, 0.0, 0.80, 1.0, 0.0, 0.0, 0.0]], dtype=torch.float64)
+        qvel = torch.tensor([[0.0, 0.0, -0.5, 1.0, 0.0, 2.0], [0.0, 0.0, -0.5, 0.0, 0.0, 0.0]], dtype=torch.float64)
+        torque, force = assist.wrench(qpos, qvel)
+        # up = (0, -sin th, cos th): up x e_z = (-sin th, 0, 0); omega_world = (1, -2 sin th, 2 cos th)
+        expected = 300.0 * (torch.tensor([-math.sin(th), 0.0, 0.0]) - 0.02 * torch.tensor([1.0, -2 * math.sin(th), 0.0]))
+        assert torch.allclose(torque[0], expected.double(), atol=1e-9)
+        assert torch.allclose(torque[1], torch.zeros(3, dtype=torch.float64))  # upright, no spin
+        assert float(force[0]) == pytest.approx(3000.0 * (0.10 + 0.02 * 0.5))
+        assert float(force[1]) == 0.0  # above standing height: the harness hangs slack
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("entry, message", [
+    ("300.0", "curriculum.balance_assist must be {tilt_stiffness"),
+    ("{tilt_stiffness:300.0,ramp_iterations:[0,10]}", "curriculum.balance_assist must be {tilt_stiffness"),
+    ("{tilt_stiffness:-1.0,height_stiffness:0.0,ramp_iterations:[0,10]}", "tilt_stiffness must be a stiffness >= 0"),
+    ("{tilt_stiffness:300.0,height_stiffness:true,ramp_iterations:[0,10]}", "height_stiffness must be a stiffness"),
+    ("{tilt_stiffness:300.0,height_stiffness:0.0,ramp_iterations:[10,0]}", "balance_assist.ramp_iterations must be"),
+    ("{tilt_stiffness:300.0,height_stiffness:0.0,ramp_iterations:null}", r"ramp_iterations must be \[start, full\]"),
+])
+def test_balance_assist_rejects_a_bad_entry(entry, message):
+    with pytest.raises(ConfigError, match=message):
+        _football_env(f"curriculum.balance_assist={entry}", num_envs=2)

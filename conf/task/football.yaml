@@ -59,6 +59,10 @@ ball:                      # FIFA size 5 (r 0.11 m, 410-450 g), one per environm
   # and rendering always play the real ball (D = 0).
   slow_ball: ${curriculum.object_damping}   # {start_value, ramp_iterations} or null (training only)
 
+# Balance assist (conf/train.yaml `curriculum.balance_assist`, null = off): during training a torque on the pelvis
+# toward upright, fading to 0 over its ramp (src/blinddex/envs/assist.py); evaluation and rendering never.
+balance_assist: ${curriculum.balance_assist}   # {stiffness, ramp_iterations} or null (training only)
+
 init:                      # the robot starts standing in the default pose
   joint_pos_noise: 0.05    # rad, uniform around q_default
   base_vel_noise: 0.05     # m/s and rad/s, uniform, all 6 base velocity components

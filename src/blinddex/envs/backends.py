@@ -38,7 +38,7 @@ BACKENDS = ("batch", "warp")
 _STAGE_VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
 
 # data fields the environment binds: read-write state, and outputs it only reads
-STATE_FIELDS = ("qpos", "qvel", "ctrl", "mocap_pos")
+STATE_FIELDS = ("qpos", "qvel", "ctrl", "mocap_pos", "xfrc_applied")
 OUTPUT_FIELDS = ("sensordata", "actuator_force", "xpos", "xquat")
 
 

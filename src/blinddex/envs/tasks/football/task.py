@@ -10,6 +10,7 @@ from omegaconf import MISSING
 
 from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
+from blinddex.envs.assist import BalanceAssist, parse_balance_assist
 from blinddex.envs.events import parse_ramp, parse_spawn_ramp, ramp_scale, spawn_bounds_at
 from blinddex.envs.object_task import (ObjectTask, object_obs_terms, object_plot_panels, object_reward_terms,
                                        term_illegal_ground_contact)
@@ -67,6 +68,7 @@ class FootballCfg(TaskCfg):
     torso_body: str = MISSING
     sole_offset: List[float] = MISSING
     ball: BallCfg = field(default_factory=BallCfg)
+    balance_assist: Any = MISSING  # curriculum.balance_assist: {stiffness, ramp_iterations} or null (training only)
 
 
 class FootballTask(ObjectTask):
@@ -148,15 +150,18 @@ class FootballTask(ObjectTask):
                                  for j in ("hip_pitch", "knee", "ankle_pitch", "hip_roll"))
         self._check_on_foot(cfg["ball"]["on_foot"])
         self._held: tuple[torch.Tensor, torch.Tensor] | None = None
+        assist = parse_balance_assist(cfg.get("balance_assist"))
+        self._assist = None if assist is None else BalanceAssist(env, assist)
         self.set_training_iteration(None)  # the full rectangle until training sets an iteration
 
-    curricula = ("spawn_ramp_iterations", "start_on_object", "object_damping")
+    curricula = ("spawn_ramp_iterations", "start_on_object", "object_damping", "balance_assist")
 
     @classmethod
     def check_curricula(cls, curriculum) -> None:
         super().check_curricula(curriculum)
         cls._parse_start_on_foot(curriculum.get("start_on_object"))
         cls._parse_object_damping(curriculum.get("object_damping"))
+        parse_balance_assist(curriculum.get("balance_assist"))
         parse_ramp(curriculum.get("spawn_ramp_iterations"), "curriculum.spawn_ramp_iterations")
 
     @staticmethod
@@ -214,8 +219,11 @@ class FootballTask(ObjectTask):
         computed here, once per iteration, not at every reset. Reverse curriculum (`ball.start_on_foot`): the
         share of resets that start on the ball, full before `start`, falling linearly to 0 at `full`; 0 outside
         training. Slow ball (`ball.slow_ball`): the ball's linear damping at the next resets, `start_value`
-        before `start`, falling linearly to 0 (the real ball) at `full`; 0 outside training."""
+        before `start`, falling linearly to 0 (the real ball) at `full`; 0 outside training. Balance assist
+        (`balance_assist`, envs/assist.py): its stiffness, the same way."""
         self._on_foot_share = _fading(self._on_foot, iteration)
+        if self._assist is not None:
+            self._assist.set_iteration(iteration)
         self._ball_damping = _fading(self._slow, iteration)
         self._spawn_scale = ramp_scale(self._spawn_ramp, iteration)
         self._spawn_bounds = spawn_bounds_at(self.cfg["ball"]["spawn"], self._spawn_scale)
@@ -226,6 +234,8 @@ class FootballTask(ObjectTask):
             out["start_on_foot"] = self._on_foot_share
         if self._slow is not None:
             out["ball_damping"] = self._ball_damping
+        if self._assist is not None:
+            out.update(self._assist.curriculum())
         return out
 
     def spawn_bounds(self) -> tuple[tuple[float, float], tuple[float, float]]:
@@ -267,6 +277,11 @@ class FootballTask(ObjectTask):
         self.ball.set_pose(ids, pos=torch.cat([xy, z], -1), quat=torch.tensor([1.0, 0.0, 0.0, 0.0]))
         self.ball.set_velocity(ids, lin=torch.zeros(3), ang=torch.zeros(3))
         self.state.ball_spawn_xy[ids] = xy.float()
+
+    def pre_physics(self, action: torch.Tensor) -> None:
+        """The balance assist's torque on the base for this control step (training only; none when off)."""
+        if self._assist is not None:
+            self._assist.apply()
 
     def _raise_kick_leg(self, rows: torch.Tensor) -> torch.Tensor:
         """Rows `rows` (already standing with joint noise): the kicking leg raised in a pose drawn from
