@@ -444,3 +444,47 @@ def test_balance_assist_wrench_by_hand():
 def test_balance_assist_rejects_a_bad_entry(entry, message):
     with pytest.raises(ConfigError, match=message):
         _football_env(f"curriculum.balance_assist={entry}", num_envs=2)
+
+
+def test_gated_slow_ball_is_damped_only_under_a_sole_over_it():
+    """`task.ball.slow_ball_gate` h: the slow ball's damping D only while the right sole's centre is >= h over the
+    ball centre and within a radius of it horizontally; a ball away from the sole rolls on as the real one (a
+    side-press no longer holds it), a ball under a raised sole (the reverse curriculum's start: the sole 1-8 cm
+    over its top, 0.12-0.19 m over its centre) is damped; no gate without the slow ball."""
+    slow = "curriculum.object_damping={start_value:5.0,ramp_iterations:[10,20]}"
+    env = _football_env(slow, "task.ball.slow_ball_gate=0.05", num_envs=4)
+    on_ball = _football_env(slow, "task.ball.slow_ball_gate=0.05",
+                            "curriculum.start_on_object={share:1.0,ramp_iterations:[10,20]}", num_envs=4)
+    try:
+        a = env.task.ball.qvel_adr
+        env.set_training_iteration(1)
+        env.reset()
+        env.task.pre_physics(None)
+        assert bool((env.task._dof_damping[:, a : a + 3] == 0.0).all())  # the sole far from the ball's top
+
+        def rolled_gated():
+            env.reset()
+            ball, r = env.task.ball, float(env.task_cfg["ball"]["radius"])
+            ball.set_pose(None, pos=torch.tensor([1.0, 0.0, r]), quat=torch.tensor([1.0, 0.0, 0.0, 0.0]))
+            ball.set_velocity(None, lin=torch.tensor([1.0, 0.0, 0.0]), ang=torch.tensor([0.0, 1.0 / r, 0.0]))
+            x0 = env._qpos[:, ball.qpos_adr].clone()
+            env.sim.forward()
+            for _ in range(50):  # 1 s of control steps, the gate evaluated before each
+                env.task.pre_physics(None)
+                env.sim.step(env.decimation)
+            return env._qpos[:, ball.qpos_adr] - x0
+
+        assert bool((rolled_gated() > 0.5).all())  # rolls on: ungated it would stop within ~0.14 m
+        on_ball.set_training_iteration(1)
+        on_ball.reset()
+        on_ball.task.pre_physics(None)
+        damping = on_ball.task._dof_damping[:, a : a + 3]
+        assert torch.equal(damping, torch.full((4, 3), 5.0, dtype=damping.dtype))
+        on_ball.set_training_iteration(None)  # evaluation: the real ball, whatever the sole
+        on_ball.reset()
+        on_ball.task.pre_physics(None)
+        assert bool((on_ball.task._dof_damping[:, a : a + 3] == 0.0).all())
+    finally:
+        env.close(), on_ball.close()
+    with pytest.raises(ConfigError, match="slow_ball_gate=0.05 gates the slow ball, which is off"):
+        _football_env("task.ball.slow_ball_gate=0.05", num_envs=2)

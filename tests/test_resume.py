@@ -197,6 +197,7 @@ def test_a_football_config_from_before_the_spawn_curriculum_still_resumes():
     del old["curriculum"]["object_damping"], old["task"]["ball"]["slow_ball"]  # the slow ball's, later still
     del old["task"]["rewards"]["foot_ball_contact"]["min_sole_height"]  # the touch-from-above gate, later still
     del old["curriculum"]["balance_assist"], old["task"]["balance_assist"]  # the balance assist's, later still
+    del old["task"]["ball"]["slow_ball_gate"]  # the slow ball's gate, later still
     assert config_differences(old, new) == []
     moved = copy.deepcopy(new)
     moved["task"]["ball"]["spawn"]["first"] = [0.3, -0.12]

@@ -58,6 +58,9 @@ ball:                      # FIFA size 5 (r 0.11 m, 410-450 g), one per environm
   # dofs get a damping D (N s/m) at each reset, from start_value falling linearly to 0 over the ramp; evaluation
   # and rendering always play the real ball (D = 0).
   slow_ball: ${curriculum.object_damping}   # {start_value, ramp_iterations} or null (training only)
+  slow_ball_gate: null     # m, with the slow ball: damp the ball only while the right sole's centre is this far over
+                           # its centre and within a radius of it horizontally (a sole on its top; a flat trap: 0.11),
+                           # the real ball otherwise: a side-press no longer holds it; null = damped at every step
 
 # Balance assist (conf/train.yaml `curriculum.balance_assist`, null = off): during training a torque on the pelvis
 # toward upright, fading to 0 over its ramp (src/blinddex/envs/assist.py); evaluation and rendering never.

@@ -58,6 +58,7 @@ class BallCfg:
     on_foot: OnFootCfg = field(default_factory=OnFootCfg)
     start_on_foot: Any = MISSING  # curriculum.start_on_object: {share, ramp_iterations} or null
     slow_ball: Any = MISSING  # curriculum.object_damping: {start_value, ramp_iterations} or null
+    slow_ball_gate: Optional[float] = MISSING  # m: the slow ball damped only under a sole this far over it; null
 
 
 @dataclass
@@ -145,6 +146,11 @@ class FootballTask(ObjectTask):
         self._slow = self._parse_object_damping(cfg["ball"].get("slow_ball"))
         # the ball's free-joint dof damping, per simulation, only with the curriculum (a shared model otherwise)
         self._dof_damping = env.expanded("dof_damping") if self._slow is not None else None
+        gate = cfg["ball"].get("slow_ball_gate")
+        if gate is not None and self._slow is None:
+            raise ConfigError(f"task.ball.slow_ball_gate={gate} gates the slow ball, which is off: set "
+                              f"curriculum.object_damping too, or task.ball.slow_ball_gate=null")
+        self._slow_gate = None if gate is None else float(gate)
         side = cfg["kick_foot"].split("_")[0]  # "right": the kicking leg's joints
         self._leg_joints = tuple(env.robot.joint_names.index(f"{side}_{j}_joint")
                                  for j in ("hip_pitch", "knee", "ankle_pitch", "hip_roll"))
@@ -279,9 +285,24 @@ class FootballTask(ObjectTask):
         self.state.ball_spawn_xy[ids] = xy.float()
 
     def pre_physics(self, action: torch.Tensor) -> None:
-        """The balance assist's torque on the base for this control step (training only; none when off)."""
+        """The balance assist's torque on the base for this control step (training only; none when off); with a
+        gated slow ball, this step's ball damping."""
         if self._assist is not None:
             self._assist.apply()
+        if self._slow_gate is not None and self._dof_damping is not None:
+            self._gate_ball_damping()
+
+    def _gate_ball_damping(self) -> None:
+        """Gated slow ball (`ball.slow_ball_gate` h): the ball's damping is the curriculum's D only while the kicking
+        sole's centre is at least h over the ball centre and within a radius of it horizontally (a sole on its
+        top), 0 otherwise: a side-press pushes a real ball away, a top-press stops a slow one."""
+        rows = torch.arange(self.num_envs)
+        sole, ball = self._kick_sole(rows).double(), self.ball.qpos()[:, :3]
+        over = (sole[:, 2] - ball[:, 2] >= self._slow_gate) & (
+            (sole[:, :2] - ball[:, :2]).norm(dim=-1) <= float(self.cfg["ball"]["radius"]))
+        a = self.ball_qvel_adr
+        self._dof_damping[:, a : a + 3] = torch.where(over, self._ball_damping, 0.0)[:, None].to(
+            self._dof_damping.dtype)
 
     def _raise_kick_leg(self, rows: torch.Tensor) -> torch.Tensor:
         """Rows `rows` (already standing with joint noise): the kicking leg raised in a pose drawn from
