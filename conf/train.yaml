@@ -90,11 +90,12 @@ curriculum:                              # training-only schedules (evaluation a
                                          # stops ~0.14 s after the last touch (football, 5 N s/m: sent at 1 m/s,
                                          # it stops within ~0.14 m instead of rolling metres); evaluation never;
                                          # null = off (football only)
-  balance_assist: null                   # {stiffness: 300.0, ramp_iterations: [start, full]}: a torque on the
-                                         # pelvis toward upright (N m/rad of tilt, damped; yaw and position
-                                         # free, envs/assist.py) at full stiffness before `start`, fading
-                                         # linearly to 0 at `full`: single-leg poses learned without falling,
-                                         # then balanced alone; evaluation never; null = off (football only)
+  balance_assist: null                   # {tilt_stiffness: 300.0, height_stiffness: 3000.0, ramp_iterations:
+                                         # [start, full]}: a harness, a torque on the pelvis toward upright
+                                         # (N m/rad of tilt) and an upward force below standing height (N/m),
+                                         # both damped, yaw and horizontal position free (envs/assist.py), at
+                                         # full strength before `start`, fading linearly to 0 at `full`;
+                                         # evaluation never; null = off (football only)
 estimator:                               # proprioceptive state estimator (paper), trained beside every policy
   hidden: [256, 256, 256, 128]           # ELU MLP on exactly the actor's input
   input_eps: 1.0e-2                      # input standardization (x - mean) / (std + eps), as the actor's

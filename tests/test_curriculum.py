@@ -394,6 +394,12 @@ def test_balance_assist_holds_a_raised_leg_pose_up_only_in_training():
         assert not bool(fell.any()) and float(tilt.max()) < 20.0, tilt
         env.set_training_iteration(14)
         assert env.curriculum()["curriculum/balance_assist"] == pytest.approx(0.5)
+        xfrc = env.sim.view("xfrc_applied")
+        env.task.pre_physics(None)  # mid-ramp, on the state the held pose ended in: a wrench is applied ...
+        assert bool((xfrc[:, env.robot.base_body, 2:6] != 0.0).any())
+        env.set_training_iteration(19)
+        env.task.pre_physics(None)  # ... and the ramp's end takes it all away, without a reset in between
+        assert bool((xfrc == 0.0).all())
         for it in (19, None):
             env.set_training_iteration(it)
             assert env.curriculum()["curriculum/balance_assist"] == 0.0
@@ -488,3 +494,5 @@ def test_gated_slow_ball_is_damped_only_under_a_sole_over_it():
         env.close(), on_ball.close()
     with pytest.raises(ConfigError, match="slow_ball_gate=0.05 gates the slow ball, which is off"):
         _football_env("task.ball.slow_ball_gate=0.05", num_envs=2)
+    with pytest.raises(ConfigError, match="slow_ball_gate must be a height > 0"):
+        _football_env(slow, "task.ball.slow_ball_gate=-0.1", num_envs=2)

@@ -62,9 +62,10 @@ ball:                      # FIFA size 5 (r 0.11 m, 410-450 g), one per environm
                            # its centre and within a radius of it horizontally (a sole on its top; a flat trap: 0.11),
                            # the real ball otherwise: a side-press no longer holds it; null = damped at every step
 
-# Balance assist (conf/train.yaml `curriculum.balance_assist`, null = off): during training a torque on the pelvis
-# toward upright, fading to 0 over its ramp (src/blinddex/envs/assist.py); evaluation and rendering never.
-balance_assist: ${curriculum.balance_assist}   # {stiffness, ramp_iterations} or null (training only)
+# Balance assist (conf/train.yaml `curriculum.balance_assist`, null = off): during training a harness, a torque on
+# the pelvis toward upright and an upward force below standing height, fading to 0 over its ramp
+# (src/blinddex/envs/assist.py); evaluation and rendering never.
+balance_assist: ${curriculum.balance_assist}   # {tilt_stiffness, height_stiffness, ramp_iterations} or null
 
 init:                      # the robot starts standing in the default pose
   joint_pos_noise: 0.05    # rad, uniform around q_default

@@ -141,7 +141,7 @@ class CurriculumCfg:
     soft_terminations: Any = MISSING  # null or name -> entry (envs/soft_terminations.py)
     start_on_object: Any = MISSING  # null or {share, ramp_iterations} (football: the right foot on the ball)
     object_damping: Any = MISSING  # null or {start_value, ramp_iterations} (football: a slow ball)
-    balance_assist: Any = MISSING  # null or {stiffness, ramp_iterations} (football: envs/assist.py)
+    balance_assist: Any = MISSING  # null or {tilt_stiffness, height_stiffness, ramp_iterations} (envs/assist.py)
 
 
 @dataclass

@@ -69,7 +69,7 @@ class FootballCfg(TaskCfg):
     torso_body: str = MISSING
     sole_offset: List[float] = MISSING
     ball: BallCfg = field(default_factory=BallCfg)
-    balance_assist: Any = MISSING  # curriculum.balance_assist: {stiffness, ramp_iterations} or null (training only)
+    balance_assist: Any = MISSING  # curriculum.balance_assist, or null (training only)
 
 
 class FootballTask(ObjectTask):
@@ -147,6 +147,9 @@ class FootballTask(ObjectTask):
         # the ball's free-joint dof damping, per simulation, only with the curriculum (a shared model otherwise)
         self._dof_damping = env.expanded("dof_damping") if self._slow is not None else None
         gate = cfg["ball"].get("slow_ball_gate")
+        if gate is not None and not float(gate) > 0.0:
+            raise ConfigError(f"task.ball.slow_ball_gate must be a height > 0 (m, the sole centre over the ball "
+                              f"centre: a side-press is below it), got {gate}")
         if gate is not None and self._slow is None:
             raise ConfigError(f"task.ball.slow_ball_gate={gate} gates the slow ball, which is off: set "
                               f"curriculum.object_damping too, or task.ball.slow_ball_gate=null")
@@ -226,7 +229,7 @@ class FootballTask(ObjectTask):
         share of resets that start on the ball, full before `start`, falling linearly to 0 at `full`; 0 outside
         training. Slow ball (`ball.slow_ball`): the ball's linear damping at the next resets, `start_value`
         before `start`, falling linearly to 0 (the real ball) at `full`; 0 outside training. Balance assist
-        (`balance_assist`, envs/assist.py): its stiffness, the same way."""
+        (`balance_assist`, envs/assist.py): its strength, 1 before `start`, the same way."""
         self._on_foot_share = _fading(self._on_foot, iteration)
         if self._assist is not None:
             self._assist.set_iteration(iteration)
