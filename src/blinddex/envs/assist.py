@@ -7,20 +7,20 @@ frame, held over the step's physics substeps)
     tau = s K (z_b x e_z  -  DAMPING_S omega_xy)
     f_z = max(0, s H ((h0 - z)  -  DAMPING_S v_z))  while z < h0, else 0
 
-with z_b the base's up axis, e_z the world's, omega_xy the base's angular velocity without its vertical part, z
-and v_z the base's height and vertical speed, h0 the standing height (`robot.default_pose.base_height`), and s
-the assist's strength now: 1 before iteration `start`, falling linearly to 0 at `full`, and 0 outside training
-(evaluation and rendering always run the unassisted robot). |z_b x e_z| = sin(tilt): the torque rights the base about the
-horizontal axis of its tilt; yaw is left free, and so is the base's horizontal position (the robot can shift its
-weight onto one foot). The force only pushes up, and only below standing height: a harness, not a lift (at the
-default stance the pelvis settles ~2 cm lower, at ~0.74 m, where it carries ~50 N, ~15 % of the weight).
+with z_b the base's up axis, e_z the world's, omega_xy the base's angular velocity without its vertical part, z and
+v_z the base's height and vertical speed, h0 the standing height (`robot.default_pose.base_height`), and s the
+assist's strength now: 1 before iteration `start`, falling linearly to 0 at `full`, and 0 outside training
+(evaluation and rendering always run the unassisted robot). |z_b x e_z| = sin(tilt): the torque rights the base
+about the horizontal axis of its tilt; yaw is left free, and so is the base's horizontal position (the robot can
+shift its weight onto one foot). The force only pushes up, and only below standing height: a harness, not a lift
+(at the default stance the pelvis settles ~2 cm lower, at ~0.74 m, where it carries ~50 N, ~15 % of the weight).
 
 For scale: the G1 weighs ~35 kg (~340 N); tipping it about its feet takes m g h sin(theta) ~ 240 sin(theta) N m.
 Measured on a raised-leg pose held by its PD targets (16 envs, 2026-12-22; tests/test_curriculum.py checks the
 first and the last): alone it falls within 0.5-0.7 s; with K = 300 N m/rad it stays upright but sinks and falls
-within ~1 s; with H = 3000 N/m too (340 N, the whole weight, at 0.11 m below standing) it stays up. The torque and force are held for the 0.02 s control step: a stiffness or
-damping much larger than these (K 600 with this damping; damping 0.1 s at K 300) makes the held base oscillate
-and throws the robot over.
+within ~1 s; with H = 3000 N/m too (340 N, the whole weight, at 0.11 m below standing) it stays up. The torque and
+force are held for the 0.02 s control step: a stiffness or damping much larger than these (K 600 with this damping;
+damping 0.1 s at K 300) makes the held base oscillate and throws the robot over.
 """
 
 from __future__ import annotations

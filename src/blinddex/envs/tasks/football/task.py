@@ -154,6 +154,8 @@ class FootballTask(ObjectTask):
             raise ConfigError(f"task.ball.slow_ball_gate={gate} gates the slow ball, which is off: set "
                               f"curriculum.object_damping too, or task.ball.slow_ball_gate=null")
         self._slow_gate = None if gate is None else float(gate)
+        self._radius = float(cfg["ball"]["radius"])
+        self._all_rows = torch.arange(self.num_envs)
         side = cfg["kick_foot"].split("_")[0]  # "right": the kicking leg's joints
         self._leg_joints = tuple(env.robot.joint_names.index(f"{side}_{j}_joint")
                                  for j in ("hip_pitch", "knee", "ankle_pitch", "hip_roll"))
@@ -299,10 +301,8 @@ class FootballTask(ObjectTask):
         """Gated slow ball (`ball.slow_ball_gate` h): the ball's damping is the curriculum's D only while the kicking
         sole's centre is at least h over the ball centre and within a radius of it horizontally (a sole on its
         top), 0 otherwise: a side-press pushes a real ball away, a top-press stops a slow one."""
-        rows = torch.arange(self.num_envs)
-        sole, ball = self._kick_sole(rows).double(), self.ball.qpos()[:, :3]
-        over = (sole[:, 2] - ball[:, 2] >= self._slow_gate) & (
-            (sole[:, :2] - ball[:, :2]).norm(dim=-1) <= float(self.cfg["ball"]["radius"]))
+        sole, ball = self._kick_sole(self._all_rows).double(), self.ball.qpos()[:, :3]
+        over = (sole[:, 2] - ball[:, 2] >= self._slow_gate) & ((sole[:, :2] - ball[:, :2]).norm(dim=-1) <= self._radius)
         a = self.ball_qvel_adr
         self._dof_damping[:, a : a + 3] = torch.where(over, self._ball_damping, 0.0)[:, None].to(
             self._dof_damping.dtype)
