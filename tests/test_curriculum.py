@@ -279,6 +279,34 @@ def test_suitcase_spawn_curriculum_starts_unrotated_at_first_and_grows_to_the_sq
         make_env(bad, num_envs=2, seed=0, nthread=1)
 
 
+def test_football_reverse_curriculum_offsets_the_ball_from_the_raised_sole():
+    """`ball.on_foot.ball_offset` d: a raised start's ball lies within d of the point under the sole (uniform over
+    the disc, so spread over it: mean distance ~2/3 d), inside the full spawn rectangle, touching nothing."""
+    from blinddex.envs.tasks.football.terms import ball_pos_w, kick_foot_point
+
+    d = 0.15
+    env = _football_env("curriculum.start_on_object={share:1.0,ramp_iterations:[10,20]}",
+                        f"task.ball.on_foot.ball_offset={d}", num_envs=256)
+    try:
+        env.set_training_iteration(1)
+        env.reset()
+        s = env.state()
+        sole, ball = kick_foot_point(s), ball_pos_w(s)
+        assert bool((sole[:, 2] > 0.2).all())  # every row raised
+        dist = (ball[:, :2] - sole[:, :2]).norm(dim=-1)
+        assert float(dist.max()) <= d + 1e-5 and 0.07 < float(dist.mean()) < 0.11
+        assert float((dist > 0.1).float().mean()) > 0.3  # not clustered under the sole
+        (x0, x1), (y0, y1) = env.task_cfg["ball"]["spawn"]["x"], env.task_cfg["ball"]["spawn"]["y"]
+        assert bool(((ball[:, 0] >= x0 - 1e-5) & (ball[:, 0] <= x1 + 1e-5)).all())
+        assert bool(((ball[:, 1] >= y0 - 1e-5) & (ball[:, 1] <= y1 + 1e-5)).all())
+        assert torch.allclose(env.task.state.ball_spawn_xy, ball[:, :2], atol=1e-5)
+        assert not bool((s.contact_count["ball_robot"] > 0).any())  # no part of the robot touches its ball
+    finally:
+        env.close()
+    with pytest.raises(ConfigError, match=r"task.ball.on_foot.ball_offset must be a distance >= 0"):
+        _football_env("task.ball.on_foot.ball_offset=-0.1", num_envs=2)
+
+
 def test_football_reverse_curriculum_checks_its_pose_ranges():
     with pytest.raises(ConfigError, match=r"the ankle pitch -\(hip_pitch \+ knee\) offsets .* outside its limits"):
         _football_env("task.ball.on_foot.knee=[0.1,0.8]", num_envs=2)  # the ankle pitch past its 0.524 limit

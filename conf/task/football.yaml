@@ -53,6 +53,8 @@ ball:                      # FIFA size 5 (r 0.11 m, 410-450 g), one per environm
     hip_pitch: [-1.12, -1.02]
     knee: [0.25, 0.8]
     hip_roll: [-0.1, 0.1]
+    ball_offset: 0.0       # m: the ball instead up to this far from under the sole (uniform over the disc, then
+                           # clamped into the spawn rectangle): the raised foot must find it; 0 = right under it
   start_on_foot: ${curriculum.start_on_object}   # {share, ramp_iterations} or null (training only)
   # Slow ball (conf/train.yaml `curriculum.object_damping`, null = off): during training the ball's translational
   # dofs get a damping D (N s/m) at each reset, from start_value falling linearly to 0 over the ramp; evaluation

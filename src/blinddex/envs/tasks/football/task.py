@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, List, Optional
 
@@ -43,6 +44,7 @@ class OnFootCfg:
     hip_pitch: List[float] = MISSING  # rad added to the kicking leg's q_default, uniform
     knee: List[float] = MISSING
     hip_roll: List[float] = MISSING
+    ball_offset: float = 0.0  # m: the ball up to this far (horizontally) from under the raised sole; 0 = under it
 
 
 @dataclass
@@ -208,6 +210,10 @@ class FootballTask(ObjectTask):
     def _check_on_foot(self, c) -> None:
         """`ball.on_foot`: each range [lo, hi] with lo <= hi, and the raised pose within the joint limits (the
         ankle pitch's -(hip_pitch + knee) is what can leave them); one error naming the bound to change."""
+        offset = c.get("ball_offset", 0.0)
+        if isinstance(offset, bool) or not isinstance(offset, (int, float)) or not 0.0 <= offset < float("inf"):
+            raise ConfigError(f"task.ball.on_foot.ball_offset must be a distance >= 0 (m; 0 puts the ball under "
+                              f"the raised sole), got {offset!r}")
         for key in ("hip_pitch", "knee", "hip_roll"):
             lo, hi = (float(v) for v in c[key])
             if lo > hi:
@@ -283,7 +289,7 @@ class FootballTask(ObjectTask):
         if self._on_foot_share > 0.0:
             on = torch.rand(k, generator=self.env.generator) < self._on_foot_share
             if on.any():
-                xy[on] = self._raise_kick_leg(ids[on]).double()
+                xy[on] = self._offset_from_sole(self._raise_kick_leg(ids[on]).double())
         z = torch.full((k, 1), float(self.cfg["ball"]["radius"]), dtype=torch.float64)
         self.ball.set_pose(ids, pos=torch.cat([xy, z], -1), quat=torch.tensor([1.0, 0.0, 0.0, 0.0]))
         self.ball.set_velocity(ids, lin=torch.zeros(3), ang=torch.zeros(3))
@@ -306,6 +312,22 @@ class FootballTask(ObjectTask):
         a = self.ball_qvel_adr
         self._dof_damping[:, a : a + 3] = torch.where(over, self._ball_damping, 0.0)[:, None].to(
             self._dof_damping.dtype)
+
+    def _offset_from_sole(self, sole_xy: torch.Tensor) -> torch.Tensor:
+        """Where a raised start's ball goes: under the sole (`ball.on_foot.ball_offset` 0), or up to that far
+        from it, uniform over the disc and then clamped into the full spawn rectangle, whose near edge keeps a
+        ball off the standing leg's shin, so the foot must find a ball it does not hover over."""
+        d = float(self.cfg["ball"]["on_foot"].get("ball_offset", 0.0))
+        if d <= 0.0:
+            return sole_xy
+        k, g = len(sole_xy), self.env.generator
+        r = d * torch.rand(k, generator=g, dtype=torch.float64).sqrt()
+        a = 2.0 * math.pi * torch.rand(k, generator=g, dtype=torch.float64)
+        xy = sole_xy + torch.stack([r * a.cos(), r * a.sin()], dim=-1)
+        spawn = self.cfg["ball"]["spawn"]
+        lo = torch.tensor([float(spawn["x"][0]), float(spawn["y"][0])], dtype=torch.float64)
+        hi = torch.tensor([float(spawn["x"][1]), float(spawn["y"][1])], dtype=torch.float64)
+        return torch.maximum(torch.minimum(xy, hi), lo)
 
     def _raise_kick_leg(self, rows: torch.Tensor) -> torch.Tensor:
         """Rows `rows` (already standing with joint noise): the kicking leg raised in a pose drawn from
