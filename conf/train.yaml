@@ -95,7 +95,7 @@ curriculum:                              # training-only schedules (evaluation a
                                          # (N m/rad of tilt) and an upward force below standing height (N/m),
                                          # both damped, yaw and horizontal position free (envs/assist.py), at
                                          # full strength before `start`, fading linearly to 0 at `full`;
-                                         # evaluation never; null = off (football only)
+                                         # evaluation never; null = off (the object tasks)
 estimator:                               # proprioceptive state estimator (paper), trained beside every policy
   hidden: [256, 256, 256, 128]           # ELU MLP on exactly the actor's input
   input_eps: 1.0e-2                      # input standardization (x - mean) / (std + eps), as the actor's

@@ -467,6 +467,36 @@ def test_balance_assist_wrench_by_hand():
         env.close()
 
 
+@pytest.mark.parametrize("task", ["suitcase", "skateboard"])
+def test_balance_assist_harnesses_every_object_task(task):
+    """The harness lives in `ObjectTask`: suitcase and skateboard carry it as football does (strength 1 before the
+    ramp; after a few control steps at the default stance the pelvis sits below standing height, so the upward
+    force is on); outside training nothing is applied. Walking has no harness: the entry is refused."""
+    from blinddex.config.schema import validated
+    from blinddex.envs import make_env
+
+    cfg = compose_train(f"task={task}", "variant=privileged",
+                        "curriculum.balance_assist={tilt_stiffness:300.0,height_stiffness:3000.0,ramp_iterations:[10,20]}")
+    env = make_env(cfg, num_envs=2, seed=0, nthread=1)
+    try:
+        env.set_training_iteration(1)
+        assert env.curriculum()["curriculum/balance_assist"] == 1.0
+        td = env.reset()
+        for _ in range(5):
+            td.set("action", torch.zeros(2, env.action_spec.shape[-1]))
+            td = env.step(td)["next"]
+        xfrc = env.sim.view("xfrc_applied")
+        assert bool((xfrc[:, env.robot.base_body, 2] > 0.0).all())
+        env.set_training_iteration(None)
+        env.task.pre_physics(None)
+        assert bool((xfrc == 0.0).all()) and env.curriculum()["curriculum/balance_assist"] == 0.0
+    finally:
+        env.close()
+    with pytest.raises(ConfigError, match="curriculum.balance_assist=.* does nothing for task=locomotion"):
+        validated(compose_train("task=locomotion", "curriculum.balance_assist={tilt_stiffness:300.0,"
+                                "height_stiffness:3000.0,ramp_iterations:[10,20]}"))
+
+
 @pytest.mark.parametrize("entry, message", [
     ("300.0", "curriculum.balance_assist must be {tilt_stiffness"),
     ("{tilt_stiffness:300.0,ramp_iterations:[0,10]}", "curriculum.balance_assist must be {tilt_stiffness"),

@@ -71,6 +71,11 @@ init:
   joint_pos_noise: 0.05
   base_vel_noise: 0.05
 
+# Balance assist (conf/train.yaml `curriculum.balance_assist`, null = off): during training a harness, a torque on
+# the pelvis toward upright and an upward force below standing height, fading to 0 over its ramp
+# (src/blinddex/envs/assist.py); evaluation and rendering never.
+balance_assist: ${curriculum.balance_assist}   # {tilt_stiffness, height_stiffness, ramp_iterations} or null
+
 soft_terminations: ${curriculum.soft_terminations}   # training only: terminations as penalties or with
                            # ramped thresholds (conf/train.yaml); null = every termination in full
 terminations:              # paper: falls, both feet off the ground, foot sliding, joint velocity, suitcase tilt,

@@ -402,7 +402,8 @@ ADDED_KEYS = {"env.backend": "batch", "env.warp.device": "cpu", "env.warp.nconma
 # football's `first` is read only with a spawn curriculum, `on_foot` only with a reverse curriculum (both null in
 # every earlier run)
 ADDED_TASK_KEYS = {"football": {"task.ball.spawn.first": [0.27, -0.12], "task.ball.on_foot.hip_pitch": [-1.12, -1.02],
-                                "task.ball.on_foot.knee": [0.25, 0.8], "task.ball.on_foot.hip_roll": [-0.1, 0.1]},
+                                "task.ball.on_foot.knee": [0.25, 0.8], "task.ball.on_foot.hip_roll": [-0.1, 0.1],
+                                "task.ball.on_foot.ball_offset": 0.0},
                    "suitcase": {"task.case.spawn.first": [0.48, -0.10]}}  # read only with a spawn curriculum
 
 

@@ -18,11 +18,13 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import torch
+from omegaconf import MISSING
 
 from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
+from blinddex.envs.assist import BalanceAssist, parse_balance_assist
 from blinddex.envs.state import NAN, SimState, TaskState, per_env
-from blinddex.envs.task import Task, Term
+from blinddex.envs.task import Task, TaskCfg, Term
 
 if TYPE_CHECKING:
     from blinddex.envs.core import BlindDexEnv
@@ -99,6 +101,11 @@ class ObjectTaskState(TaskState):
     first_touch_s: torch.Tensor = per_env(fill=NAN)  # episode time of the first such contact (contact timing)
 
 
+@dataclass
+class ObjectTaskCfg(TaskCfg):
+    balance_assist: Any = MISSING  # curriculum.balance_assist, or null (training only; envs/assist.py)
+
+
 class ObjectTask(Task):
     """Base of the tasks with one free object in front of a standing robot. It has no `name`: the registry
     registers its subclasses only.
@@ -133,6 +140,30 @@ class ObjectTask(Task):
         self._mass = env.expanded("body_mass")
         self._inertia = env.expanded("body_inertia")
         self._friction = env.expanded("geom_friction")
+        assist = parse_balance_assist(cfg.get("balance_assist"))
+        self._assist = None if assist is None else BalanceAssist(env, assist)
+
+    # the balance assist (`curriculum.balance_assist`, envs/assist.py) is every object task's; a subclass adds its own
+    curricula: ClassVar[tuple[str, ...]] = ("balance_assist",)
+
+    @classmethod
+    def check_curricula(cls, curriculum) -> None:
+        super().check_curricula(curriculum)
+        parse_balance_assist(curriculum.get("balance_assist"))
+
+    def set_training_iteration(self, iteration: int | None) -> None:
+        """The balance assist's strength: 1 before its ramp's `start`, falling linearly to 0 at `full`; 0 outside
+        training. A subclass with curricula of its own extends this (calling it)."""
+        if self._assist is not None:
+            self._assist.set_iteration(iteration)
+
+    def curriculum(self) -> dict[str, float]:
+        return {} if self._assist is None else self._assist.curriculum()
+
+    def pre_physics(self, action: torch.Tensor) -> None:
+        """The balance assist's wrench on the base for this control step (training only; none when off)."""
+        if self._assist is not None:
+            self._assist.apply()
 
     def body_id(self, name: str) -> int:
         import mujoco

@@ -11,12 +11,11 @@ from omegaconf import MISSING
 
 from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
-from blinddex.envs.assist import BalanceAssist, parse_balance_assist
 from blinddex.envs.events import parse_ramp, parse_spawn_ramp, ramp_scale, spawn_bounds_at
-from blinddex.envs.object_task import (ObjectTask, object_obs_terms, object_plot_panels, object_reward_terms,
-                                       term_illegal_ground_contact)
+from blinddex.envs.object_task import (ObjectTask, ObjectTaskCfg, object_obs_terms, object_plot_panels,
+                                       object_reward_terms, term_illegal_ground_contact)
 from blinddex.envs.state import SimState
-from blinddex.envs.task import Marker, TaskCfg
+from blinddex.envs.task import Marker
 from blinddex.envs.tasks.football import scene
 from blinddex.envs.tasks.football.state import FootballState
 from blinddex.envs.tasks.football.terms import (_torso, edit_ball_pose_and_velocity, edit_termination_references,
@@ -64,14 +63,13 @@ class BallCfg:
 
 
 @dataclass
-class FootballCfg(TaskCfg):
+class FootballCfg(ObjectTaskCfg):
     success_contact_s: float = MISSING
     kick_foot: str = MISSING
     support_foot: str = MISSING
     torso_body: str = MISSING
     sole_offset: List[float] = MISSING
     ball: BallCfg = field(default_factory=BallCfg)
-    balance_assist: Any = MISSING  # curriculum.balance_assist, or null (training only)
 
 
 class FootballTask(ObjectTask):
@@ -163,18 +161,15 @@ class FootballTask(ObjectTask):
                                  for j in ("hip_pitch", "knee", "ankle_pitch", "hip_roll"))
         self._check_on_foot(cfg["ball"]["on_foot"])
         self._held: tuple[torch.Tensor, torch.Tensor] | None = None
-        assist = parse_balance_assist(cfg.get("balance_assist"))
-        self._assist = None if assist is None else BalanceAssist(env, assist)
         self.set_training_iteration(None)  # the full rectangle until training sets an iteration
 
-    curricula = ("spawn_ramp_iterations", "start_on_object", "object_damping", "balance_assist")
+    curricula = ObjectTask.curricula + ("spawn_ramp_iterations", "start_on_object", "object_damping")
 
     @classmethod
     def check_curricula(cls, curriculum) -> None:
         super().check_curricula(curriculum)
         cls._parse_start_on_foot(curriculum.get("start_on_object"))
         cls._parse_object_damping(curriculum.get("object_damping"))
-        parse_balance_assist(curriculum.get("balance_assist"))
         parse_ramp(curriculum.get("spawn_ramp_iterations"), "curriculum.spawn_ramp_iterations")
 
     @staticmethod
@@ -236,23 +231,22 @@ class FootballTask(ObjectTask):
         computed here, once per iteration, not at every reset. Reverse curriculum (`ball.start_on_foot`): the
         share of resets that start on the ball, full before `start`, falling linearly to 0 at `full`; 0 outside
         training. Slow ball (`ball.slow_ball`): the ball's linear damping at the next resets, `start_value`
-        before `start`, falling linearly to 0 (the real ball) at `full`; 0 outside training. Balance assist
-        (`balance_assist`, envs/assist.py): its strength, 1 before `start`, the same way."""
+        before `start`, falling linearly to 0 (the real ball) at `full`; 0 outside training. The balance assist:
+        `ObjectTask`'s."""
+        super().set_training_iteration(iteration)
         self._on_foot_share = _fading(self._on_foot, iteration)
-        if self._assist is not None:
-            self._assist.set_iteration(iteration)
         self._ball_damping = _fading(self._slow, iteration)
         self._spawn_scale = ramp_scale(self._spawn_ramp, iteration)
         self._spawn_bounds = spawn_bounds_at(self.cfg["ball"]["spawn"], self._spawn_scale)
 
     def curriculum(self) -> dict[str, float]:
-        out = {} if self._spawn_ramp is None else {"ball_spawn": self._spawn_scale}
+        out = super().curriculum()
+        if self._spawn_ramp is not None:
+            out["ball_spawn"] = self._spawn_scale
         if self._on_foot is not None:
             out["start_on_foot"] = self._on_foot_share
         if self._slow is not None:
             out["ball_damping"] = self._ball_damping
-        if self._assist is not None:
-            out.update(self._assist.curriculum())
         return out
 
     def spawn_bounds(self) -> tuple[tuple[float, float], tuple[float, float]]:
@@ -298,8 +292,7 @@ class FootballTask(ObjectTask):
     def pre_physics(self, action: torch.Tensor) -> None:
         """The balance assist's torque on the base for this control step (training only; none when off); with a
         gated slow ball, this step's ball damping."""
-        if self._assist is not None:
-            self._assist.apply()
+        super().pre_physics(action)
         if self._slow_gate is not None and self._dof_damping is not None:
             self._gate_ball_damping()
 

@@ -12,10 +12,10 @@ from omegaconf import MISSING
 from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
 from blinddex.envs.math_utils import rotation_angle_deg
-from blinddex.envs.object_task import (ObjectTask, object_obs_terms, object_plot_panels, object_reward_terms,
-                                       sole_points, term_illegal_ground_contact)
+from blinddex.envs.object_task import (ObjectTask, ObjectTaskCfg, object_obs_terms, object_plot_panels,
+                                       object_reward_terms, sole_points, term_illegal_ground_contact)
 from blinddex.envs.state import SimState
-from blinddex.envs.task import Marker, TaskCfg
+from blinddex.envs.task import Marker
 from blinddex.envs.tasks.skateboard import scene
 from blinddex.envs.tasks.skateboard.scene import BOARD_BODY, BOARD_HINGES, BOARD_JOINT, TRUCKS, BoardCfg
 from blinddex.envs.tasks.skateboard.state import SkateboardState
@@ -53,7 +53,7 @@ class BoardTaskCfg(BoardCfg):
 
 
 @dataclass
-class SkateboardCfg(TaskCfg):
+class SkateboardCfg(ObjectTaskCfg):
     success_mount_s: float = MISSING
     torso_body: str = MISSING
     sole_offset: List[float] = MISSING

@@ -13,10 +13,10 @@ from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
 from blinddex.envs.events import parse_ramp, parse_spawn_ramp, ramp_scale, spawn_bounds_at
 from blinddex.envs.math_utils import rotation_angle_deg
-from blinddex.envs.object_task import (ObjectTask, object_obs_terms, object_plot_panels, object_reward_terms,
-                                       term_illegal_ground_contact)
+from blinddex.envs.object_task import (ObjectTask, ObjectTaskCfg, object_obs_terms, object_plot_panels,
+                                       object_reward_terms, term_illegal_ground_contact)
 from blinddex.envs.state import SimState
-from blinddex.envs.task import Marker, TaskCfg
+from blinddex.envs.task import Marker
 from blinddex.envs.tasks.suitcase import scene
 from blinddex.envs.tasks.suitcase.state import SuitcaseState
 from blinddex.envs.tasks.suitcase.terms import (case_tilt_cos, edit_case_and_table, edit_termination_references,
@@ -72,7 +72,7 @@ class HandCfg:
 
 
 @dataclass
-class SuitcaseCfg(TaskCfg):
+class SuitcaseCfg(ObjectTaskCfg):
     success_lift_m: float = MISSING     # the case's bottom this far above the table top, not touching it ...
     success_hold_s: float = MISSING      # ... for this long without a break
     tip_deg: float = MISSING            # a case tilted more than this from upright has tipped
@@ -168,7 +168,7 @@ class SuitcaseTask(ObjectTask):
         self._spawn_ramp = parse_spawn_ramp(spawn, "task.case.spawn", "square")
         self.set_training_iteration(None)  # the full square and yaw range until training sets an iteration
 
-    curricula = ("spawn_ramp_iterations",)
+    curricula = ObjectTask.curricula + ("spawn_ramp_iterations",)
 
     @classmethod
     def check_curricula(cls, curriculum) -> None:
@@ -178,14 +178,19 @@ class SuitcaseTask(ObjectTask):
     def set_training_iteration(self, iteration: int | None) -> None:
         """Spawn curriculum (`case.spawn.ramp_iterations`): the square shrunk toward `case.spawn.first` and the
         yaw range toward 0 by the ramp's strength (the case at `first`, unrotated, before `start`), both growing
-        linearly to the configured ones at `full`; the full ones outside training."""
+        linearly to the configured ones at `full`; the full ones outside training. The balance assist:
+        `ObjectTask`'s."""
+        super().set_training_iteration(iteration)
         self._spawn_scale = c = ramp_scale(self._spawn_ramp, iteration)
         spawn = self.cfg["case"]["spawn"]
         self._spawn_bounds = spawn_bounds_at(spawn, c)
         self._yaw_max_deg = float(spawn["yaw_deg"]) * c  # c <= 1; exactly the configured value at 1
 
     def curriculum(self) -> dict[str, float]:
-        return {} if self._spawn_ramp is None else {"case_spawn": self._spawn_scale}
+        out = super().curriculum()
+        if self._spawn_ramp is not None:
+            out["case_spawn"] = self._spawn_scale
+        return out
 
     def randomize(self, ids: torch.Tensor) -> None:
         """Per-env case: size (geoms resized and moved), mass and the inertia of a solid box of that size; the
