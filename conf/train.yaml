@@ -69,8 +69,9 @@ curriculum:                              # training-only schedules (evaluation a
                                          # null = full pushes from the first iteration (mjlab, the paper's setting)
   spawn_ramp_iterations: null            # [start, full]: objects placed at the task's `spawn.first` point before
                                          # iteration `start`, the spawn region growing linearly around it to the
-                                         # full region at `full` (football; suitcase: the square and its yaw
-                                         # range, from the case unrotated at `first`); null = the full region
+                                         # full region at `full` (football; suitcase and skateboard: the region
+                                         # and its yaw range, from the object unrotated at `first`); null = the
+                                         # full region
   soft_terminations: null                # termination name -> how training softens it (envs/soft_terminations.py):
                                          # {penalty: -1.0, until_iteration: 200}: for iterations 1..200 it ends
                                          # no episode, each control step it holds adds `penalty` to the reward

@@ -307,6 +307,56 @@ def test_football_reverse_curriculum_offsets_the_ball_from_the_raised_sole():
         _football_env("task.ball.on_foot.ball_offset=-0.1", num_envs=2)
 
 
+def test_skateboard_spawn_curriculum_starts_straight_at_first_and_grows_to_the_rectangle():
+    """Skateboard's `curriculum.spawn_ramp_iterations`: every board at `task.board.spawn.first`, yaw 0, before the
+    ramp; within the ramp's share of the rectangle and the +-22.5 deg range (and filling it); the paper's outside
+    training; without it, the same draws as before it existed (the full region's floats)."""
+    from blinddex.envs import make_env
+    from blinddex.envs.tasks.skateboard import terms as sk
+
+    cfg = compose_train("task=skateboard", "variant=privileged", "curriculum.spawn_ramp_iterations=[10,20]")
+    cfg["task"]["noise"], cfg["task"]["domain_randomization"] = {}, {}
+    env = make_env(cfg, num_envs=64, seed=0, nthread=1)
+    try:
+        spawn = env.task_cfg["board"]["spawn"]
+        assert spawn["first"] == [0.6, 0.0] and spawn["yaw_deg"] == 22.5
+
+        def placed(iteration):
+            env.set_training_iteration(iteration)
+            env.reset()
+            s = env.state()
+            q = sk.board_quat_w(s).double()  # on its wheels, level: a yaw about z only
+            yaw = (torch.rad2deg(2 * torch.atan2(q[:, 3], q[:, 0])) + 180) % 360 - 180
+            return sk.board_pos_w(s)[:, :2].double(), yaw
+
+        xy, yaw = placed(1)
+        assert torch.allclose(xy, torch.tensor([0.6, 0.0], dtype=torch.float64), atol=1e-5)
+        assert yaw.abs().max() < 1e-3 and env.task.curriculum() == {"board_spawn": 0.0}
+        c = 6 / 11  # iteration 15 of [10, 20]
+        xy, yaw = placed(15)  # x 0.6-0.6+0.2c, y within +-0.25c, yaw within c x 22.5 deg
+        assert xy[:, 0].min() >= 0.6 - 1e-5 and xy[:, 0].max() <= 0.6 + 0.2 * c + 1e-5
+        assert xy[:, 1].abs().max() <= 0.25 * c + 1e-5 and xy[:, 1].abs().max() > 0.2 * c
+        assert 0.8 * 22.5 * c < yaw.abs().max() <= 22.5 * c + 1e-3
+        xy, yaw = placed(None)
+        assert xy[:, 0].max() > 0.75 and xy[:, 1].abs().max() > 0.2 and yaw.abs().max() > 18.0
+        assert env.task.curriculum() == {"board_spawn": 1.0}
+    finally:
+        env.close()
+    plain = make_env(compose_train("task=skateboard", "variant=privileged"), num_envs=8, seed=0, nthread=1)
+    ramped = make_env(compose_train("task=skateboard", "variant=privileged", "curriculum.spawn_ramp_iterations=[10,20]"),
+                      num_envs=8, seed=0, nthread=1)
+    try:  # past the ramp (and outside training) the draws are bit for bit those without a curriculum
+        for it in (20, None):
+            plain.set_training_iteration(it), ramped.set_training_iteration(it)
+            plain.reset(), ramped.reset()
+            assert torch.equal(plain._qpos, ramped._qpos)
+    finally:
+        plain.close(), ramped.close()
+    with pytest.raises(ConfigError, match=r"task.board.spawn.first must be an \(x, y\) inside the spawn rectangle"):
+        make_env(compose_train("task=skateboard", "variant=privileged", "curriculum.spawn_ramp_iterations=[10,20]",
+                               "task.board.spawn.first=[0.5,0.0]"), num_envs=2, seed=0, nthread=1)
+
+
 def test_football_reverse_curriculum_checks_its_pose_ranges():
     with pytest.raises(ConfigError, match=r"the ankle pitch -\(hip_pitch \+ knee\) offsets .* outside its limits"):
         _football_env("task.ball.on_foot.knee=[0.1,0.8]", num_envs=2)  # the ankle pitch past its 0.524 limit

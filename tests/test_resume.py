@@ -207,20 +207,25 @@ def test_a_football_config_from_before_the_spawn_curriculum_still_resumes():
     assert "task.ball.spawn.first" in config_differences(walking, new)  # another task is still another config
 
 
-def test_a_suitcase_config_from_before_its_spawn_curriculum_still_resumes():
-    """Suitcase's `task.case.spawn.first` and `ramp_iterations` came later: an older suitcase config.yaml without
-    them is the same config, unless `first` is moved."""
+@pytest.mark.parametrize("task, obj, first, moved_first", [
+    ("suitcase", "case", [0.48, -0.10], [0.5, -0.10]), ("skateboard", "board", [0.6, 0.0], [0.65, 0.0])])
+def test_a_config_from_before_its_spawn_curriculum_and_harness_still_resumes(task, obj, first, moved_first):
+    """Suitcase's and skateboard's `task.<object>.spawn.first` and `ramp_iterations`, and their balance assist
+    (`task.balance_assist`, `curriculum.balance_assist`), came later: an older config.yaml without them is the
+    same config, unless `first` is moved."""
     import copy
 
     from blinddex.runs import config_differences
 
-    new = compose_train("task=suitcase")
+    new = compose_train(f"task={task}")
+    assert new["task"][obj]["spawn"]["first"] == first
     old = copy.deepcopy(new)
-    del old["task"]["case"]["spawn"]["first"], old["task"]["case"]["spawn"]["ramp_iterations"]
+    del old["task"][obj]["spawn"]["first"], old["task"][obj]["spawn"]["ramp_iterations"]
+    del old["task"]["balance_assist"], old["curriculum"]["balance_assist"]
     assert config_differences(old, new) == []
     moved = copy.deepcopy(new)
-    moved["task"]["case"]["spawn"]["first"] = [0.5, -0.10]
-    assert config_differences(old, moved) == ["task.case.spawn.first"]
+    moved["task"][obj]["spawn"]["first"] = moved_first
+    assert config_differences(old, moved) == [f"task.{obj}.spawn.first"]
 
 
 def test_progress_eta_follows_the_recent_pace(monkeypatch):

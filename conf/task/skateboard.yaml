@@ -43,6 +43,12 @@ board:                     # the model (src/blinddex/envs/tasks/skateboard/scene
     x: [0.6, 0.8]
     y: [-0.25, 0.25]
     yaw_deg: 22.5
+    # Training curriculum (conf/train.yaml `curriculum.spawn_ramp_iterations`, null = off): before `start` every
+    # board lies at `first`, straight: the rectangle's near edge, centred ahead of the robot (its bolts at x 0.4
+    # and 0.8, on the line between the feet); the rectangle and the yaw range then grow linearly around it to the
+    # paper's at `full`. Evaluation always uses the full ones.
+    first: [0.6, 0.0]
+    ramp_iterations: ${curriculum.spawn_ramp_iterations}
   randomize:               # per environment, at every reset
     mass_scale: [0.8, 1.2]          # one scale for deck, trucks and wheels (inertias follow)
     deck_friction: [0.7, 1.2]       # grip tape, worn to new
