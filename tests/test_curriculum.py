@@ -304,7 +304,11 @@ def test_football_reverse_curriculum_offsets_the_ball_from_the_raised_sole():
     finally:
         env.close()
     with pytest.raises(ConfigError, match=r"task.ball.on_foot.ball_offset must be a distance >= 0"):
-        _football_env("task.ball.on_foot.ball_offset=-0.1", num_envs=2)
+        _football_env("curriculum.start_on_object={share:1.0,ramp_iterations:[10,20]}",
+                      "task.ball.on_foot.ball_offset=-0.1", num_envs=2)
+    with pytest.raises(ConfigError, match=r"task.ball.on_foot.ball_offset=0.1 moves the reverse curriculum's ball, "
+                                          r"which is off: set curriculum.start_on_object too"):
+        _football_env("task.ball.on_foot.ball_offset=0.1", num_envs=2)
 
 
 def test_skateboard_spawn_curriculum_starts_straight_at_first_and_grows_to_the_rectangle():
@@ -342,16 +346,24 @@ def test_skateboard_spawn_curriculum_starts_straight_at_first_and_grows_to_the_r
         assert env.task.curriculum() == {"board_spawn": 1.0}
     finally:
         env.close()
-    plain = make_env(compose_train("task=skateboard", "variant=privileged"), num_envs=8, seed=0, nthread=1)
-    ramped = make_env(compose_train("task=skateboard", "variant=privileged", "curriculum.spawn_ramp_iterations=[10,20]"),
-                      num_envs=8, seed=0, nthread=1)
-    try:  # past the ramp (and outside training) the draws are bit for bit those without a curriculum
-        for it in (20, None):
-            plain.set_training_iteration(it), ramped.set_training_iteration(it)
-            plain.reset(), ramped.reset()
-            assert torch.equal(plain._qpos, ramped._qpos)
-    finally:
-        plain.close(), ramped.close()
+    # the first resets of seed 0 as the code before the curriculum drew them (8045c46): without it, past the ramp
+    # and outside training, the same boards
+    before_xy = torch.tensor([[0.73754126, 0.00316688], [0.62293386, 0.06915005], [0.67737973, -0.24558920],
+                              [0.76530468, -0.10291845]], dtype=torch.float64)
+    before_yaw = torch.tensor([-2.80453957, 4.51243046, 11.10821595, -18.80942270], dtype=torch.float64)
+    ramp = "curriculum.spawn_ramp_iterations=[10,20]"
+    for overrides, it in (((), None), ((ramp,), 20), ((ramp,), None)):
+        env = make_env(compose_train("task=skateboard", "variant=privileged", *overrides), num_envs=4, seed=0,
+                       nthread=1)
+        try:
+            env.set_training_iteration(it)
+            env.reset()
+            s = env.state()
+            q = sk.board_quat_w(s).double()
+            assert torch.allclose(sk.board_pos_w(s)[:, :2].double(), before_xy, atol=1e-6)
+            assert torch.allclose(torch.rad2deg(2 * torch.atan2(q[:, 3], q[:, 0])), before_yaw, atol=1e-5)
+        finally:
+            env.close()
     with pytest.raises(ConfigError, match=r"task.board.spawn.first must be an \(x, y\) inside the spawn rectangle"):
         make_env(compose_train("task=skateboard", "variant=privileged", "curriculum.spawn_ramp_iterations=[10,20]",
                                "task.board.spawn.first=[0.5,0.0]"), num_envs=2, seed=0, nthread=1)
@@ -526,7 +538,8 @@ def test_balance_assist_harnesses_every_object_task(task):
     from blinddex.envs import make_env
 
     cfg = compose_train(f"task={task}", "variant=privileged",
-                        "curriculum.balance_assist={tilt_stiffness:300.0,height_stiffness:3000.0,ramp_iterations:[10,20]}")
+                        "curriculum.balance_assist={tilt_stiffness:300.0,height_stiffness:3000.0,"
+                        "ramp_iterations:[10,20]}")
     env = make_env(cfg, num_envs=2, seed=0, nthread=1)
     try:
         env.set_training_iteration(1)

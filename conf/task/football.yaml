@@ -47,14 +47,15 @@ ball:                      # FIFA size 5 (r 0.11 m, 410-450 g), one per environm
   # starts with the right leg raised in a pose drawn from these offsets to q_default (rad; the ankle pitch takes
   # -(hip_pitch + knee): the sole level in pitch, within the hip roll's tilt; those four joints without the reset's
   # joint noise; every range is checked to keep the ankle within its limits) and the ball at rest right under the
-  # sole centre, which then hovers 1-8 cm above the ball's top (0.22 m), 0.33-0.53 m ahead of the pelvis (inside
+  # sole centre (or beside it: ball_offset), which then hovers 1-8 cm above the ball's top (0.22 m), 0.33-0.53 m ahead of the pelvis (inside
   # the spawn rectangle's x range). The PD targets hold that whole start pose until the policy's first action.
   on_foot:
     hip_pitch: [-1.12, -1.02]
     knee: [0.25, 0.8]
     hip_roll: [-0.1, 0.1]
     ball_offset: 0.0       # m: the ball instead up to this far from under the sole (uniform over the disc, then
-                           # clamped into the spawn rectangle): the raised foot must find it; 0 = right under it
+                           # clamped into the spawn rectangle, so a large d piles balls on its edges; at 0.15 no
+                           # start touches the robot, tested): the raised foot must find it; 0 = right under it
   start_on_foot: ${curriculum.start_on_object}   # {share, ramp_iterations} or null (training only)
   # Slow ball (conf/train.yaml `curriculum.object_damping`, null = off): during training the ball's translational
   # dofs get a damping D (N s/m) at each reset, from start_value falling linearly to 0 over the ramp; evaluation

@@ -405,7 +405,7 @@ ADDED_TASK_KEYS = {"football": {"task.ball.spawn.first": [0.27, -0.12], "task.ba
                                 "task.ball.on_foot.knee": [0.25, 0.8], "task.ball.on_foot.hip_roll": [-0.1, 0.1],
                                 "task.ball.on_foot.ball_offset": 0.0},
                    "suitcase": {"task.case.spawn.first": [0.48, -0.10]},  # read only with a spawn curriculum
-                   "skateboard": {"task.board.spawn.first": [0.6, 0.0]}}
+                   "skateboard": {"task.board.spawn.first": [0.6, 0.0]}}  # the same
 
 
 # where a run lives is not what it trains: the same directory spelled relative or absolute, with a trailing '/',

@@ -4,7 +4,9 @@ it, and the robot must find it by touch and do something with it.
 `ObjectTask` holds what football, skateboard and suitcase repeat: the free object and its joint addresses, the
 torso, the feet and the shared penalties' joint extras; the standing reset; first-touch tracking (the
 `object_contact` flag that contact timing reads and `first_touch_s`); the privileged edits (what the
-terminations measure from, and the object's pose for actors that do not read `object_state`). The term
+terminations measure from, and the object's pose for actors that do not read `object_state`); the training
+harness (`curriculum.balance_assist`, envs/assist.py), which a subclass's `set_training_iteration`,
+`curriculum` and `pre_physics` keep by calling super(). The term
 functions and table builders below give every object task the same observation head, illegal ground contact,
 reward tail and learning-curve panels, so that a task module keeps only its scene, its own terms and hooks.
 

@@ -150,7 +150,7 @@ class Task:
         for key, names in readers.items():
             if curriculum.get(key) is not None and key not in cls.curricula:
                 raise ConfigError(f"curriculum.{key}={curriculum[key]} does nothing for task={cls.name}: it is "
-                                  f"{' and '.join(names)}'s; set it to null")
+                                  f"{_listed(names)}'s; set it to null")
 
     def set_training_iteration(self, iteration: int | None) -> None:
         """The training iteration the next resets belong to, for the task's own curricula (None: not training,
@@ -208,3 +208,9 @@ class Task:
     def eval_metrics(cls, episodes: Mapping[str, torch.Tensor]) -> dict[str, float]:
         """The paper's metrics of this task from per-episode values (evaluation adds the generic ones)."""
         return {}
+
+
+def _listed(names) -> str:
+    """'a', 'a and b', 'a, b and c'."""
+    names = list(names)
+    return names[0] if len(names) == 1 else f"{', '.join(names[:-1])} and {names[-1]}"

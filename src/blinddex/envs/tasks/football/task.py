@@ -160,6 +160,11 @@ class FootballTask(ObjectTask):
         self._leg_joints = tuple(env.robot.joint_names.index(f"{side}_{j}_joint")
                                  for j in ("hip_pitch", "knee", "ankle_pitch", "hip_roll"))
         self._check_on_foot(cfg["ball"]["on_foot"])
+        self._ball_offset = float(cfg["ball"]["on_foot"].get("ball_offset", 0.0))  # older configs: under the sole
+        if self._ball_offset > 0.0 and self._on_foot is None:
+            raise ConfigError(f"task.ball.on_foot.ball_offset={self._ball_offset:g} moves the reverse curriculum's "
+                              f"ball, which is off: set curriculum.start_on_object too, or "
+                              f"task.ball.on_foot.ball_offset=0")
         self._held: tuple[torch.Tensor, torch.Tensor] | None = None
         self.set_training_iteration(None)  # the full rectangle until training sets an iteration
 
@@ -275,7 +280,7 @@ class FootballTask(ObjectTask):
     def place(self, ids: torch.Tensor) -> None:
         """The ball at rest inside the spawn rectangle (as the curriculum has grown it, during training), its
         spawn point recorded; during a reverse curriculum, a share of the rows raise the kicking leg and get the
-        ball under its sole instead (`start_on_foot`)."""
+        ball under its sole, or within `on_foot.ball_offset` of it, instead (`start_on_foot`)."""
         k = len(ids)
         bx, by = self.spawn_bounds()
         xy = torch.stack([self._uniform(k, bx), self._uniform(k, by)], dim=-1)
@@ -310,7 +315,7 @@ class FootballTask(ObjectTask):
         """Where a raised start's ball goes: under the sole (`ball.on_foot.ball_offset` 0), or up to that far
         from it, uniform over the disc and then clamped into the full spawn rectangle, whose near edge keeps a
         ball off the standing leg's shin, so the foot must find a ball it does not hover over."""
-        d = float(self.cfg["ball"]["on_foot"].get("ball_offset", 0.0))
+        d = self._ball_offset
         if d <= 0.0:
             return sole_xy
         k, g = len(sole_xy), self.env.generator
