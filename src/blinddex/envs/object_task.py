@@ -25,6 +25,7 @@ from omegaconf import MISSING
 from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
 from blinddex.envs.assist import BalanceAssist, parse_balance_assist
+from blinddex.envs.events import parse_ramp, parse_spawn_ramp, ramp_scale, spawn_bounds_at
 from blinddex.envs.state import NAN, SimState, TaskState, per_env
 from blinddex.envs.task import Task, TaskCfg, Term
 
@@ -144,23 +145,40 @@ class ObjectTask(Task):
         self._friction = env.expanded("geom_friction")
         assist = parse_balance_assist(cfg.get("balance_assist"))
         self._assist = None if assist is None else BalanceAssist(env, assist)
+        key, region = self.spawn_region
+        self._spawn_ramp = parse_spawn_ramp(cfg[key]["spawn"], f"task.{key}.spawn", region)
 
-    # the balance assist (`curriculum.balance_assist`, envs/assist.py) is every object task's; a subclass adds its own
-    curricula: ClassVar[tuple[str, ...]] = ("balance_assist",)
+    # the balance assist (`curriculum.balance_assist`, envs/assist.py) and the spawn curriculum are every object
+    # task's; a subclass adds its own
+    curricula: ClassVar[tuple[str, ...]] = ("balance_assist", "spawn_ramp_iterations")
+    # (the task config's object key, what its spawn region is called): `task.<key>.spawn` holds x, y, optionally
+    # yaw_deg, and the spawn curriculum's `first` and `ramp_iterations`
+    spawn_region: ClassVar[tuple[str, str]]
 
     @classmethod
     def check_curricula(cls, curriculum) -> None:
         super().check_curricula(curriculum)
         parse_balance_assist(curriculum.get("balance_assist"))
+        parse_ramp(curriculum.get("spawn_ramp_iterations"), "curriculum.spawn_ramp_iterations")
 
     def set_training_iteration(self, iteration: int | None) -> None:
         """The balance assist's strength: 1 before its ramp's `start`, falling linearly to 0 at `full`; 0 outside
-        training. A subclass with curricula of its own extends this (calling it)."""
+        training. Spawn curriculum (`<key>.spawn.ramp_iterations`): the region shrunk toward `<key>.spawn.first`
+        and the yaw range (if any) toward 0 by the ramp's strength (the object at `first`, unrotated, before
+        `start`), both growing linearly to the configured ones at `full`; the full ones outside training. A
+        subclass with curricula of its own extends this (calling it)."""
         if self._assist is not None:
             self._assist.set_iteration(iteration)
+        spawn = self.cfg[self.spawn_region[0]]["spawn"]
+        self._spawn_scale = c = ramp_scale(self._spawn_ramp, iteration)
+        self._spawn_bounds = spawn_bounds_at(spawn, c)
+        self._yaw_max_deg = float(spawn.get("yaw_deg", 0.0)) * c  # c <= 1; exactly the configured value at 1
 
     def curriculum(self) -> dict[str, float]:
-        return {} if self._assist is None else self._assist.curriculum()
+        out = {} if self._assist is None else self._assist.curriculum()
+        if self._spawn_ramp is not None:
+            out[f"{self.spawn_region[0]}_spawn"] = self._spawn_scale
+        return out
 
     def pre_physics(self, action: torch.Tensor) -> None:
         """The balance assist's wrench on the base for this control step (training only; none when off)."""

@@ -11,7 +11,7 @@ from omegaconf import MISSING
 
 from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
-from blinddex.envs.events import parse_ramp, parse_spawn_ramp, ramp_scale, spawn_bounds_at
+from blinddex.envs.events import parse_ramp, ramp_scale
 from blinddex.envs.object_task import (ObjectTask, ObjectTaskCfg, object_obs_terms, object_plot_panels,
                                        object_reward_terms, term_illegal_ground_contact)
 from blinddex.envs.state import SimState
@@ -140,8 +140,6 @@ class FootballTask(ObjectTask):
             "terminated": torch.zeros(self.num_envs, dtype=torch.bool),  # written by the env at every step
         })
         self._solref = env.expanded("geom_solref")
-        spawn = cfg["ball"]["spawn"]
-        self._spawn_ramp = parse_spawn_ramp(spawn, "task.ball.spawn", "rectangle")
         self._on_foot = self._parse_start_on_foot(cfg["ball"].get("start_on_foot"))
         self._slow = self._parse_object_damping(cfg["ball"].get("slow_ball"))
         # the ball's free-joint dof damping, per simulation, only with the curriculum (a shared model otherwise)
@@ -168,14 +166,14 @@ class FootballTask(ObjectTask):
         self._held: tuple[torch.Tensor, torch.Tensor] | None = None
         self.set_training_iteration(None)  # the full rectangle until training sets an iteration
 
-    curricula = ObjectTask.curricula + ("spawn_ramp_iterations", "start_on_object", "object_damping")
+    curricula = ObjectTask.curricula + ("start_on_object", "object_damping")
+    spawn_region = ("ball", "rectangle")
 
     @classmethod
     def check_curricula(cls, curriculum) -> None:
         super().check_curricula(curriculum)
         cls._parse_start_on_foot(curriculum.get("start_on_object"))
         cls._parse_object_damping(curriculum.get("object_damping"))
-        parse_ramp(curriculum.get("spawn_ramp_iterations"), "curriculum.spawn_ramp_iterations")
 
     @staticmethod
     def _parse_ramped(entry, where: str, key: str, ok, what: str, name: str) -> tuple[float, tuple[int, int]] | None:
@@ -231,23 +229,18 @@ class FootballTask(ObjectTask):
 
     # -------------------------------------------------------------------- curriculum
     def set_training_iteration(self, iteration: int | None) -> None:
-        """Spawn curriculum (`ball.spawn.ramp_iterations`): the rectangle, shrunk toward `ball.spawn.first` by
-        the ramp's strength (a point before `start`), grows linearly to its full size at `full`. The bounds are
-        computed here, once per iteration, not at every reset. Reverse curriculum (`ball.start_on_foot`): the
-        share of resets that start on the ball, full before `start`, falling linearly to 0 at `full`; 0 outside
-        training. Slow ball (`ball.slow_ball`): the ball's linear damping at the next resets, `start_value`
-        before `start`, falling linearly to 0 (the real ball) at `full`; 0 outside training. The balance assist:
-        `ObjectTask`'s."""
+        """Reverse curriculum (`ball.start_on_foot`): the share of resets that start on the ball, full before
+        `start`, falling linearly to 0 at `full`; 0 outside training. Slow ball (`ball.slow_ball`): the ball's
+        linear damping at the next resets, `start_value` before `start`, falling linearly to 0 (the real ball) at
+        `full`; 0 outside training. The spawn curriculum (the rectangle, a point at `ball.spawn.first` before
+        `start`) and the balance assist: `ObjectTask`'s; all computed here, once per iteration, not at every
+        reset."""
         super().set_training_iteration(iteration)
         self._on_foot_share = _fading(self._on_foot, iteration)
         self._ball_damping = _fading(self._slow, iteration)
-        self._spawn_scale = ramp_scale(self._spawn_ramp, iteration)
-        self._spawn_bounds = spawn_bounds_at(self.cfg["ball"]["spawn"], self._spawn_scale)
 
     def curriculum(self) -> dict[str, float]:
         out = super().curriculum()
-        if self._spawn_ramp is not None:
-            out["ball_spawn"] = self._spawn_scale
         if self._on_foot is not None:
             out["start_on_foot"] = self._on_foot_share
         if self._slow is not None:

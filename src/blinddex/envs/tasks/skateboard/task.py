@@ -11,7 +11,6 @@ from omegaconf import MISSING
 
 from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
-from blinddex.envs.events import parse_ramp, parse_spawn_ramp, ramp_scale, spawn_bounds_at
 from blinddex.envs.math_utils import rotation_angle_deg
 from blinddex.envs.object_task import (ObjectTask, ObjectTaskCfg, object_obs_terms, object_plot_panels,
                                        object_reward_terms, sole_points, term_illegal_ground_contact)
@@ -149,32 +148,10 @@ class SkateboardTask(ObjectTask):
         self._stiffness = env.expanded("jnt_stiffness")
         self._nominal_mass = torch.as_tensor(m.body_mass[self.board_bodies]).clone()
         self._nominal_inertia = torch.as_tensor(m.body_inertia[self.board_bodies]).clone()
-        self._spawn_ramp = parse_spawn_ramp(b["spawn"], "task.board.spawn", "rectangle")
         self.set_training_iteration(None)  # the full rectangle and yaw range until training sets an iteration
 
-    curricula = ObjectTask.curricula + ("spawn_ramp_iterations",)
+    spawn_region = ("board", "rectangle")
 
-    @classmethod
-    def check_curricula(cls, curriculum) -> None:
-        super().check_curricula(curriculum)
-        parse_ramp(curriculum.get("spawn_ramp_iterations"), "curriculum.spawn_ramp_iterations")
-
-    def set_training_iteration(self, iteration: int | None) -> None:
-        """Spawn curriculum (`board.spawn.ramp_iterations`): the rectangle shrunk toward `board.spawn.first` and
-        the yaw range toward 0 by the ramp's strength (the board at `first`, straight, before `start`), both
-        growing linearly to the configured ones at `full`; the full ones outside training. The balance assist:
-        `ObjectTask`'s."""
-        super().set_training_iteration(iteration)
-        self._spawn_scale = c = ramp_scale(self._spawn_ramp, iteration)
-        spawn = self.cfg["board"]["spawn"]
-        self._spawn_bounds = spawn_bounds_at(spawn, c)
-        self._yaw_max_deg = float(spawn["yaw_deg"]) * c  # c <= 1; exactly the configured value at 1
-
-    def curriculum(self) -> dict[str, float]:
-        out = super().curriculum()
-        if self._spawn_ramp is not None:
-            out["board_spawn"] = self._spawn_scale
-        return out
 
     def randomize(self, ids: torch.Tensor) -> None:
         """Per-env board physics: one mass scale for all its parts (inertias follow), deck friction, bushings."""

@@ -11,7 +11,6 @@ from omegaconf import MISSING
 
 from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
-from blinddex.envs.events import parse_ramp, parse_spawn_ramp, ramp_scale, spawn_bounds_at
 from blinddex.envs.math_utils import rotation_angle_deg
 from blinddex.envs.object_task import (ObjectTask, ObjectTaskCfg, object_obs_terms, object_plot_panels,
                                        object_reward_terms, term_illegal_ground_contact)
@@ -164,33 +163,10 @@ class SuitcaseTask(ObjectTask):
             joint_velocity_limits(self.extras["joint_names"], **jv)
         self._size = env.expanded("geom_size")
         self._gpos = env.expanded("geom_pos")
-        spawn = c["spawn"]
-        self._spawn_ramp = parse_spawn_ramp(spawn, "task.case.spawn", "square")
         self.set_training_iteration(None)  # the full square and yaw range until training sets an iteration
 
-    curricula = ObjectTask.curricula + ("spawn_ramp_iterations",)
+    spawn_region = ("case", "square")
 
-    @classmethod
-    def check_curricula(cls, curriculum) -> None:
-        super().check_curricula(curriculum)
-        parse_ramp(curriculum.get("spawn_ramp_iterations"), "curriculum.spawn_ramp_iterations")
-
-    def set_training_iteration(self, iteration: int | None) -> None:
-        """Spawn curriculum (`case.spawn.ramp_iterations`): the square shrunk toward `case.spawn.first` and the
-        yaw range toward 0 by the ramp's strength (the case at `first`, unrotated, before `start`), both growing
-        linearly to the configured ones at `full`; the full ones outside training. The balance assist:
-        `ObjectTask`'s."""
-        super().set_training_iteration(iteration)
-        self._spawn_scale = c = ramp_scale(self._spawn_ramp, iteration)
-        spawn = self.cfg["case"]["spawn"]
-        self._spawn_bounds = spawn_bounds_at(spawn, c)
-        self._yaw_max_deg = float(spawn["yaw_deg"]) * c  # c <= 1; exactly the configured value at 1
-
-    def curriculum(self) -> dict[str, float]:
-        out = super().curriculum()
-        if self._spawn_ramp is not None:
-            out["case_spawn"] = self._spawn_scale
-        return out
 
     def randomize(self, ids: torch.Tensor) -> None:
         """Per-env case: size (geoms resized and moved), mass and the inertia of a solid box of that size; the
