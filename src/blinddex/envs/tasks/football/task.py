@@ -43,7 +43,7 @@ class OnFootCfg:
     hip_pitch: List[float] = MISSING  # rad added to the kicking leg's q_default, uniform
     knee: List[float] = MISSING
     hip_roll: List[float] = MISSING
-    ball_offset: float = 0.0  # m: the ball up to this far (horizontally) from under the raised sole; 0 = under it
+    ball_offset: float = MISSING  # m: the ball up to this far (horizontally) from under the raised sole; 0 = under it
 
 
 @dataclass
