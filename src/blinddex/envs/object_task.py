@@ -5,8 +5,9 @@ it, and the robot must find it by touch and do something with it.
 torso, the feet and the shared penalties' joint extras; the standing reset; first-touch tracking (the
 `object_contact` flag that contact timing reads and `first_touch_s`); the privileged edits (what the
 terminations measure from, and the object's pose for actors that do not read `object_state`); the training
-harness (`curriculum.balance_assist`, envs/assist.py), which a subclass's `set_training_iteration`,
-`curriculum` and `pre_physics` keep by calling super(). The term
+harness (`curriculum.balance_assist`, envs/assist.py) and the spawn curriculum
+(`curriculum.spawn_ramp_iterations`), which a subclass's `set_training_iteration`, `curriculum` and
+`pre_physics` keep by calling super(). The term
 functions and table builders below give every object task the same observation head, illegal ground contact,
 reward tail and learning-curve panels, so that a task module keeps only its scene, its own terms and hooks.
 
@@ -114,7 +115,8 @@ class ObjectTask(Task):
     registers its subclasses only.
 
     A subclass sets `object_name` (the key prefix of the object's qpos / qvel addresses in `extras`, as
-    `mdp.object_pos_w` reads them), `object_joint` (its free joint), `termination_edit` and `object_edit`, and
+    `mdp.object_pos_w` reads them), `object_joint` (its free joint), `spawn_region` (its config key and the
+    name of its spawn region, for the spawn curriculum), `termination_edit` and `object_edit`, and
     implements `place(ids)` (the object's reset) and `post_physics` (calling `track_touch`). Its memory is a
     subclass of `ObjectTaskState` (`State`)."""
 
