@@ -24,7 +24,7 @@ def test_parameters_are_read_from_the_term_signature():
 
     assert term_params("rewards", rew) == (["std"], ["power"], False)
     assert term_params("events", event) == (["max_vel_xy"], [], False)  # the env supplies `scale` itself
-    assert describe_params("rewards", rew) == "weight, std, power (optional)"
+    assert describe_params("rewards", rew) == "weight, std, power (optional), fade_iterations (optional)"
     assert describe_params("events", event) == "interval_s, ramp_iterations, max_vel_xy"
 
 

@@ -104,6 +104,9 @@ rewards:
                             # (potential-based: standing near the ball pays nothing), e.g. {weight: 10.0, std: 0.3}
   foot_lift_near_ball: null  # shaping toward a trap, off: the sole's height (a fraction of `height`, m) times a
                              # gaussian of its horizontal distance to the ball, e.g. {weight: 2.0, std: 0.2, height: 0.22}
+  joint_pose: null          # pose prior, off: exp(-sum (q - q_default - offset)^2 / std^2) over the named joints,
+                            # e.g. {weight: 5.0, std: 1.0, pose: {right_knee_joint: 0.5}, fade_iterations: [250, 500]}
+                            # (fade_iterations: full weight before start, 0 from full on and outside training)
   # Survival bonus. Without it the per-step balance and smoothness penalties (~ -0.09 per step under the initial
   # exploration noise) make an early fall (-4) cheaper than a 6 s episode: in a quick-scale privileged run the
   # episode length fell from 38 to 30 steps over 34 iterations. With +0.1 per step, standing pays.

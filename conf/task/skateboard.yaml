@@ -95,6 +95,9 @@ rewards:
   torso_over_board: {weight: 1.0, std: 0.5}  # the torso centred above the deck (starts ~0.7 m away)
   feet_on_deck: {weight: 4.0}                # both feet on the deck, off the floor
   deck_level: {weight: -2.0}                 # keep the deck level
+  joint_pose: null          # pose prior, off: exp(-sum (q - q_default - offset)^2 / std^2) over the named joints,
+                            # e.g. {weight: 5.0, std: 1.0, pose: {right_knee_joint: 0.5}, fade_iterations: [250, 500]}
+                            # (fade_iterations: full weight before start, 0 from full on and outside training)
   alive: {weight: 5.0}                       # survival bonus (as football: standing must pay)
   lin_vel_z: {weight: -0.5}
   ang_vel_xy: {weight: -0.05}

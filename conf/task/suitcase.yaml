@@ -116,6 +116,9 @@ rewards:
   handle_contact: {weight: 4.0}             # the right hand touches the bar
   lift: {weight: 10.0, target_m: 0.1}       # with the bar in hand: the case's bottom up to 10 cm above the table
   case_upright: {weight: -10.0}             # 1 - cos(tilt): gentle, do not tip the case
+  joint_pose: null          # pose prior, off: exp(-sum (q - q_default - offset)^2 / std^2) over the named joints,
+                            # e.g. {weight: 5.0, std: 1.0, pose: {right_knee_joint: 0.5}, fade_iterations: [250, 500]}
+                            # (fade_iterations: full weight before start, 0 from full on and outside training)
   alive: {weight: 5.0}                      # survival bonus (as football: standing must pay)
   lin_vel_z: {weight: -0.5}
   ang_vel_xy: {weight: -0.05}

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import collections
 import contextlib
+import copy
 import errno
 import fcntl
 import json
@@ -183,7 +184,8 @@ def remove_stale_temps(run_dir: Path) -> list[str]:
 
 
 def read_run_config(run_dir: Path, needs: tuple[str, ...] = ()) -> dict[str, Any]:
-    """A run directory's config.yaml as a dict; a missing, unreadable or corrupt file is one error naming it.
+    """A run directory's config.yaml as a dict (keys added since it was written at the values it trained with:
+    `with_added_keys`); a missing, unreadable or corrupt file is one error naming it.
     `needs`: the sections (beside task and variant) the caller builds from (`RUN_SECTIONS`), each a mapping."""
     path = Path(run_dir) / "config.yaml"
     if not path.is_file():
@@ -200,7 +202,7 @@ def read_run_config(run_dir: Path, needs: tuple[str, ...] = ()) -> dict[str, Any
     if missing:
         raise BlindDexError(f"run config {path} is corrupt: it has no {', '.join(missing)} section (a train config "
                             f"has {', '.join(RUN_SECTIONS)}); restore it from the run's record")
-    return cfg
+    return with_added_keys(cfg)
 
 
 # the sections every config.yaml blinddex.train wrote has (since its first runs); an evaluation builds the
@@ -403,9 +405,26 @@ ADDED_KEYS = {"env.backend": "batch", "env.warp.device": "cpu", "env.warp.nconma
 # every earlier run)
 ADDED_TASK_KEYS = {"football": {"task.ball.spawn.first": [0.27, -0.12], "task.ball.on_foot.hip_pitch": [-1.12, -1.02],
                                 "task.ball.on_foot.knee": [0.25, 0.8], "task.ball.on_foot.hip_roll": [-0.1, 0.1],
-                                "task.ball.on_foot.ball_offset": 0.0},
-                   "suitcase": {"task.case.spawn.first": [0.48, -0.10]},  # read only with a spawn curriculum
-                   "skateboard": {"task.board.spawn.first": [0.6, 0.0]}}  # the same
+                                "task.ball.on_foot.ball_offset": 0.0, "task.rewards.foot_ball_approach": None,
+                                "task.rewards.foot_lift_near_ball": None, "task.rewards.joint_pose": None},
+                   "suitcase": {"task.case.spawn.first": [0.48, -0.10],  # read only with a spawn curriculum
+                                "task.rewards.joint_pose": None},  # the pose prior, off in every earlier run
+                   "skateboard": {"task.board.spawn.first": [0.6, 0.0], "task.rewards.joint_pose": None}}
+
+
+def with_added_keys(cfg: dict[str, Any]) -> dict[str, Any]:
+    """A config.yaml as read, with every key of `ADDED_KEYS` and of `ADDED_TASK_KEYS` (for its task) that it
+    lacks set to the value it trained with, where the key's parent section exists: an older run still
+    evaluates, plays, exports and teaches (a reward term added since needs its null entry to build the env)."""
+    added = {**ADDED_KEYS, **ADDED_TASK_KEYS.get((cfg.get("task") or {}).get("name"), {})}
+    for key, value in added.items():
+        *parents, leaf = key.split(".")
+        node: Any = cfg
+        for p in parents:
+            node = node.get(p) if isinstance(node, dict) else None
+        if isinstance(node, dict) and leaf not in node:
+            node[leaf] = copy.deepcopy(value)
+    return cfg
 
 
 # where a run lives is not what it trains: the same directory spelled relative or absolute, with a trailing '/',

@@ -24,7 +24,7 @@ from torchrl.envs import EnvBase
 from blinddex.envs import math_utils as mu
 from blinddex.envs.backends import make_backend
 from blinddex.envs.episodes import EpisodeStats
-from blinddex.envs.events import IntervalEvent
+from blinddex.envs.events import IntervalEvent, parse_ramp, ramp_scale
 from blinddex.envs.free_joint import FreeJoint
 from blinddex.envs.groups import ObsBuffer, ObsGroup
 from blinddex.envs.randomization import DomainRandomization
@@ -128,6 +128,12 @@ class BlindDexEnv(EnvBase):
         self._rewards = [(k, fn, float(e.pop("weight")), e)
                          for k, fn, e in term_table("rewards", task_cls.reward_terms, task_cfg.get("rewards"), name)]
         self._rewards = [r for r in self._rewards if r[2] != 0.0]
+        # training-only shaping (`rewards.<name>.fade_iterations: [start, full]`): the full weight before `start`,
+        # falling linearly to 0 at `full`, and 0 outside training (evaluation, rendering)
+        self._reward_fades = {k: parse_ramp(e.pop("fade_iterations"), f"task.rewards.{k}.fade_iterations")
+                              for k, _, _, e in self._rewards if "fade_iterations" in e}
+        self._reward_fades = {k: v for k, v in self._reward_fades.items() if v is not None}
+        self._reward_scale = {k: 0.0 for k in self._reward_fades}
         self._terminations = term_table("terminations", task_cls.termination_terms, task_cfg.get("terminations"), name)
         self._events = [IntervalEvent(k, fn, e.pop("interval_s"), e, n, self.dt)
                         for k, fn, e in term_table("events", task_cls.event_terms, task_cfg.get("events"), name)]
@@ -519,6 +525,7 @@ class BlindDexEnv(EnvBase):
         parts = {}
         total = torch.zeros(self.num_envs)
         for name, fn, weight, params in self._rewards:
+            weight = weight * self._reward_scale.get(name, 1.0)
             value = weight * fn(s, **params) * self.dt
             parts[name] = value
             total = total + value
@@ -542,6 +549,8 @@ class BlindDexEnv(EnvBase):
             event.set_iteration(iteration)
         self.task.set_training_iteration(iteration)
         self.soft.set_iteration(iteration)
+        self._reward_scale = {k: 0.0 if iteration is None else 1.0 - ramp_scale(ramp, iteration)
+                              for k, ramp in self._reward_fades.items()}
         steps = self._episode_steps[iteration is not None]
         if steps != self.max_episode_steps:  # running episodes time out at the new length (staggered ones by it)
             self._step_limit[self._step_limit == self.max_episode_steps] = steps
@@ -552,7 +561,8 @@ class BlindDexEnv(EnvBase):
         """`curriculum/<name>`: the current strength of each event and task schedule that has a curriculum."""
         return {**{f"curriculum/{e.name}": e.scale for e in self._events if e.ramp is not None},
                 **{f"curriculum/{k}": v for k, v in self.task.curriculum().items()},
-                **{f"curriculum/{k}": v for k, v in self.soft.curriculum().items()}}
+                **{f"curriculum/{k}": v for k, v in self.soft.curriculum().items()},
+                **{f"curriculum/reward/{k}": v for k, v in self._reward_scale.items()}}
 
     def pop_episode_stats(self) -> dict[str, Any]:
         """Statistics of the episodes finished since the last call (see `EpisodeStats.pop`)."""

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import re
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, Mapping
 
 import torch
 
@@ -98,6 +98,34 @@ def rew_alive(s: SimState) -> torch.Tensor:
     return torch.ones_like(s.base_pos[:, 0])
 
 
+def rew_joint_pose(s: SimState, std: float, pose: Mapping[str, float]) -> torch.Tensor:
+    """A pose prior (optional, `task.rewards.joint_pose={weight: W, std: S, pose: {joint: offset}}`, object
+    tasks): exp(-sum_j (q_j - q_default_j - offset_j)^2 / S^2) over the named joints (offsets in rad from the
+    default pose), in [0, 1]: pulls those joints toward a pose that the action's scale puts several action units
+    from 0 (a raised leg, an arm reaching forward), which the initial exploration noise rarely reaches. Usually
+    faded out during training (`fade_iterations`, see conf/train.yaml's curriculum notes)."""
+    names = s.extras["joint_names"]
+    idx = torch.tensor([names.index(j) for j in pose])
+    target = torch.tensor([float(v) for v in pose.values()], dtype=s.q_rel.dtype)
+    return torch.exp(-((s.q_rel[:, idx] - target) ** 2).sum(dim=-1) / float(std) ** 2)
+
+
+def check_joint_pose(entry: Mapping[str, Any] | None, joint_names: tuple[str, ...]) -> None:
+    """`task.rewards.joint_pose`: std > 0 and a non-empty pose of known joints (one error naming the joints)."""
+    if entry is None:
+        return
+    pose, std = entry.get("pose"), entry.get("std")
+    if not isinstance(pose, Mapping) or not pose:
+        raise ConfigError(f"task.rewards.joint_pose.pose must map joint names to offsets (rad) from the default "
+                          f"pose, got {pose!r}")
+    unknown = [j for j in pose if j not in joint_names]
+    if unknown:
+        raise ConfigError(f"task.rewards.joint_pose.pose names no joint {', '.join(map(repr, unknown))}; joints: "
+                          f"{', '.join(joint_names)}")
+    if not float(std) > 0.0:
+        raise ConfigError(f"task.rewards.joint_pose.std must be > 0 (rad), got {std!r}")
+
+
 # ---------------------------------------------------------------------------- distance kernels and reward staging
 def kernel_gaussian(d: torch.Tensor, std: float) -> torch.Tensor:
     """exp(-d^2 / std^2) of a distance d >= 0: 1 at d = 0, flat near it, ~0 beyond 2 std (a wide std reaches
@@ -151,11 +179,12 @@ UPPER_BODY = re.compile(r"(waist|.*shoulder|.*elbow|.*wrist)")
 
 def joint_extras(env, soft_joint_limit: float) -> dict[str, torch.Tensor]:
     """What the shared penalties read: the soft joint limits (the central fraction of each range) and the
-    waist / arm mask."""
+    waist / arm mask; the joint names (the pose prior's)."""
     lo, hi = env.joint_lower, env.joint_upper
     mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo) * float(soft_joint_limit)
     upper = torch.tensor([bool(UPPER_BODY.match(j)) for j in env.robot.joint_names])
-    return {"soft_lower": mid - half, "soft_upper": mid + half, "upper_body_mask": upper.float()}
+    return {"soft_lower": mid - half, "soft_upper": mid + half, "upper_body_mask": upper.float(),
+            "joint_names": tuple(env.robot.joint_names)}
 
 
 # ---------------------------------------------------------------------------- objects in the torso frame

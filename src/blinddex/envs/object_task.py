@@ -77,9 +77,11 @@ def object_obs_terms(object_state: Term, own: Mapping[str, Term]) -> dict[str, T
 
 
 def object_reward_terms(own: Mapping[str, Term]) -> dict[str, Term]:
-    """The reward table of an object task: its own terms, then the balance and smoothness penalties, the
-    termination penalty and the survival bonus (in that order)."""
-    return {**own, **mdp.BALANCE_AND_SMOOTHNESS, "termination": mdp.rew_termination, "alive": mdp.rew_alive}
+    """The reward table of an object task: its own terms, the pose prior (`mdp.rew_joint_pose`, null in the
+    yaml), then the balance and smoothness penalties, the termination penalty and the survival bonus (in that
+    order)."""
+    return {**own, "joint_pose": mdp.rew_joint_pose, **mdp.BALANCE_AND_SMOOTHNESS, "termination": mdp.rew_termination,
+            "alive": mdp.rew_alive}
 
 
 def object_plot_panels(own: tuple[tuple[str, str], ...], estimator: tuple[str, str]) -> tuple[tuple[str, str], ...]:
@@ -142,6 +144,7 @@ class ObjectTask(Task):
             "feet": tuple(env.robot_cfg["feet"]),
             **mdp.joint_extras(env, cfg["soft_joint_limit"]),
         }
+        mdp.check_joint_pose((cfg.get("rewards") or {}).get("joint_pose"), self.extras["joint_names"])
         self._mass = env.expanded("body_mass")
         self._inertia = env.expanded("body_inertia")
         self._friction = env.expanded("geom_friction")

@@ -14,12 +14,14 @@ from blinddex.errors import ConfigError
 
 KINDS = ("rewards", "terminations", "events")
 # entry keys the environment reads itself (not passed to the term function), per kind
-ENV_KEYS = {"rewards": ("weight",), "terminations": (), "events": ("interval_s", "ramp_iterations")}
+ENV_KEYS = {"rewards": ("weight", "fade_iterations"), "terminations": (), "events": ("interval_s", "ramp_iterations")}
 # leading positional arguments the environment passes (the state; for events the env and the due rows)
 POSITIONAL = {"rewards": 1, "terminations": 1, "events": 2}
 # parameters the environment supplies itself when a term takes them (an event's curriculum strength)
 SUPPLIED = {"rewards": (), "terminations": (), "events": ("scale",)}
 REQUIRED_ENV_KEYS = {"rewards": ("weight",), "terminations": (), "events": ("interval_s",)}
+# env keys listed after the term's own parameters in the descriptions (a reward's training-only fade)
+ENV_OPTIONAL_LAST = ("fade_iterations",)
 # parameters that take one of a few names, whichever term takes them (`mdp.DISTANCE_KERNELS` for the kernel)
 CHOICES = {"kernel": ("gaussian", "linear")}
 
@@ -43,7 +45,9 @@ def term_params(kind: str, fn: Callable) -> tuple[list[str], list[str], bool]:
 def describe_params(kind: str, fn: Callable) -> str:
     """`a, b (optional: c)` plus the env's own keys: what an entry of this term may hold."""
     required, optional, _ = term_params(kind, fn)
-    names = [*ENV_KEYS[kind], *required] + [f"{o} (optional)" for o in optional]
+    env_optional = [k for k in ENV_KEYS[kind] if k not in REQUIRED_ENV_KEYS[kind] and k not in ENV_OPTIONAL_LAST]
+    names = ([*REQUIRED_ENV_KEYS[kind], *env_optional, *required] + [f"{o} (optional)" for o in optional]
+             + [f"{k} (optional)" for k in ENV_KEYS[kind] if k in ENV_OPTIONAL_LAST])
     return ", ".join(names) or "no parameters"
 
 
@@ -63,6 +67,9 @@ def check_entry(kind: str, task: str, name: str, fn: Callable, entry: Mapping[st
     for k, choices in CHOICES.items():
         if k in entry and entry[k] not in choices:
             raise ConfigError(f"{where}.{k}={entry[k]!r} is not one of {', '.join(choices)}")
+    if kind == "rewards" and entry.get("fade_iterations") is not None:
+        from blinddex.envs.events import parse_ramp  # events imports this module
+        parse_ramp(entry["fade_iterations"], f"{where}.fade_iterations")
 
 
 def term_table(kind: str, terms: Mapping[str, Callable], cfg: Mapping[str, Any] | None, task: str,
