@@ -2,9 +2,11 @@
 the waist and right arm are solved (damped least squares, pelvis and legs at the standing start) to lay the
 hand's plate flat at the centre of the gap under the bar. Prints one line per distinct gap centre: how far the
 plate stays short of it, or how much farther (along +x) it could still reach; exit status 1 if any corner is
-out of reach.
+out of reach. With `pose` first: the solved pose at `task.case.spawn.first` (the middle table and case heights),
+as offsets from q_default of the joints that move most, ready for `task.rewards.joint_pose` (a pose prior).
 
     .venv/bin/python scripts/suitcase_reach.py [Hydra overrides, e.g. task.case.spawn.x=[0.48,0.70]]
+    .venv/bin/python scripts/suitcase_reach.py pose [Hydra overrides]
 """
 
 from __future__ import annotations
@@ -27,6 +29,30 @@ def spare_reach(model, data, target, hand_offset, step: float = 0.005, most: flo
     return spare
 
 
+def reach_pose(model, data, task, keyframe_qpos, min_offset: float = 0.25) -> dict[str, float]:
+    """The plate flat at the gap of a case at `task.case.spawn.first`, unrotated (its long axis across the bar),
+    on a table and with a case height at the middle of their ranges: {joint: offset from the keyframe (rad)} for
+    the reach joints that move at least `min_offset`."""
+    import mujoco
+
+    from blinddex.envs.tasks import suitcase as sc
+
+    c, mid = task["case"], (lambda r: 0.5 * (float(r[0]) + float(r[1])))
+    x, y = (float(v) for v in c["spawn"]["first"])
+    target = sc.gap_centre(x, y, mid(task["table"]["height"]), mid(c["height"]), float(c["recess_depth"]),
+                           float(c["bar_radius"]))
+    fit = sc.solve_plate_pose(model, data, target, hand_offset=task["hand"]["pos"], long_axis=np.array([1.0, 0.0, 0.0]))
+    print(f"gap centre {np.round(target, 3).tolist()}: plate {100 * fit.pos_err:.1f} cm from it, "
+          f"{fit.flat_deg:.0f} deg from flat, long axis {fit.across_deg:.0f} deg from across the bar")
+    out = {}
+    for j in sc.REACH_JOINTS:
+        a = model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j)]
+        offset = float(fit.qpos[a] - keyframe_qpos[a])
+        if abs(offset) >= min_offset:
+            out[j] = round(offset, 2)
+    return out
+
+
 def main(argv: list[str]) -> int:
     import mujoco
 
@@ -34,10 +60,18 @@ def main(argv: list[str]) -> int:
     from blinddex.envs import make_env
     from blinddex.envs.tasks import suitcase as sc
 
-    cfg = compose_config("train", ["task=suitcase", "variant=privileged", "logger=none", *argv])
+    pose = bool(argv) and argv[0] == "pose"
+    cfg = compose_config("train", ["task=suitcase", "variant=privileged", "logger=none", *argv[pose:]])
     task = cfg["task"]
     env = make_env(cfg, num_envs=1, seed=0, nthread=1)
     model = env.model
+    if pose:
+        data = mujoco.MjData(model)
+        mujoco.mj_resetDataKeyframe(model, data, env.robot.keyframe)
+        offsets = reach_pose(model, data, task, data.qpos.copy())
+        print("pose: {" + ", ".join(f"{j}: {v}" for j, v in offsets.items()) + "}")
+        env.close()
+        return 0
     rows = sc.spawn_reach(model, env.robot.keyframe, task)
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, env.robot.keyframe)
