@@ -92,7 +92,7 @@ def test_a_faded_reward_pays_full_then_falls_linearly_and_nothing_outside_traini
 
 @pytest.mark.parametrize("entry, message", [
     ("{weight: 1.0, std: 1.0, pose: {right_knee: 0.5}}", "names no joint 'right_knee'; joints: left_hip_pitch_joint"),
-    ("{weight: 1.0, std: 0.0, pose: {right_knee_joint: 0.5}}", "joint_pose.std must be > 0"),
+    ("{weight: 1.0, std: 0.0, pose: {right_knee_joint: 0.5}}", "joint_pose.std must be a number > 0"),
     ("{weight: 1.0, std: 1.0, pose: {}}", "joint_pose.pose must map joint names"),
     ("{weight: 1.0, std: 1.0, pose: 0.5}", "joint_pose.pose must map joint names"),
     ("{weight: 1.0, std: 1.0, pose: {right_knee_joint: 0.5}, fade_iterations: [20, 10]}",
@@ -130,3 +130,31 @@ def test_a_run_config_from_before_the_pose_prior_still_builds_its_env(tmp_path, 
     cfg["task"]["rewards"]["joint_pose"] = {"weight": 1.0, "std": 1.0, "pose": {"right_knee_joint": 0.5}}
     (tmp_path / "config.yaml").write_text(yaml.safe_dump(cfg))
     assert read_run_config(tmp_path)["task"]["rewards"]["joint_pose"]["pose"] == {"right_knee_joint": 0.5}
+
+
+@pytest.mark.parametrize("entry, message", [
+    ("{weight: 1.0, pose: {right_knee_joint: 0.5}}", "joint_pose.std must be a number > 0"),
+    ("{weight: 1.0, std: x, pose: {right_knee_joint: 0.5}}", "joint_pose.std must be a number > 0"),
+    ("{weight: 1.0, std: 1.0, pose: {right_knee_joint: q}}", "joint_pose.pose.right_knee_joint must be an offset"),
+])
+def test_pose_prior_rejects_a_bad_value_in_one_line(entry, message):
+    with pytest.raises(ConfigError, match=message):
+        _env("football", f"task.rewards.joint_pose={entry}", num_envs=2)
+
+
+def test_a_fade_before_any_training_iteration_pays_nothing_and_the_plus_form_is_hinted():
+    """A built env is outside training until told an iteration: a faded term pays 0; `fade_iterations` on a
+    yaml entry that lacks it is hinted with Hydra's '+'."""
+    from blinddex.config.overrides import compose_config
+
+    env = _env("football", f"task.rewards.joint_pose={{weight: 3.0, std: 1.0, pose: {RAISED}, "
+                           "fade_iterations: [10, 19]}")
+    try:
+        _step(env, torch.zeros(4, env.action_spec.shape[-1]))
+        _, parts = env._reward(env._state)
+        assert bool((parts["joint_pose"] == 0.0).all())
+        assert env.curriculum()["curriculum/reward/joint_pose"] == 0.0
+    finally:
+        env.close()
+    with pytest.raises(ConfigError, match=r"add it with \+task.rewards.alive.fade_iterations=<value>"):
+        compose_config("train", ["task=football", "variant=privileged", "task.rewards.alive.fade_iterations=[5,10]"])

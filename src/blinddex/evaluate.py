@@ -296,6 +296,10 @@ def _evaluate(run_dir: Path, cfg: dict[str, Any], ckpt: Checkpoint, own_checkpoi
         "ended_by_pct": {k[len("ended_by/"):]: round(100.0 * float(v.mean()), 3)
                          for k, v in episodes_t.items() if k.startswith("ended_by/")},
     }
+    faded = [k for k, e in (cfg["task"].get("rewards") or {}).items()
+             if isinstance(e, dict) and e.get("fade_iterations") is not None and e.get("weight")]
+    if faded:  # training-only shaping (`fade_iterations`): paid 0 here, so mean_return leaves it out
+        result["faded_rewards"] = faded
     try:
         with hold_interrupts():  # both files, or (a Ctrl-C before them) neither
             if per_step:

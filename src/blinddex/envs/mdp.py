@@ -103,10 +103,16 @@ def rew_joint_pose(s: SimState, std: float, pose: Mapping[str, float]) -> torch.
     tasks): exp(-sum_j (q_j - q_default_j - offset_j)^2 / S^2) over the named joints (offsets in rad from the
     default pose), in [0, 1]: pulls those joints toward a pose that the action's scale puts several action units
     from 0 (a raised leg, an arm reaching forward), which the initial exploration noise rarely reaches. Usually
-    faded out during training (`fade_iterations`, see conf/train.yaml's curriculum notes)."""
-    names = s.extras["joint_names"]
-    idx = torch.tensor([names.index(j) for j in pose])
-    target = torch.tensor([float(v) for v in pose.values()], dtype=s.q_rel.dtype)
+    faded out during training (`fade_iterations`: docs/training.md, the levers table). The joints' indices and
+    offsets are cached in `s.extras` (the task's extras), once per pose."""
+    key = ("joint_pose", tuple(pose.items()))
+    cached = s.extras.get(key)
+    if cached is None:
+        names = s.extras["joint_names"]
+        cached = (torch.tensor([names.index(j) for j in pose]),
+                  torch.tensor([float(v) for v in pose.values()], dtype=s.q_rel.dtype))
+        s.extras[key] = cached
+    idx, target = cached
     return torch.exp(-((s.q_rel[:, idx] - target) ** 2).sum(dim=-1) / float(std) ** 2)
 
 
@@ -122,8 +128,11 @@ def check_joint_pose(entry: Mapping[str, Any] | None, joint_names: tuple[str, ..
     if unknown:
         raise ConfigError(f"task.rewards.joint_pose.pose names no joint {', '.join(map(repr, unknown))}; joints: "
                           f"{', '.join(joint_names)}")
-    if not float(std) > 0.0:
-        raise ConfigError(f"task.rewards.joint_pose.std must be > 0 (rad), got {std!r}")
+    for j, v in pose.items():
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ConfigError(f"task.rewards.joint_pose.pose.{j} must be an offset in rad, got {v!r}")
+    if isinstance(std, bool) or not isinstance(std, (int, float)) or not std > 0.0:
+        raise ConfigError(f"task.rewards.joint_pose.std must be a number > 0 (rad), got {std!r}")
 
 
 # ---------------------------------------------------------------------------- distance kernels and reward staging

@@ -119,7 +119,8 @@ def term_key_error(task_cls, dotted_key: str) -> str | None:
         return (f"task.{kind} has no term called {name!r} (task {task_cls.name!r} defines: "
                 f"{', '.join(terms) or 'none'})")
     _, optional, _ = term_params(kind, terms[name])
-    if param in optional:  # a parameter the yaml leaves at its default: Hydra adds a new key with '+'
+    env_optional = [k for k in ENV_KEYS[kind] if k not in REQUIRED_ENV_KEYS[kind]]
+    if param in (*optional, *env_optional):  # a key the yaml leaves at its default: Hydra adds it with '+'
         return (f"task.{kind}.{name}.{param} is an optional parameter the task's yaml does not set: add it with "
                 f"+{dotted_key}=<value> (term {name!r} of task {task_cls.name!r} takes "
                 f"{describe_params(kind, terms[name])})")
