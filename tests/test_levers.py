@@ -12,7 +12,7 @@ import pytest
 import torch
 from conftest import TINY, assert_clean_error, call, compose_train, fake_batch
 
-from blinddex.algos.ppo import PPO, action_std_per_joint, init_action_std, make_networks
+from blinddex.algos.ppo import PPO, action_std_per_joint, init_action_mean, init_action_std, make_networks
 from blinddex.config.schema import validated
 from blinddex.envs import mdp
 from blinddex.envs.soft_terminations import SoftTerminations, parse_soft_terminations
@@ -175,6 +175,34 @@ def test_per_joint_action_std_errors_name_the_groups():
         action_std_per_joint({"legs(": 0.5}, NAMES)
     with pytest.raises(ConfigError, match="algo.init_noise_std=abc is not allowed"):
         validated(compose_train("task=locomotion", "algo.init_noise_std=abc"))
+
+
+# ---------------------------------------------------------------------------- initial mean action per joint
+def test_initial_mean_action_sets_the_named_joints_bias_and_moves_the_mean_there():
+    """`algo.init_action_mean`: the last layer's bias of each matched joint (first match wins) is its value; the
+    other joints keep theirs; the policy's mean over random inputs then sits within the untrained layer's
+    spread of that value. Off (null) by default; a key matching no joint or a value that is no number is one
+    error."""
+    torch.manual_seed(0)
+    nets = make_networks(3, 4, len(NAMES), TINY)
+    last = [m for m in nets.actor.modules() if isinstance(m, torch.nn.Linear)][-1]
+    before = last.bias.detach().clone()
+    init_action_mean(nets, {"left_knee_joint": 2.0, "legs": -4.0}, NAMES)
+    bias = last.bias.detach()
+    assert bias[:3].tolist() == pytest.approx([-4.0, 2.0, -4.0])
+    assert torch.equal(bias[3:], before[3:])
+    from tensordict import TensorDict
+    loc = nets.actor(TensorDict({"policy": torch.randn(256, 3)}, batch_size=[256]))["loc"].detach()
+    assert loc[:, 1].mean().item() == pytest.approx(2.0, abs=0.5) and loc[:, 0].mean().item() == pytest.approx(-4.0, abs=0.5)
+    assert abs(loc[:, 4].mean().item()) < 0.5
+    init_action_mean(nets, None, NAMES)  # off: untouched
+    assert torch.equal(last.bias.detach(), bias)
+    assert compose_train("task=football", "variant=privileged")["algo"]["init_action_mean"] is None
+    with pytest.raises(ConfigError, match=r"'hands' matches no joint; keys: groups legs, waist, arms"):
+        init_action_mean(nets, {"hands": 1.0}, NAMES)
+    for bad in ("abc", "{legs: x}", "{}"):
+        with pytest.raises(ConfigError, match="algo.init_action_mean=.* is not allowed: null, or a mapping"):
+            validated(compose_train("task=football", "variant=privileged", f"algo.init_action_mean={bad}"))
 
 
 # ---------------------------------------------------------------------------- critic warm-up

@@ -22,6 +22,9 @@ init_noise_std: 1.0      # learned state-independent action std: a number, or pe
                          # {legs: 0.5, waist: 0.3, arms: 1.0} (groups legs, waist, arms, or regular expressions
                          # over the joint names, first match wins; every joint must match; +VS gain logits
                          # take their joint's std)
+init_action_mean: null   # the fresh actor's mean action per joint, in action units (q_des offset / robot.action_scale):
+                         # {body group, joint name or regex: value}, first match wins, other joints as initialized
+                         # (e.g. {right_hip_pitch_joint: -4.28}: the hip flexed 1.07 rad); null = off
 critic_warmup_iterations: 0  # iterations 1..N update only the critic and the estimator: the actor, its std and
                          # its input normalizer stay exactly as they were (e.g. after a warm start); 0 = off
 actor_hidden: [1024, 512, 256]   # ELU

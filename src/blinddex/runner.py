@@ -26,7 +26,7 @@ from torchrl.collectors import Collector
 from blinddex.algos.registry import get_learner
 from blinddex.algos.estimator import EstimatorLearner
 from blinddex.algos.policy import acting_policy, sync_se_initial
-from blinddex.algos.ppo import init_action_bias, init_action_std, make_networks
+from blinddex.algos.ppo import init_action_bias, init_action_mean, init_action_std, make_networks
 from blinddex.algos.device import collector_devices, resolve_device, rng_state, set_rng_state
 from blinddex.algos.precision import apply_precision, resolve_precision
 from blinddex.algos.warmstart import apply_init_from, describe as describe_init_from
@@ -187,6 +187,7 @@ class Runner:
         self.cfg = cfg = apply_init_from(cfg, nets, env, mode, self.run_dir)
         # a per-joint initial std (a mapping) is asked for explicitly: it wins over a warm start's copied std
         init_action_std(nets, cfg["algo"]["init_noise_std"], env.robot.joint_names)
+        init_action_mean(nets, cfg["algo"].get("init_action_mean"), env.robot.joint_names)  # the same
         nets = nets.to(self.device)
         self.update_gen = torch.Generator().manual_seed(self.seed + 1)
         self.learner = learner_cls.build(cfg, env, nets, prepared, self.iterations, self.seed)

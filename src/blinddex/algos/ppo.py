@@ -159,6 +159,36 @@ def action_std_per_joint(spec: Mapping[str, Any], joint_names: Sequence[str]) ->
     return torch.tensor(std)
 
 
+def init_action_mean(nets: Networks, spec: Any, joint_names: Sequence[str]) -> None:
+    """The actor's initial mean action per joint (`algo.init_action_mean`: {body group, joint name or regex:
+    value in action units}, first match wins; null: nothing to do): the last layer's bias of each matched
+    joint is set to its value, so a fresh policy starts by commanding q_default + action_scale x value there (a
+    pose several action units from 0 that the exploration noise would take long to find); the other joints
+    keep theirs. Applied after a warm start, whose bias it overwrites for those joints. A key that matches no
+    joint is an error naming the keys allowed."""
+    if not spec:
+        return
+    where = "algo.init_action_mean"
+    choices = f"groups {', '.join(JOINT_GROUPS)} or a regular expression over the joint names"
+    patterns = {}
+    for key in spec:
+        try:
+            patterns[key] = re.compile(JOINT_GROUPS.get(key, key))
+        except re.error as exc:
+            raise ConfigError(f"{where}: {key!r} is neither a body group nor a regular expression ({exc}); "
+                              f"keys: {choices}") from None
+    unused = [k for k, p in patterns.items() if not any(p.fullmatch(j) for j in joint_names)]
+    if unused:
+        raise ConfigError(f"{where}: {', '.join(map(repr, unused))} matches no joint; keys: {choices} "
+                          f"({', '.join(joint_names)})")
+    last = [m for m in nets.actor.modules() if isinstance(m, nn.Linear)][-1]
+    with torch.no_grad():
+        for i, joint in enumerate(joint_names):
+            key = next((k for k, p in patterns.items() if p.fullmatch(joint)), None)
+            if key is not None:
+                last.bias[i] = float(spec[key])
+
+
 def init_action_std(nets: Networks, spec: Any, joint_names: Sequence[str]) -> None:
     """A per-joint initial action std (`algo.init_noise_std` a mapping, see `action_std_per_joint`); with +VS
     each joint's gain logit starts at its joint's std. A number was set by `make_networks`: nothing to do."""

@@ -219,6 +219,7 @@ class PpoCfg:
     adaptive_from: int = declared(COUNT)
     min_lr: float = declared(POSITIVE)
     init_noise_std: Any = MISSING  # a number > 0, or {body group or joint-name regex: std} (checked in `validated`)
+    init_action_mean: Any = MISSING  # null or {body group or joint-name regex: mean action} (checked in `validated`)
     critic_warmup_iterations: int = declared(AT_LEAST_0)
     actor_hidden: List[int] = declared(Each(COUNT, min_items=1))
     critic_hidden: List[int] = declared(Each(COUNT, min_items=1))
@@ -382,6 +383,17 @@ def check_init_noise_std(std: Any) -> None:
                                             "waist, arms) or joint-name regex to a number > 0")
 
 
+def check_init_action_mean(mean: Any) -> None:
+    """`algo.init_action_mean`: null, or a mapping of body group or joint-name regex to a finite number (which
+    joints the keys match is checked where the joint names are known, algos/ppo.py)."""
+    if mean is None:
+        return
+    if not isinstance(mean, dict) or not mean or any(
+            isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) for v in mean.values()):
+        _refuse("algo.init_action_mean", mean, "null, or a mapping of body group (legs, waist, arms) or joint-name "
+                                              "regex to a mean action (a number, in action units)")
+
+
 def check_minibatches(cfg: dict[str, Any]) -> None:
     """A learner's minibatches each get at least one sample of the num_envs x steps_per_env it collects."""
     samples = int(cfg["env"]["num_envs"]) * int(cfg["algo"]["steps_per_env"])
@@ -405,6 +417,7 @@ def validated(cfg: dict[str, Any]) -> dict[str, Any]:
         check_declared(schema, values, prefix)
     check_task_values(cfg)
     check_init_noise_std(cfg["algo"].get("init_noise_std"))
+    check_init_action_mean(cfg["algo"].get("init_action_mean"))
     check_minibatches(cfg)
     from blinddex.robot import check_option  # MuJoCo's own names, types and enum values
 
