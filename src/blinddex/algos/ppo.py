@@ -129,46 +129,10 @@ def init_action_bias(nets: Networks, start: int, value: float) -> None:
         last.bias[start:] = float(value)
 
 
-def action_std_per_joint(spec: Mapping[str, Any], joint_names: Sequence[str]) -> torch.Tensor:
-    """The initial action std (len(joint_names),) of a mapping `{group or joint-name regex: std}`: a body group
-    of `JOINT_GROUPS` or a regular expression (full match); each joint takes the first key that matches it.
-    A key that matches no joint, a joint no key matches, or a std that is not a positive number is an error."""
-    where = "algo.init_noise_std"
-    choices = f"groups {', '.join(JOINT_GROUPS)} or a regular expression over the joint names"
-    patterns = {}
-    for key, value in spec.items():
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
-            raise ConfigError(f"{where}.{key}={value!r} is not allowed: an action std is a number > 0")
-        try:
-            patterns[key] = re.compile(JOINT_GROUPS.get(key, key))
-        except re.error as exc:
-            raise ConfigError(f"{where}: {key!r} is neither a body group nor a regular expression ({exc}); "
-                              f"keys: {choices}") from None
-    unused = [k for k, p in patterns.items() if not any(p.fullmatch(j) for j in joint_names)]
-    if unused:
-        raise ConfigError(f"{where}: {', '.join(map(repr, unused))} matches no joint; keys: {choices} "
-                          f"({', '.join(joint_names)})")
-    std = []
-    for joint in joint_names:
-        key = next((k for k, p in patterns.items() if p.fullmatch(joint)), None)
-        if key is None:
-            unmatched = [j for j in joint_names if not any(p.fullmatch(j) for p in patterns.values())]
-            raise ConfigError(f"{where}: every joint needs an std, these match no key: {', '.join(unmatched)} "
-                              f"(keys: {choices})")
-        std.append(float(spec[key]))
-    return torch.tensor(std)
-
-
-def init_action_mean(nets: Networks, spec: Any, joint_names: Sequence[str]) -> None:
-    """The actor's initial mean action per joint (`algo.init_action_mean`: {body group, joint name or regex:
-    value in action units}, first match wins; null: nothing to do): the last layer's bias of each matched
-    joint is set to its value, so a fresh policy starts by commanding q_default + action_scale x value there (a
-    pose several action units from 0 that the exploration noise would take long to find); the other joints
-    keep theirs. Applied after a warm start, whose bias it overwrites for those joints. A key that matches no
-    joint is an error naming the keys allowed."""
-    if not spec:
-        return
-    where = "algo.init_action_mean"
+def joint_keys(spec: Mapping[str, Any], joint_names: Sequence[str], where: str) -> dict[str, str | None]:
+    """{joint: the first key of `spec` that matches it, or None} for a mapping keyed by body groups of
+    `JOINT_GROUPS` or regular expressions (full match) over the joint names; a key that is neither, or that
+    matches no joint, is an error naming the keys allowed (`where`: the config key)."""
     choices = f"groups {', '.join(JOINT_GROUPS)} or a regular expression over the joint names"
     patterns = {}
     for key in spec:
@@ -181,12 +145,40 @@ def init_action_mean(nets: Networks, spec: Any, joint_names: Sequence[str]) -> N
     if unused:
         raise ConfigError(f"{where}: {', '.join(map(repr, unused))} matches no joint; keys: {choices} "
                           f"({', '.join(joint_names)})")
+    return {j: next((k for k, p in patterns.items() if p.fullmatch(j)), None) for j in joint_names}
+
+
+def action_std_per_joint(spec: Mapping[str, Any], joint_names: Sequence[str]) -> torch.Tensor:
+    """The initial action std (len(joint_names),) of a mapping `{group or joint-name regex: std}`: a body group
+    of `JOINT_GROUPS` or a regular expression (full match); each joint takes the first key that matches it.
+    A key that matches no joint, a joint no key matches, or a std that is not a positive number is an error."""
+    where = "algo.init_noise_std"
+    for key, value in spec.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+            raise ConfigError(f"{where}.{key}={value!r} is not allowed: an action std is a number > 0")
+    keys = joint_keys(spec, joint_names, where)
+    unmatched = [j for j, k in keys.items() if k is None]
+    if unmatched:
+        raise ConfigError(f"{where}: every joint needs an std, these match no key: {', '.join(unmatched)} "
+                          f"(keys: groups {', '.join(JOINT_GROUPS)} or a regular expression over the joint names)")
+    return torch.tensor([float(spec[keys[j]]) for j in joint_names])
+
+
+def init_action_mean(nets: Networks, spec: Any, joint_names: Sequence[str]) -> None:
+    """The actor's initial mean action per joint (`algo.init_action_mean`: {body group, joint name or regex:
+    value in action units}, first match wins; null: nothing to do): the last layer's bias of each matched
+    joint is set to its value, so a fresh policy starts by commanding q_default + action_scale x value there (a
+    pose several action units from 0 that the exploration noise would take long to find); the other joints
+    keep theirs. Applied after a warm start, whose bias it overwrites for those joints. A key that matches no
+    joint is an error naming the keys allowed."""
+    if not spec:
+        return
+    keys = joint_keys(spec, joint_names, "algo.init_action_mean")
     last = [m for m in nets.actor.modules() if isinstance(m, nn.Linear)][-1]
     with torch.no_grad():
         for i, joint in enumerate(joint_names):
-            key = next((k for k, p in patterns.items() if p.fullmatch(joint)), None)
-            if key is not None:
-                last.bias[i] = float(spec[key])
+            if keys[joint] is not None:
+                last.bias[i] = float(spec[keys[joint]])
 
 
 def init_action_std(nets: Networks, spec: Any, joint_names: Sequence[str]) -> None:
