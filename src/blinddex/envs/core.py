@@ -526,6 +526,9 @@ class BlindDexEnv(EnvBase):
         total = torch.zeros(self.num_envs)
         for name, fn, weight, params in self._rewards:
             weight = weight * self._reward_scale.get(name, 1.0)
+            if weight == 0.0:  # a faded term (past its fade, or outside training): not computed
+                parts[name] = torch.zeros(self.num_envs)
+                continue
             value = weight * fn(s, **params) * self.dt
             parts[name] = value
             total = total + value
