@@ -117,3 +117,20 @@ def test_both_argument_styles_reach_the_renderer(monkeypatch, tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert exc.value.code == 2 and len(err) == 1 and "--envs" in err[0] and "must be > 0" in err[0]
     assert len(calls) == 2
+
+
+@pytest.mark.parametrize("args, says", [
+    (["out=ep.mp4"], "out=ep.mp4: the frame strip is an image, one of .png"),
+    (["out=ep.txt"], "out=ep.txt: the frame strip is an image"),
+    (["out=ep.png", "video=ep.gif"], "video=ep.gif: the video is written as MP4"),
+])
+def test_a_wrong_file_kind_is_refused_before_rendering(monkeypatch, tmp_path, capsys, args, says):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(render, "render_video", lambda *a: pytest.fail("rendered despite a bad path"))
+    with pytest.raises(SystemExit) as exc:
+        render.main(args)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert exc.value.code == 2 and len(err) == 1 and says in err[0]
+    assert list(tmp_path.iterdir()) == []
+    if args == ["out=ep.mp4"]:
+        assert "video=PATH" in err[0]

@@ -324,6 +324,20 @@ def _save_strip(images: list[np.ndarray], titles: list[str], out: Path, wrap: bo
     plt.close(fig)
 
 
+# what the frame strip may be saved as (matplotlib's raster and vector formats a reader opens)
+STRIP_SUFFIXES = (".png", ".jpg", ".jpeg", ".webp", ".pdf", ".svg")
+
+
+def check_paths(out: Path, video: Path | None) -> None:
+    """Refuse, in one line, an `out` that is not an image or a `video` that is not an MP4 (e.g. out=ep.mp4)."""
+    if out.suffix.lower() not in STRIP_SUFFIXES:
+        hint = (" (the video's path is video=PATH; its default is out's name with .mp4)"
+                if out.suffix.lower() == ".mp4" else "")
+        raise ConfigError(f"out={out}: the frame strip is an image, one of {', '.join(STRIP_SUFFIXES)}{hint}")
+    if video is not None and video.suffix.lower() != ".mp4":
+        raise ConfigError(f"video={video}: the video is written as MP4, its name ends in .mp4")
+
+
 def _crf(text: str) -> int:
     """An argparse type: an x264 constant rate factor, an integer 0..51 (lower: better and larger)."""
     import argparse
@@ -366,6 +380,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse(argv)
     out = args.out or ((args.run / "frames.png") if args.run else Path("frames.png"))
     video = None if args.no_video else (args.video or out.with_suffix(".mp4"))
+    check_paths(out, video)  # before minutes of rendering, not after
     check_gl("python -m blinddex.render")
     try:
         res = render_video(args.run, args.task, args.seconds, args.frames, out, video, args.size, args.actions,
