@@ -79,12 +79,21 @@ def test_a_scale_specializes_one_task_and_the_command_line_still_wins():
     assert weight("task=locomotion", "scale=paper") == weight("task=locomotion", "scale=quick") == 1.0
     assert weight("task=locomotion", "scale=workstation", "task.rewards.track_lin_vel_xy.weight=1.5") == 1.5
     football = compose_train("task=football", "scale=workstation")
+    ws_walk = compose_train("task=locomotion", "scale=workstation")
     rewards = football["task"]["rewards"]
     assert "track_lin_vel_xy" not in rewards and rewards["foot_above_ball"]["weight"] == 5.0
-    # conf/scale_task/workstation_football.yaml: the survival bonus 1 / s and the critic warm-up, this preset only
-    assert rewards["alive"]["weight"] == 1.0 and football["algo"]["critic_warmup_iterations"] == 10
+    # conf/scale_task/workstation_football.yaml: probe R22's training recipe, this preset only
+    assert rewards["alive"]["weight"] == 1.0 and football["algo"]["critic_warmup_iterations"] == 0
+    assert football["algo"]["adaptive_from"] == 601 and football["algo"]["init_action_mean"]["right_knee_joint"] == 5.6
+    assert rewards["foot_ball_approach"] == {"weight": 10.0, "std": 0.3}
+    cur = football["curriculum"]
+    assert cur["balance_assist"]["ramp_iterations"] == [250, 500] and cur["object_damping"]["start_value"] == 50.0
+    assert set(cur["soft_terminations"]) == {"support_foot_motion", "ball_displacement", "illegal_ball_contact"}
     paper = compose_train("task=football", "scale=paper")
-    assert paper["task"]["rewards"]["alive"]["weight"] == 5.0 and paper["algo"]["critic_warmup_iterations"] == 0
+    assert paper["task"]["rewards"]["alive"]["weight"] == 5.0 and paper["algo"]["init_action_mean"] is None
+    assert paper["task"]["rewards"]["foot_ball_approach"] is None and paper["curriculum"]["balance_assist"] is None
+    # the walking preset keeps the scale's KL rule from 800 and no initial mean
+    assert ws_walk["algo"]["adaptive_from"] == 800 and ws_walk["algo"]["init_action_mean"] is None
 
 
 def _football_env(*overrides: str, num_envs: int = 64):
