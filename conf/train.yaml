@@ -28,6 +28,12 @@ init_from: null                          # warm start: a run directory, a checkp
                                          # resumed run keeps its checkpoint. config.yaml records the source as
                                          # init_from_resolved; null = networks initialized as usual
 init_from_parts: [actor, critic]         # which networks init_from warm-starts ([actor]: the critic starts fresh)
+fork_from: null                          # a run directory: this new run starts from its checkpoint -- networks,
+                                         # optimizer, normalizers, random states, iteration, its metrics.jsonl up
+                                         # to there -- and goes on with this config (a branch for a paired probe:
+                                         # one change from one checkpoint). config.yaml's history records the
+                                         # source, its commit and what changed; the source is not touched. Applied
+                                         # once: a fork that stopped resumes from its own files
 device: auto                             # the learner's device: auto | cpu | cuda | cuda:N (auto = the first CUDA
                                          # GPU if PyTorch sees one, else cpu). The physics always runs on MuJoCo's
                                          # CPU threads; networks, optimizers, GAE and the estimator live on the

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -247,3 +248,76 @@ def test_progress_eta_follows_the_recent_pace(monkeypatch):
     assert text.endswith("elapsed 1m08s | ETA 2m50s"), text
     clock[0] += 10.0  # one 10 s iteration: window 13-16 = (2 + 2 + 2 + 10) / 4 = 4 s, 84 left
     assert progress.line(16, 1.0, {}).endswith("ETA 5m36s")
+
+
+# ---------------------------------------------------------------------------- fork_from: a branch from a checkpoint
+FORK = ["blinddex.train", "task=football", "variant=privileged", "scale=smoke", "logger=none", "eval.enabled=false",
+        "algo.schedule=fixed"]
+
+
+@pytest.fixture(scope="module")
+def fork_source_run(tmp_path_factory):
+    """A finished 2-iteration run (its checkpoint at 2) that the fork tests branch from."""
+    root = tmp_path_factory.mktemp("fork_source")
+    proc = call(*FORK, f"run_dir={root / 'run'}", cwd=root)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return root / "run"
+
+
+def _files(run_dir: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in run_dir.iterdir() if p.is_file()}
+
+
+def test_a_fork_goes_on_from_the_sources_checkpoint_with_its_own_config(fork_source_run, tmp_path):
+    import yaml
+
+    source, fork = fork_source_run, tmp_path / "fork"
+    before = _files(source)
+    proc = call(*FORK, f"run_dir={fork}", f"fork_from={source}", "train.iterations=4", "algo.lr=1e-4",
+                "algo.entropy_coef=0.02", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert _files(source) == before  # the source untouched
+    rows = [json.loads(line) for line in (fork / "metrics.jsonl").read_text().splitlines()]
+    assert [r["iteration"] for r in rows] == [1, 2, 3, 4]
+    assert (fork / "metrics.jsonl").read_text().splitlines()[:2] == (source / "metrics.jsonl").read_text().splitlines()
+    assert [r["lr"] for r in rows] == [3e-4, 3e-4, 1e-4, 1e-4]  # the optimizer steps with the fork's lr
+    cfg = yaml.safe_load((fork / "config.yaml").read_text())
+    entry = cfg["history"][-1]
+    assert (entry["iteration"], entry["forked_from"], entry["commit"]) == (
+        2, str(source.resolve()), (source / "git.txt").read_text().strip())
+    assert entry["changed"]["algo.lr"] == [3e-4, 1e-4] and entry["changed"]["algo.entropy_coef"][1] == 0.02
+    assert entry["changed"]["train.iterations"] == [2, 4]
+    assert cfg["fork_from"] == str(source) and cfg["algo"]["lr"] == 1e-4
+    assert "forked" in (fork / "train.log").read_text() and "fork: algo.lr 0.0003 -> 0.0001" in proc.stdout
+    # started again longer: it resumes from its own files; the fork is not applied a second time
+    proc = call(*FORK, f"run_dir={fork}", f"fork_from={source}", "train.iterations=5", "algo.lr=1e-4",
+                "algo.entropy_coef=0.02", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    cfg = yaml.safe_load((fork / "config.yaml").read_text())
+    assert cfg["history"][-1] == {"iteration": 4, "changed": {"train.iterations": [4, 5]}}
+    assert sum("forked_from" in h for h in cfg["history"]) == 1 and _iterations(fork) == [1, 2, 3, 4, 5]
+
+
+def test_a_fork_that_cannot_be_made_is_refused_and_writes_nothing(fork_source_run, tmp_path):
+    from blinddex.runs import fork_source
+
+    src = fork_source_run
+    before = _files(src)
+    proc = call(*FORK, "train.iterations=4", f"run_dir={tmp_path}/fork", f"fork_from={src}", "task=suitcase",
+                cwd=tmp_path)
+    assert_clean_error(proc, f"fork_from={src}: that run is task=football, this one task=suitcase")
+    assert proc.returncode == 2 and not (tmp_path / "fork").exists() and _files(src) == before
+    for overrides, says in [
+        ([f"fork_from={tmp_path}/nowhere"], "not a run directory with a checkpoint"),
+        ([f"fork_from={src}", "train.iterations=2"], "its checkpoint is at iteration 2; train.iterations=2 must be"),
+        ([f"fork_from={src}", f"init_from={src}"], "cannot be given with it"),
+        ([f"fork_from={src}", f"run_dir={src}", "force=true"], "that is this run's own directory"),
+        ([f"fork_from={src}", "variant=blind_nose"], "that run is variant=privileged, this one variant=blind_nose"),
+    ]:
+        cfg = compose_train("task=football", "variant=privileged", "train.iterations=4", *overrides)
+        run_dir = Path(cfg["run_dir"]) if "run_dir=" in " ".join(overrides) else tmp_path / "fork"
+        with pytest.raises(ConfigError, match=re.escape(says)):
+            fork_source(cfg, run_dir)
+    # no fork_from, or a run directory that already holds a run (it resumes): nothing to check
+    assert fork_source(compose_train("task=football"), tmp_path / "fork") is None
+    assert fork_source(compose_train("task=football", f"fork_from={tmp_path}/nowhere"), src) is None

@@ -35,9 +35,10 @@ from blinddex.envs import make_env
 from blinddex.envs.registry import check_task_variant, get_task
 from blinddex.errors import BlindDexError, CheckpointError
 from blinddex.evaluate import evaluate_run, format_metrics
-from blinddex.runs import (MetricsLog, Progress, RunLock, RunLog, WandbLogger, WriteError, hold_interrupts,
-                           mujoco_log, prepare_run_dir, read_run_config, remove_new_empty_dirs, remove_stale_temps,
-                           resumed_config, run_finished, truncate_metrics, write_config, write_run_files, writing)
+from blinddex.runs import (MetricsLog, Progress, RunLock, RunLog, WandbLogger, WriteError, fork_run, fork_source,
+                           hold_interrupts, mujoco_log, prepare_run_dir, read_run_config, remove_new_empty_dirs,
+                           remove_stale_temps, resumed_config, run_finished, truncate_metrics, write_config,
+                           write_run_files, writing)
 
 log = logging.getLogger("blinddex.train")
 
@@ -93,6 +94,7 @@ class Runner:
         self.start_it, self.frames = 0, 0
         self.saved_it: int | None = None  # the iteration of the newest valid checkpoint.pt (None: none yet)
         self.env = self.learner = self.estimator = None
+        self.forked: dict[str, Any] | None = None  # fork_from's source (runs.fork_source), for a new fork only
         self._stop: dict[str, int] = {}
         self._stale: list[str] = []  # temporary files a killed process left (removed by setup, logged by run)
         self.runlog = RunLog(self.run_dir / "train.log")  # opened by run(); until then `say` only prints
@@ -147,6 +149,8 @@ class Runner:
 
         Returns the run directory's mode: "new", "resume" or "skip" (see `runs.prepare_run_dir`)."""
         check_task_variant(self.cfg["task"]["name"], self.cfg["variant"]["name"])
+        # fork_from: another run's checkpoint as this new run's start, checked before anything is written
+        self.forked = fork_source(self.cfg, self.run_dir)
         # the learner's device (device auto -> cuda / cpu) and the network precision it runs (train.precision
         # auto -> fp32 / bf16), both recorded in config.yaml
         self.device, self.device_reason = resolve_device(str(self.cfg.get("device", "auto")))
@@ -166,6 +170,11 @@ class Runner:
         if not (self.run_dir / ".lock").exists():  # force=true moved the old run (and its lock file) aside
             self._lock.release()
             self._lock = RunLock.acquire(self.run_dir)
+        if mode == "new" and self.forked is not None:  # the source's files as of its checkpoint; then a resume
+            fork_run(self.forked, self.run_dir)
+            mode = "resume"
+        elif mode != "new":
+            self.forked = None  # an existing run resumes from its own files (a fork happens once)
         # the lock is ours: no one else is writing here; run() logs what went (console and train.log)
         self._stale = remove_stale_temps(self.run_dir)
         # threads: what was asked for; 0 = all cores, which inside a Slurm job means the CPUs it was given
@@ -223,9 +232,24 @@ class Runner:
                             f"{self.iterations}: nothing to train; the run keeps its {self.start_it} iterations")
             self.iterations = self.start_it
             self.cfg = {**self.cfg, "train": {**self.cfg["train"], "iterations": self.start_it}}
+        elif self.forked is not None:
+            self.runlog.say(f"forked {self.forked['run']} at its iteration {self.start_it} into {self.run_dir} "
+                            f"(metrics.jsonl keeps its {kept} rows; the source is not touched)")
         else:
             self.runlog.say(f"resuming {self.run_dir} from iteration {self.start_it} (metrics.jsonl keeps {kept} rows)")
-        write_config(self.run_dir, resumed_config(read_run_config(self.run_dir), self.cfg, self.start_it))
+        if self.forked is not None:
+            self._fork_lr()
+        write_config(self.run_dir, resumed_config(read_run_config(self.run_dir), self.cfg, self.start_it,
+                                                  forked=self.forked))
+
+    def _fork_lr(self) -> None:
+        """A fork that changes `algo.lr` steps with it: the loaded optimizer state would keep the source's rate."""
+        before, now = float(self.forked["config"]["algo"]["lr"]), float(self.cfg["algo"]["lr"])
+        optimizer = getattr(self.learner, "optimizer", None)
+        if now != before and optimizer is not None:
+            for group in optimizer.param_groups:
+                group["lr"] = now
+            self.runlog.say(f"fork: algo.lr {before:g} -> {now:g} (the optimizer's rate set to it)")
 
     def iterate(self) -> None:
         """Collect and update until `train.iterations`; a preemption signal checkpoints and raises Preempted."""
@@ -394,8 +418,9 @@ class Runner:
         """The run's first lines in train.log: what it is, where it runs (a resumed or requeued run appends)."""
         c = self.cfg
         job = os.environ.get("SLURM_JOB_ID")
+        started = ("forked" if self.forked else "resuming") if mode == "resume" else "new"
         log.info("%s run %s: task=%s variant=%s seed=%d envs=%d iterations=%d, policy %d / critic %d dims%s",
-                 "resuming" if mode == "resume" else "new", self.run_dir, c["task"]["name"], c["variant"]["name"],
+                 started, self.run_dir, c["task"]["name"], c["variant"]["name"],
                  self.seed, int(c["env"]["num_envs"]), self.iterations, self.dims["policy"], self.dims["critic"],
                  f"; Slurm job {job} (restart {os.environ.get('SLURM_RESTART_COUNT', '0')}) on "
                  f"{socket.gethostname()}" if job else "")

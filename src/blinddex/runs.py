@@ -384,7 +384,7 @@ def atomic_write_json(path: Path, obj: Any) -> None:
 # init_from_resolved) applies to a new run only: a resumed run loads its checkpoint
 RESUME_MAY_DIFFER = ("force", "teacher", "device", "env.nthread", "train.torch_threads", "train.checkpoint_every",
                      "train.iterations", "train.max_diverged_frac", "train.precision", "eval.", "logger.", "history",
-                     "init_from")
+                     "init_from", "fork_from")
 
 
 def _flat(d: Any, prefix: str = "") -> dict[str, Any]:
@@ -400,7 +400,7 @@ def _flat(d: Any, prefix: str = "") -> dict[str, Any]:
 # trained with: an unfinished older run resumes if the new config keeps that value
 ADDED_KEYS = {"env.backend": "batch", "env.warp.device": "cpu", "env.warp.nconmax": 64, "env.warp.njmax": 320,
               "algo.adaptive_from": 1, "algo.min_lr": 1e-5, "algo.critic_warmup_iterations": 0,
-              "algo.init_action_mean": None}
+              "algo.init_action_mean": None, "fork_from": None}
 # the same for keys added to one task's config: defaulted only in an older config of that task (`task.name`);
 # football's `first` is read only with a spawn curriculum, `on_foot` only with a reverse curriculum (both null in
 # every earlier run)
@@ -542,19 +542,79 @@ def prepare_run_dir(run_dir: Path, force: bool, cfg: dict[str, Any] | None = Non
 
 
 
-def resumed_config(old: Mapping[str, Any], new: Mapping[str, Any], iteration: int) -> dict[str, Any]:
+def resumed_config(old: Mapping[str, Any], new: Mapping[str, Any], iteration: int,
+                   forked: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The config.yaml of a resumed run: the new values, and under `history` every earlier change plus this
-    one -- `{iteration: <the checkpoint it resumed from>, changed: {key: [old, new]}}` -- when keys changed."""
+    one -- `{iteration: <the checkpoint it resumed from>, changed: {key: [old, new]}}` -- when keys changed. A
+    fork (`forked`: `fork_source`'s record) always adds its entry, with `forked_from` and the source's commit."""
     a, b = _flat({k: v for k, v in old.items() if k != "history"}), _flat(dict(new))
     changed = {k: [a.get(k), b.get(k)] for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)
                and not (k in LOCATION_KEYS and _same_place(a.get(k), b.get(k)))}
     history = list(old.get("history") or [])
-    if changed:
+    if forked is not None:
+        history.append({"iteration": int(iteration), "forked_from": forked["run"], "commit": forked["commit"],
+                        "changed": changed})
+    elif changed:
         history.append({"iteration": int(iteration), "changed": changed})
     out = dict(new)
     if history:
         out["history"] = history
     return out
+
+
+def fork_source(cfg: Mapping[str, Any], run_dir: Path) -> dict[str, Any] | None:
+    """`fork_from`'s source, checked before anything is written: {run, iteration, commit, config}; None when
+    fork_from is unset or `run_dir` already holds a run (it resumes as any run does: a fork happens once)."""
+    from blinddex.checkpoint import Checkpoint
+    from blinddex.errors import CheckpointError, ConfigError
+
+    given = cfg.get("fork_from")
+    if not given:
+        return None
+    run_dir = Path(run_dir)
+    if run_dir.exists() and any(run_dir.iterdir()) and not cfg.get("force"):
+        return None
+    where = f"fork_from={given}"
+    if cfg.get("init_from"):
+        raise ConfigError(f"{where}: a fork starts from that run's checkpoint; init_from={cfg['init_from']} "
+                          f"(a warm start of a new run) cannot be given with it")
+    source = Path(str(given)).expanduser()
+    if _same_place(source, run_dir):
+        raise ConfigError(f"{where}: that is this run's own directory; to go on with it, leave fork_from out")
+    if not (source / "checkpoint.pt").is_file() or not (source / "config.yaml").is_file():
+        raise ConfigError(f"{where}: not a run directory with a checkpoint (it needs checkpoint.pt and config.yaml)")
+    old = read_run_config(source)
+    for key in ("task", "variant"):
+        mine, theirs = cfg[key]["name"], old[key]["name"]
+        if mine != theirs:
+            raise ConfigError(f"{where}: that run is {key}={theirs}, this one {key}={mine}; a fork keeps both "
+                              f"(init_from warm-starts across tasks and variants)")
+    try:
+        iteration = Checkpoint.load(source / "checkpoint.pt").iteration
+    except CheckpointError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
+    wanted = int(cfg["train"]["iterations"])
+    if iteration >= wanted:
+        raise ConfigError(f"{where}: its checkpoint is at iteration {iteration}; train.iterations={wanted} must be "
+                          f"larger for the fork to train")
+    commit = (source / "git.txt").read_text(encoding="utf-8").strip() if (source / "git.txt").is_file() else None
+    return {"run": str(source.resolve()), "iteration": int(iteration), "commit": commit, "config": old}
+
+
+def fork_run(forked: Mapping[str, Any], run_dir: Path) -> None:
+    """Make `run_dir` (new and locked) the source's run as of its checkpoint: checkpoint.pt and metrics.jsonl
+    copied (the resume cuts the metrics back to the checkpoint), config.yaml the source's (the resume writes this
+    run's over it, with the history entry) and git.txt this code's commit."""
+    source = Path(forked["run"])
+    with writing(run_dir):
+        run_dir.mkdir(parents=True, exist_ok=True)
+        for name in ("checkpoint.pt", "metrics.jsonl"):
+            if (source / name).is_file():
+                tmp = run_dir / f".{name}.tmp{os.getpid()}"  # removed by the next start if a kill leaves it
+                shutil.copyfile(source / name, tmp)
+                os.replace(tmp, run_dir / name)
+    write_config(run_dir, forked["config"])
+    atomic_write_bytes(run_dir / "git.txt", (git_commit() + "\n").encode())
 
 
 def _same_place(a: Any, b: Any) -> bool:

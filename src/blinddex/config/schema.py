@@ -243,6 +243,7 @@ class TrainCfg:
     teacher: Optional[str] = MISSING
     init_from: Optional[str] = MISSING  # warm start (algos/warmstart.py): run dir, checkpoint, prior file or prior
     init_from_parts: List[str] = MISSING
+    fork_from: Optional[str] = MISSING  # start from another run's checkpoint (runs.fork_source)
     device: str = MISSING
     env: EnvCfg = field(default_factory=EnvCfg)
     train: TrainLoopCfg = field(default_factory=TrainLoopCfg)
