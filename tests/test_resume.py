@@ -288,7 +288,7 @@ def test_a_fork_goes_on_from_the_sources_checkpoint_with_its_own_config(fork_sou
     assert entry["changed"]["algo.lr"] == [3e-4, 1e-4] and entry["changed"]["algo.entropy_coef"][1] == 0.02
     assert entry["changed"]["train.iterations"] == [2, 4]
     assert cfg["fork_from"] == str(source) and cfg["algo"]["lr"] == 1e-4
-    assert "forked" in (fork / "train.log").read_text() and "fork: algo.lr 0.0003 -> 0.0001" in proc.stdout
+    assert "forked" in (fork / "train.log").read_text() and "fork: lr 0.0003 -> 0.0001 (algo.lr, the KL rule not acting" in proc.stdout
     # started again longer: it resumes from its own files; the fork is not applied a second time
     proc = call(*FORK, f"run_dir={fork}", f"fork_from={source}", "train.iterations=5", "algo.lr=1e-4",
                 "algo.entropy_coef=0.02", cwd=tmp_path)
@@ -303,21 +303,30 @@ def test_a_fork_that_cannot_be_made_is_refused_and_writes_nothing(fork_source_ru
 
     src = fork_source_run
     before = _files(src)
-    proc = call(*FORK, "train.iterations=4", f"run_dir={tmp_path}/fork", f"fork_from={src}", "task=suitcase",
-                cwd=tmp_path)
-    assert_clean_error(proc, f"fork_from={src}: that run is task=football, this one task=suitcase")
-    assert proc.returncode == 2 and not (tmp_path / "fork").exists() and _files(src) == before
+    for args, says in [
+        (["task=suitcase"], f"fork_from={src}: that run is task=football, this one task=suitcase"),
+        (["train.iterations=2"], "its checkpoint is at iteration 2; train.iterations=2 must be larger"),
+        (["algo.actor_hidden=[16,16]"], "does not fit this run"),  # found when the copy loads
+    ]:
+        proc = call(*FORK, "train.iterations=4", f"run_dir={tmp_path}/fork", f"fork_from={src}", *args, cwd=tmp_path)
+        assert_clean_error(proc, says)
+        assert proc.returncode == 2 and _files(src) == before
+        fork = tmp_path / "fork"  # nothing of a fork that did not load: no config, checkpoint or metrics
+        assert not fork.exists() or not ({"config.yaml", "checkpoint.pt", "metrics.jsonl"} & set(_files(fork)))
+        assert not fork.exists() or not [p for p in fork.iterdir() if ".tmp" in p.name]
     for overrides, says in [
         ([f"fork_from={tmp_path}/nowhere"], "not a run directory with a checkpoint"),
-        ([f"fork_from={src}", "train.iterations=2"], "its checkpoint is at iteration 2; train.iterations=2 must be"),
         ([f"fork_from={src}", f"init_from={src}"], "cannot be given with it"),
-        ([f"fork_from={src}", f"run_dir={src}", "force=true"], "that is this run's own directory"),
         ([f"fork_from={src}", "variant=blind_nose"], "that run is variant=privileged, this one variant=blind_nose"),
+        ([f"fork_from={src}", "seed=1"], "that run is seed=0, this one seed=1"),
     ]:
         cfg = compose_train("task=football", "variant=privileged", "train.iterations=4", *overrides)
-        run_dir = Path(cfg["run_dir"]) if "run_dir=" in " ".join(overrides) else tmp_path / "fork"
         with pytest.raises(ConfigError, match=re.escape(says)):
-            fork_source(cfg, run_dir)
-    # no fork_from, or a run directory that already holds a run (it resumes): nothing to check
-    assert fork_source(compose_train("task=football"), tmp_path / "fork") is None
-    assert fork_source(compose_train("task=football", f"fork_from={tmp_path}/nowhere"), src) is None
+            fork_source(cfg, tmp_path / "fresh")
+    # its own directory, or one that holds another run, is no fork (without fork_from that run just resumes)
+    with pytest.raises(ConfigError, match=re.escape(f"{src} already holds a run; a fork starts a new run_dir")):
+        fork_source(compose_train("task=football", f"fork_from={src}", "train.iterations=4"), src)
+    with pytest.raises(ConfigError, match="that is this run's own directory"):
+        fork_source(compose_train("task=football", f"fork_from={src}", "train.iterations=4", "force=true"), src)
+    assert fork_source(compose_train("task=football"), src) is None
+    assert fork_source(compose_train("task=football"), tmp_path / "fresh") is None

@@ -26,8 +26,10 @@
 #   fixed 3e-4 was 0.14-0.56, ten to thirty times the target; with the rule 0.04): evaluated success 17.8 % at 700
 #   against R21's 8.4 % (512 episodes, the same checkpoint at 600 continued both ways).
 # A warm start from the walking prior (init_from=prior) needs algo.critic_warmup_iterations=10 (its first update
-# otherwise moves the actor on a critic that predicts walking returns: falls 59 % at iterations 41-50); it is not
-# part of this recipe, which learns from scratch.
+# otherwise moves the actor on a critic that predicts walking returns: falls 59 % at iterations 41-50) and
+# algo.init_action_mean=null (applied after a warm start, the knee-up bias overwrites the prior's for three joints);
+# it is not part of this recipe, which learns from scratch. The distilled student (DAgger) trains under the same
+# curricula; the two algo keys only set its start (init_action_mean) or do nothing (adaptive_from: PPO's lr rule).
 algo:
   adaptive_from: 601
   init_action_mean: {right_hip_pitch_joint: -3.6, right_knee_joint: 5.6, right_ankle_pitch_joint: -2.0}

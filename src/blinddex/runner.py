@@ -12,6 +12,7 @@ import logging
 import math
 import os
 import signal
+import shutil
 import socket
 import subprocess
 import sys
@@ -33,9 +34,9 @@ from blinddex.algos.warmstart import apply_init_from, describe as describe_init_
 from blinddex.checkpoint import Checkpoint, layout_record
 from blinddex.envs import make_env
 from blinddex.envs.registry import check_task_variant, get_task
-from blinddex.errors import BlindDexError, CheckpointError
+from blinddex.errors import BlindDexError, CheckpointError, ConfigError
 from blinddex.evaluate import evaluate_run, format_metrics
-from blinddex.runs import (MetricsLog, Progress, RunLock, RunLog, WandbLogger, WriteError, fork_run, fork_source,
+from blinddex.runs import (MetricsLog, Progress, RunLock, RunLog, WandbLogger, WriteError, fork_files, fork_source,
                            hold_interrupts, mujoco_log, prepare_run_dir, read_run_config, remove_new_empty_dirs,
                            remove_stale_temps, resumed_config, run_finished, truncate_metrics, write_config,
                            write_run_files, writing)
@@ -120,7 +121,7 @@ class Runner:
                 self._log_start(mode)
                 try:
                     try:
-                        if mode == "resume":
+                        if mode in ("resume", "fork"):
                             self.resume()
                         else:
                             write_run_files(self.run_dir, self.cfg)
@@ -147,7 +148,8 @@ class Runner:
     def setup(self) -> str:
         """Check everything that can fail before a file is written, then build env, learner and estimator.
 
-        Returns the run directory's mode: "new", "resume" or "skip" (see `runs.prepare_run_dir`)."""
+        Returns the run directory's mode: "new", "resume" or "skip" (see `runs.prepare_run_dir`), or "fork" (a
+        new run from `fork_from`'s checkpoint: `runs.fork_source`, `resume`)."""
         check_task_variant(self.cfg["task"]["name"], self.cfg["variant"]["name"])
         # fork_from: another run's checkpoint as this new run's start, checked before anything is written
         self.forked = fork_source(self.cfg, self.run_dir)
@@ -170,9 +172,8 @@ class Runner:
         if not (self.run_dir / ".lock").exists():  # force=true moved the old run (and its lock file) aside
             self._lock.release()
             self._lock = RunLock.acquire(self.run_dir)
-        if mode == "new" and self.forked is not None:  # the source's files as of its checkpoint; then a resume
-            fork_run(self.forked, self.run_dir)
-            mode = "resume"
+        if mode == "new" and self.forked is not None:  # resume() loads the source's checkpoint, then writes
+            mode = "fork"
         elif mode != "new":
             self.forked = None  # an existing run resumes from its own files (a fork happens once)
         # the lock is ours: no one else is writing here; run() logs what went (console and train.log)
@@ -207,49 +208,64 @@ class Runner:
 
     def resume(self) -> None:
         """Restore networks, optimizers, normalizers and random states; cut metrics.jsonl back to the checkpoint;
-        stagger the envs' first time-outs (their cut episodes stay out of the statistics)."""
+        stagger the envs' first time-outs (their cut episodes stay out of the statistics). A fork does the same
+        from a copy of its source's checkpoint, and writes its files only once that copy has loaded."""
         path = self.run_dir / "checkpoint.pt"
-        if path.exists():
-            ckpt = Checkpoint.load(path)
-            try:
-                self.learner.load_state_dict(ckpt.learner_state)
-                self.estimator.load_state_dict(ckpt.estimator_state)
-            except (KeyError, RuntimeError, ValueError) as exc:
-                raise CheckpointError(f"checkpoint {path} does not fit this run: {exc}") from None
-            torch.set_rng_state(ckpt.rng["torch"])
-            set_rng_state(ckpt.rng, self.device)
-            self.env.generator.set_state(ckpt.rng["env"])
-            self.update_gen.set_state(ckpt.rng["update"])
-            self.start_it, self.frames = ckpt.iteration, ckpt.frames
-            self.saved_it = ckpt.iteration
-            # the envs restart together: spread their first time-outs, or a policy that survives would time out
-            # in bursts, every episode length, for hundreds of iterations (`stagger_episode_ends`); the
-            # collector's first reset applies it
-            self.env.stagger_episode_ends()
+        if self.forked is not None:  # the copy loaded is the one kept: a source still training moves on meanwhile
+            path = self.run_dir / f".checkpoint.pt.tmp{os.getpid()}"
+            with writing(path):
+                shutil.copyfile(Path(self.forked["run"]) / "checkpoint.pt", path)
+        try:
+            if path.exists():
+                self._load(path)
+            if self.forked is not None:
+                self._fork(path)
+                return
+        finally:
+            if self.forked is not None and path.exists():
+                path.unlink()  # a fork that failed to load: nothing of it stays
         kept = truncate_metrics(self.run_dir / "metrics.jsonl", self.start_it)
         if self.start_it > self.iterations:  # the run is longer than asked: it stays as it is
             self.runlog.say(f"the checkpoint of {self.run_dir} is at iteration {self.start_it}, past train.iterations="
                             f"{self.iterations}: nothing to train; the run keeps its {self.start_it} iterations")
             self.iterations = self.start_it
             self.cfg = {**self.cfg, "train": {**self.cfg["train"], "iterations": self.start_it}}
-        elif self.forked is not None:
-            self.runlog.say(f"forked {self.forked['run']} at its iteration {self.start_it} into {self.run_dir} "
-                            f"(metrics.jsonl keeps its {kept} rows; the source is not touched)")
         else:
             self.runlog.say(f"resuming {self.run_dir} from iteration {self.start_it} (metrics.jsonl keeps {kept} rows)")
-        if self.forked is not None:
-            self._fork_lr()
-        write_config(self.run_dir, resumed_config(read_run_config(self.run_dir), self.cfg, self.start_it,
-                                                  forked=self.forked))
+        write_config(self.run_dir, resumed_config(read_run_config(self.run_dir), self.cfg, self.start_it))
 
-    def _fork_lr(self) -> None:
-        """A fork that changes `algo.lr` steps with it: the loaded optimizer state would keep the source's rate."""
-        before, now = float(self.forked["config"]["algo"]["lr"]), float(self.cfg["algo"]["lr"])
-        optimizer = getattr(self.learner, "optimizer", None)
-        if now != before and optimizer is not None:
-            for group in optimizer.param_groups:
-                group["lr"] = now
-            self.runlog.say(f"fork: algo.lr {before:g} -> {now:g} (the optimizer's rate set to it)")
+    def _load(self, path: Path) -> None:
+        ckpt = Checkpoint.load(path)
+        try:
+            self.learner.load_state_dict(ckpt.learner_state)
+            self.estimator.load_state_dict(ckpt.estimator_state)
+        except (KeyError, RuntimeError, ValueError) as exc:
+            shown = Path(self.forked["run"]) / "checkpoint.pt" if self.forked is not None else path
+            detail = " ".join(str(exc).split())  # torch's is several lines: one, its first mismatch first
+            detail = detail if len(detail) <= 300 else detail[:300] + " ..."
+            raise CheckpointError(f"checkpoint {shown} does not fit this run: {detail}") from None
+        torch.set_rng_state(ckpt.rng["torch"])
+        set_rng_state(ckpt.rng, self.device)
+        self.env.generator.set_state(ckpt.rng["env"])
+        self.update_gen.set_state(ckpt.rng["update"])
+        self.start_it, self.frames = ckpt.iteration, ckpt.frames
+        self.saved_it = ckpt.iteration
+        # the envs restart together: spread their first time-outs, or a policy that survives would time out
+        # in bursts, every episode length, for hundreds of iterations (`stagger_episode_ends`); the
+        # collector's first reset applies it
+        self.env.stagger_episode_ends()
+
+    def _fork(self, copy: Path) -> None:
+        """The loaded fork's files and learning rate (`fork_files`, `Learner.fork_lr`)."""
+        if self.start_it >= self.iterations:
+            raise ConfigError(f"fork_from={self.cfg['fork_from']}: its checkpoint is at iteration {self.start_it}; "
+                              f"train.iterations={self.iterations} must be larger for the fork to train")
+        said = self.learner.fork_lr(self.forked["config"], self.cfg, self.start_it + 1)
+        kept = fork_files(self.forked, self.run_dir, self.cfg, self.start_it, copy)
+        self.runlog.say(f"forked {self.forked['run']} at its iteration {self.start_it} into {self.run_dir} "
+                        f"(metrics.jsonl keeps its {kept} rows; the source is not touched)")
+        if said:
+            self.runlog.say(f"fork: {said}")
 
     def iterate(self) -> None:
         """Collect and update until `train.iterations`; a preemption signal checkpoints and raises Preempted."""
@@ -418,7 +434,7 @@ class Runner:
         """The run's first lines in train.log: what it is, where it runs (a resumed or requeued run appends)."""
         c = self.cfg
         job = os.environ.get("SLURM_JOB_ID")
-        started = ("forked" if self.forked else "resuming") if mode == "resume" else "new"
+        started = {"fork": "forked", "resume": "resuming"}.get(mode, "new")
         log.info("%s run %s: task=%s variant=%s seed=%d envs=%d iterations=%d, policy %d / critic %d dims%s",
                  started, self.run_dir, c["task"]["name"], c["variant"]["name"],
                  self.seed, int(c["env"]["num_envs"]), self.iterations, self.dims["policy"], self.dims["critic"],

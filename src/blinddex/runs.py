@@ -526,7 +526,7 @@ def prepare_run_dir(run_dir: Path, force: bool, cfg: dict[str, Any] | None = Non
     elif ev is not None:
         print(f"run {run_dir} is not finished: its eval.json {unfinished_evaluation_note(ev)}; training "
               f"continues (the final evaluation replaces that eval.json)")
-    if (run_dir / "checkpoint.pt").exists() or (run_dir / "metrics.jsonl").exists():
+    if holds_run(run_dir):
         cfg_path = run_dir / "config.yaml"
         if cfg is None or not cfg_path.is_file():
             raise BlindDexError(
@@ -562,59 +562,79 @@ def resumed_config(old: Mapping[str, Any], new: Mapping[str, Any], iteration: in
     return out
 
 
+def holds_run(run_dir: Path) -> bool:
+    """Whether `run_dir` holds a run's progress (a checkpoint or metrics): what a start resumes rather than begins."""
+    return (Path(run_dir) / "checkpoint.pt").exists() or (Path(run_dir) / "metrics.jsonl").exists()
+
+
 def fork_source(cfg: Mapping[str, Any], run_dir: Path) -> dict[str, Any] | None:
-    """`fork_from`'s source, checked before anything is written: {run, iteration, commit, config}; None when
-    fork_from is unset or `run_dir` already holds a run (it resumes as any run does: a fork happens once)."""
-    from blinddex.checkpoint import Checkpoint
-    from blinddex.errors import CheckpointError, ConfigError
+    """`fork_from`'s source, checked before anything is written: {run, commit, config}; None when fork_from is
+    unset or `run_dir` already holds this fork (it resumes as any run does: a fork happens once)."""
+    from blinddex.errors import ConfigError
 
     given = cfg.get("fork_from")
+    run_dir = Path(run_dir)
+    if holds_run(run_dir) and not cfg.get("force"):
+        recorded = read_run_config(run_dir).get("fork_from")
+        if given and not (recorded and _same_place(recorded, given)):
+            raise ConfigError(f"fork_from={given}: {run_dir} already holds a run"
+                              f"{f' (a fork of {recorded})' if recorded else ''}; a fork starts a new run_dir "
+                              f"(or leave fork_from out to go on with that run)")
+        return None
     if not given:
         return None
-    run_dir = Path(run_dir)
-    if run_dir.exists() and any(run_dir.iterdir()) and not cfg.get("force"):
-        return None
     where = f"fork_from={given}"
+    source = Path(str(given)).expanduser()
+    if _same_place(source, run_dir):
+        raise ConfigError(f"{where}: that is this run's own directory; a fork starts a new run_dir")
     if cfg.get("init_from"):
         raise ConfigError(f"{where}: a fork starts from that run's checkpoint; init_from={cfg['init_from']} "
                           f"(a warm start of a new run) cannot be given with it")
-    source = Path(str(given)).expanduser()
-    if _same_place(source, run_dir):
-        raise ConfigError(f"{where}: that is this run's own directory; to go on with it, leave fork_from out")
     if not (source / "checkpoint.pt").is_file() or not (source / "config.yaml").is_file():
         raise ConfigError(f"{where}: not a run directory with a checkpoint (it needs checkpoint.pt and config.yaml)")
     old = read_run_config(source)
-    for key in ("task", "variant"):
-        mine, theirs = cfg[key]["name"], old[key]["name"]
+    for key, mine, theirs in (("task", cfg["task"]["name"], old["task"]["name"]),
+                              ("variant", cfg["variant"]["name"], old["variant"]["name"]),
+                              ("seed", cfg["seed"], old["seed"])):
         if mine != theirs:
-            raise ConfigError(f"{where}: that run is {key}={theirs}, this one {key}={mine}; a fork keeps both "
-                              f"(init_from warm-starts across tasks and variants)")
-    try:
+            raise ConfigError(f"{where}: that run is {key}={theirs}, this one {key}={mine}; a fork keeps its "
+                              f"source's task, variant and seed (it goes on with its random states; init_from "
+                              f"warm-starts a new run across tasks and variants)")
+    from blinddex.checkpoint import Checkpoint
+    from blinddex.errors import CheckpointError
+
+    try:  # checked again on the copy the fork loads (`Runner.resume`): a source still training moves on
         iteration = Checkpoint.load(source / "checkpoint.pt").iteration
     except CheckpointError as exc:
         raise ConfigError(f"{where}: {exc}") from None
-    wanted = int(cfg["train"]["iterations"])
-    if iteration >= wanted:
-        raise ConfigError(f"{where}: its checkpoint is at iteration {iteration}; train.iterations={wanted} must be "
-                          f"larger for the fork to train")
+    if iteration >= int(cfg["train"]["iterations"]):
+        raise ConfigError(f"{where}: its checkpoint is at iteration {iteration}; train.iterations="
+                          f"{cfg['train']['iterations']} must be larger for the fork to train")
     commit = (source / "git.txt").read_text(encoding="utf-8").strip() if (source / "git.txt").is_file() else None
-    return {"run": str(source.resolve()), "iteration": int(iteration), "commit": commit, "config": old}
+    return {"run": str(source.resolve()), "commit": commit, "config": old}
 
 
-def fork_run(forked: Mapping[str, Any], run_dir: Path) -> None:
-    """Make `run_dir` (new and locked) the source's run as of its checkpoint: checkpoint.pt and metrics.jsonl
-    copied (the resume cuts the metrics back to the checkpoint), config.yaml the source's (the resume writes this
-    run's over it, with the history entry) and git.txt this code's commit."""
+def fork_files(forked: Mapping[str, Any], run_dir: Path, cfg: Mapping[str, Any], iteration: int,
+               checkpoint_copy: Path) -> int:
+    """Make the locked `run_dir` the fork, once its source's checkpoint (`checkpoint_copy`, a temporary copy in
+    `run_dir`) has loaded: config.yaml (this run's, with the history entry), git.txt (this code's commit), the
+    checkpoint, then the source's metrics.jsonl cut back to `iteration`. Returns the rows kept. A kill between two
+    of them leaves a run that starts the fork again (no checkpoint yet) or resumes it (the checkpoint there)."""
     source = Path(forked["run"])
-    with writing(run_dir):
-        run_dir.mkdir(parents=True, exist_ok=True)
-        for name in ("checkpoint.pt", "metrics.jsonl"):
-            if (source / name).is_file():
-                tmp = run_dir / f".{name}.tmp{os.getpid()}"  # removed by the next start if a kill leaves it
-                shutil.copyfile(source / name, tmp)
-                os.replace(tmp, run_dir / name)
-    write_config(run_dir, forked["config"])
+    new = dict(cfg)
+    if forked["config"].get("init_from_resolved") is not None:  # what the source was warm-started from stays
+        new["init_from_resolved"] = forked["config"]["init_from_resolved"]
+    write_config(run_dir, resumed_config(forked["config"], new, iteration, forked=forked))
     atomic_write_bytes(run_dir / "git.txt", (git_commit() + "\n").encode())
+    with writing(run_dir / "checkpoint.pt"):
+        os.replace(checkpoint_copy, run_dir / "checkpoint.pt")
+    if not (source / "metrics.jsonl").is_file():
+        return 0
+    tmp = run_dir / f".metrics.jsonl.tmp{os.getpid()}"  # a kill leaves it to the next start's clean-up
+    with writing(run_dir / "metrics.jsonl"):
+        shutil.copyfile(source / "metrics.jsonl", tmp)
+        os.replace(tmp, run_dir / "metrics.jsonl")
+    return truncate_metrics(run_dir / "metrics.jsonl", iteration)
 
 
 def _same_place(a: Any, b: Any) -> bool:

@@ -124,6 +124,16 @@ class DAgger(Learner):
     def lr(self) -> float:
         return float(self.optimizer.param_groups[0]["lr"])
 
+    def fork_lr(self, before: Mapping[str, Any], after: Mapping[str, Any], iteration: int) -> str | None:
+        """`variant.dagger.lr` where it changed (the student's rate)."""
+        new = float(after["variant"]["dagger"]["lr"])
+        if new == float(before["variant"]["dagger"]["lr"]):
+            return None
+        loaded = self.lr
+        for group in self.optimizer.param_groups:
+            group["lr"] = new
+        return f"lr {loaded:g} -> {new:g} (variant.dagger.lr)"
+
     def beta(self, iteration: int) -> float:
         """Probability of executing the teacher's action in `iteration` (1-based): linear decay to 0."""
         start, span = float(self.cfg["beta_start"]), int(self.cfg["beta_decay_iterations"])

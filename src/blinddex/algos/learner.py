@@ -43,6 +43,12 @@ class Learner:
         """The current learning rate (the estimator trains at it)."""
         raise NotImplementedError
 
+    def fork_lr(self, before: Mapping[str, Any], after: Mapping[str, Any], iteration: int) -> str | None:
+        """A fork (`fork_from`) loaded a checkpoint trained under config `before` and goes on under `after` from
+        `iteration`: set the rate `after` asks for where the loaded optimizer's would differ from it, and say
+        what changed (None: nothing)."""
+        return None
+
     def begin_iteration(self, iteration: int) -> None:
         """Called before the batch of `iteration` (1-based) is collected."""
 

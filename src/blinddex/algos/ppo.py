@@ -284,6 +284,19 @@ class PPO(Learner):
             stats["critic_warmup"] = float(warmup)
         return stats
 
+    def fork_lr(self, before: Mapping[str, Any], after: Mapping[str, Any], iteration: int) -> str | None:
+        """`algo.lr` where it changed, or where the KL rule does not act at `iteration` (the rate is `lr` there,
+        not the source's adapted one); else the loaded rate goes on, as in any resume."""
+        new = float(after["algo"]["lr"])
+        rule = self.schedule is not None and iteration >= self.adaptive_from
+        if (rule and new == float(before["algo"]["lr"])) or (not rule and self.lr == new):
+            return None
+        loaded = self.lr
+        for group in self.optimizer.param_groups:
+            group["lr"] = new
+        why = "algo.lr" if rule else f"algo.lr, the KL rule not acting at iteration {iteration}"
+        return f"lr {loaded:g} -> {new:g} ({why})"
+
     def actor_state(self) -> dict[str, Any]:
         return self.nets.actor.state_dict()
 
