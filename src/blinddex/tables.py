@@ -215,6 +215,13 @@ def cpu_name() -> str:
     return f"{model}, {os.cpu_count()} cores, {units}"
 
 
+def _home_relative(path: Any, home: str) -> Any:
+    """A path under the home directory as "~/...", so that no machine path is kept; anything else as it is."""
+    if isinstance(path, str) and (path == home or path.startswith(home.rstrip("/") + "/")):
+        return "~" + path[len(home.rstrip("/")):]
+    return path
+
+
 def keep_run(run: Path, root: Path, cpu: str | None = None) -> Path:
     """Copy a finished run's config.yaml, git.txt and eval.json into `root/<task>/<variant>/seed<k>/` and write
     training.json beside them (iterations, frames and hours of collection + update summed from metrics.jsonl,
@@ -248,6 +255,15 @@ def keep_run(run: Path, root: Path, cpu: str | None = None) -> Path:
     if isinstance(source.get("path"), str) and Path(source["path"]).is_absolute():  # a warm start's source file:
         where = Path(source["path"])  # the repository's prior by its place in the repository, else its name only
         source["path"] = f"priors/{where.name}" if where.parent.name == "priors" else where.name
+    home = str(Path.home())
+    for entry in cfg.get("history") or []:  # where the run lived before (a move, a fork): home-relative, as "~/..."
+        for key, values in (entry.get("changed") or {}).items():
+            if key in ("run_dir", "runs_root", "fork_from"):
+                entry["changed"][key] = [_home_relative(v, home) for v in values]
+        if "forked_from" in entry:
+            entry["forked_from"] = _home_relative(entry["forked_from"], home)
+    if isinstance(cfg.get("fork_from"), str):
+        cfg["fork_from"] = _home_relative(cfg["fork_from"], home)
     (dest / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False, allow_unicode=True), encoding="utf-8")
     (dest / "git.txt").write_text(commit, encoding="utf-8")
     (dest / "eval.json").write_text(json.dumps(ev, indent=1) + "\n", encoding="utf-8")

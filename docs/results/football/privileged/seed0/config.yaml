@@ -17,14 +17,14 @@ env:
     nconmax: 64
     njmax: 320
 train:
-  iterations: 1000
+  iterations: 1500
   checkpoint_every: 50
   torch_threads: 0
   max_diverged_frac: 0.05
   precision: auto
   video_every: 500
   video_seconds: 4.0
-  precision_resolved: bf16
+  precision_resolved: fp32
 curriculum:
   push_ramp_iterations:
   - 100
@@ -47,6 +47,17 @@ curriculum:
       penalty: -0.001
       until_iteration: 400
   start_on_object: null
+  object_damping:
+    start_value: 50.0
+    ramp_iterations:
+    - 300
+    - 600
+  balance_assist:
+    tilt_stiffness: 300.0
+    height_stiffness: 3000.0
+    ramp_iterations:
+    - 250
+    - 500
 estimator:
   hidden:
   - 256
@@ -57,9 +68,9 @@ estimator:
   target_eps: 0.0001
 eval:
   enabled: true
-  episodes: 4096
+  episodes: 512
   seed: 1000
-  max_envs: 1024
+  max_envs: 512
 task:
   name: football
   episode_s: 6.0
@@ -85,13 +96,18 @@ task:
     - 0.9
     - 1.1
   rewards:
-    foot_above_ball: null
+    foot_above_ball:
+      weight: 5.0
+      std: 0.2
+      target_height: 0.11
     foot_ball_contact:
       weight: 10.0
+      min_sole_height: 0.05
     foot_ball_approach:
       weight: 10.0
       std: 0.3
     foot_lift_near_ball: null
+    joint_pose: null
     alive:
       weight: 1.0
     support_foot_motion:
@@ -143,6 +159,12 @@ task:
       penalty: -0.001
       until_iteration: 400
   events: {}
+  balance_assist:
+    tilt_stiffness: 300.0
+    height_stiffness: 3000.0
+    ramp_iterations:
+    - 250
+    - 500
   success_contact_s: 1.0
   kick_foot: right_ankle_roll_link
   support_foot: left_ankle_roll_link
@@ -188,7 +210,14 @@ task:
       hip_roll:
       - -0.1
       - 0.1
+      ball_offset: 0.0
     start_on_foot: null
+    slow_ball:
+      start_value: 50.0
+      ramp_iterations:
+      - 300
+      - 600
+    slow_ball_gate: 0.05
 variant:
   name: privileged
   label: Privileged
@@ -307,9 +336,13 @@ algo:
   lr: 0.0003
   schedule: adaptive
   desired_kl: 0.015
-  adaptive_from: 800
+  adaptive_from: 601
   min_lr: 0.0001
   init_noise_std: 0.5
+  init_action_mean:
+    right_hip_pitch_joint: -3.6
+    right_knee_joint: 5.6
+    right_ankle_pitch_joint: -2.0
   critic_warmup_iterations: 0
   actor_hidden:
   - 1024
@@ -327,8 +360,18 @@ logger:
   entity: null
 device_resolved: cpu
 history:
-- iteration: 500
+- iteration: 300
   changed:
     train.iterations:
-    - 500
-    - 1000
+    - 300
+    - 700
+- iteration: 600
+  changed:
+    run_dir:
+    - ~/blinddex-runs/football/privileged/r21_seed0
+    - ~/blinddex-runs/football/privileged/r22_seed0
+- iteration: 700
+  changed:
+    train.iterations:
+    - 700
+    - 1500
