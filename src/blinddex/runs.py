@@ -573,15 +573,17 @@ def fork_source(cfg: Mapping[str, Any], run_dir: Path) -> dict[str, Any] | None:
     from blinddex.errors import ConfigError
 
     given = cfg.get("fork_from")
+    if not given:
+        return None
     run_dir = Path(run_dir)
     if holds_run(run_dir) and not cfg.get("force"):
+        if not (run_dir / "config.yaml").is_file():
+            return None  # prepare_run_dir says what that directory is
         recorded = read_run_config(run_dir).get("fork_from")
-        if given and not (recorded and _same_place(recorded, given)):
+        if not (recorded and _same_place(recorded, given)):
             raise ConfigError(f"fork_from={given}: {run_dir} already holds a run"
                               f"{f' (a fork of {recorded})' if recorded else ''}; a fork starts a new run_dir "
                               f"(or leave fork_from out to go on with that run)")
-        return None
-    if not given:
         return None
     where = f"fork_from={given}"
     source = Path(str(given)).expanduser()
