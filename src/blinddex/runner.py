@@ -34,12 +34,12 @@ from blinddex.algos.warmstart import apply_init_from, describe as describe_init_
 from blinddex.checkpoint import Checkpoint, layout_record
 from blinddex.envs import make_env
 from blinddex.envs.registry import check_task_variant, get_task
-from blinddex.errors import BlindDexError, CheckpointError, ConfigError
+from blinddex.errors import BlindDexError, CheckpointError
 from blinddex.evaluate import evaluate_run, format_metrics
-from blinddex.runs import (MetricsLog, Progress, RunLock, RunLog, WandbLogger, WriteError, fork_files, fork_source,
-                           hold_interrupts, mujoco_log, prepare_run_dir, read_run_config, remove_new_empty_dirs,
-                           remove_stale_temps, resumed_config, run_finished, truncate_metrics, write_config,
-                           write_run_files, writing)
+from blinddex.runs import (MetricsLog, Progress, RunLock, RunLog, WandbLogger, WriteError, check_fork_iteration,
+                           fork_files, fork_source, hold_interrupts, mujoco_log, prepare_run_dir, read_run_config,
+                           remove_new_empty_dirs, remove_stale_temps, resumed_config, run_finished, truncate_metrics,
+                           write_config, write_run_files, writing)
 
 log = logging.getLogger("blinddex.train")
 
@@ -257,9 +257,7 @@ class Runner:
 
     def _fork(self, copy: Path) -> None:
         """The loaded fork's files and learning rate (`fork_files`, `Learner.fork_lr`)."""
-        if self.start_it >= self.iterations:
-            raise ConfigError(f"fork_from={self.cfg['fork_from']}: its checkpoint is at iteration {self.start_it}; "
-                              f"train.iterations={self.iterations} must be larger for the fork to train")
+        check_fork_iteration(self.cfg["fork_from"], self.start_it, self.iterations)
         said = self.learner.fork_lr(self.forked["config"], self.cfg, self.start_it + 1)
         kept = fork_files(self.forked, self.run_dir, self.cfg, self.start_it, copy)
         self.runlog.say(f"forked {self.forked['run']} at its iteration {self.start_it} into {self.run_dir} "

@@ -570,7 +570,8 @@ def holds_run(run_dir: Path) -> bool:
 def fork_source(cfg: Mapping[str, Any], run_dir: Path) -> dict[str, Any] | None:
     """`fork_from`'s source, checked before anything is written: {run, commit, config}; None when fork_from is
     unset or `run_dir` already holds this fork (it resumes as any run does: a fork happens once)."""
-    from blinddex.errors import ConfigError
+    from blinddex.checkpoint import Checkpoint
+    from blinddex.errors import CheckpointError, ConfigError
 
     given = cfg.get("fork_from")
     if not given:
@@ -602,18 +603,22 @@ def fork_source(cfg: Mapping[str, Any], run_dir: Path) -> dict[str, Any] | None:
             raise ConfigError(f"{where}: that run is {key}={theirs}, this one {key}={mine}; a fork keeps its "
                               f"source's task, variant and seed (it goes on with its random states; init_from "
                               f"warm-starts a new run across tasks and variants)")
-    from blinddex.checkpoint import Checkpoint
-    from blinddex.errors import CheckpointError
-
     try:  # checked again on the copy the fork loads (`Runner.resume`): a source still training moves on
         iteration = Checkpoint.load(source / "checkpoint.pt").iteration
     except CheckpointError as exc:
         raise ConfigError(f"{where}: {exc}") from None
-    if iteration >= int(cfg["train"]["iterations"]):
-        raise ConfigError(f"{where}: its checkpoint is at iteration {iteration}; train.iterations="
-                          f"{cfg['train']['iterations']} must be larger for the fork to train")
+    check_fork_iteration(given, iteration, int(cfg["train"]["iterations"]))
     commit = (source / "git.txt").read_text(encoding="utf-8").strip() if (source / "git.txt").is_file() else None
     return {"run": str(source.resolve()), "commit": commit, "config": old}
+
+
+def check_fork_iteration(given: Any, iteration: int, wanted: int) -> None:
+    """A fork trains only past its source's checkpoint (checked on the source, then on the copy loaded)."""
+    from blinddex.errors import ConfigError
+
+    if iteration >= wanted:
+        raise ConfigError(f"fork_from={given}: its checkpoint is at iteration {iteration}; train.iterations="
+                          f"{wanted} must be larger for the fork to train")
 
 
 def fork_files(forked: Mapping[str, Any], run_dir: Path, cfg: Mapping[str, Any], iteration: int,

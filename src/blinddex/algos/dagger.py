@@ -129,10 +129,7 @@ class DAgger(Learner):
         new = float(after["variant"]["dagger"]["lr"])
         if new == float(before["variant"]["dagger"]["lr"]):
             return None
-        loaded = self.lr
-        for group in self.optimizer.param_groups:
-            group["lr"] = new
-        return f"lr {loaded:g} -> {new:g} (variant.dagger.lr)"
+        return self._set_lr(new, "variant.dagger.lr")
 
     def beta(self, iteration: int) -> float:
         """Probability of executing the teacher's action in `iteration` (1-based): linear decay to 0."""

@@ -49,6 +49,13 @@ class Learner:
         what changed (None: nothing)."""
         return None
 
+    def _set_lr(self, lr: float, why: str) -> str:
+        """Every parameter group of `self.optimizer` at `lr`; the line `fork_lr` says."""
+        loaded = self.lr
+        for group in self.optimizer.param_groups:
+            group["lr"] = lr
+        return f"lr {loaded:g} -> {lr:g} ({why})"
+
     def begin_iteration(self, iteration: int) -> None:
         """Called before the batch of `iteration` (1-based) is collected."""
 

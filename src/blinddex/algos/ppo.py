@@ -291,11 +291,7 @@ class PPO(Learner):
         rule = self.schedule is not None and iteration >= self.adaptive_from
         if (rule and new == float(before["algo"]["lr"])) or (not rule and self.lr == new):
             return None
-        loaded = self.lr
-        for group in self.optimizer.param_groups:
-            group["lr"] = new
-        why = "algo.lr" if rule else f"algo.lr, the KL rule not acting at iteration {iteration}"
-        return f"lr {loaded:g} -> {new:g} ({why})"
+        return self._set_lr(new, "algo.lr" if rule else f"algo.lr, the KL rule not acting at iteration {iteration}")
 
     def actor_state(self) -> dict[str, Any]:
         return self.nets.actor.state_dict()
