@@ -24,6 +24,16 @@ sys.path.insert(0, str(Path(__file__).parent))  # tiny_env
 WALKING_VARIANTS = ("imu_pe", "noimu_pe", "noimu_nope")
 
 
+def load_script(path: Path, name: str | None = None):
+    """A file that is not in a package (scripts/*.py, deploy/*.py) imported as a module."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(name or path.stem, path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
 def compose_train(*overrides: str) -> dict:
     """The train config composed as the CLI would, resolved to plain containers."""
     register_schemas()

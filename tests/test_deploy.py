@@ -6,7 +6,6 @@ public MJCF alone."""
 from __future__ import annotations
 
 import ast
-import importlib.util
 import math
 import re
 import subprocess
@@ -17,7 +16,7 @@ import mujoco
 import numpy as np
 import pytest
 import yaml
-from conftest import REPO, compose_train
+from conftest import REPO, compose_train, load_script
 
 ort = pytest.importorskip("onnxruntime")
 
@@ -56,10 +55,7 @@ def _mjcf() -> Path:
 
 
 def _client_module():
-    spec = importlib.util.spec_from_file_location("sim2sim_client", CLIENT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script(CLIENT, "sim2sim_client")
 
 
 def _env(run_dir: Path, quiet: bool = False, **kw):

@@ -2,21 +2,17 @@
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import pytest
 import torch
-from conftest import compose_train
+from conftest import compose_train, load_script
 
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "football_touches.py"
 
 
 def _script():
-    spec = importlib.util.spec_from_file_location("football_touches", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script(SCRIPT)
 
 
 def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys):

@@ -2,20 +2,16 @@
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import pytest
-from conftest import compose_train
+from conftest import compose_train, load_script
 
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "suitcase_hold_pose.py"
 
 
 def _script():
-    spec = importlib.util.spec_from_file_location("suitcase_hold_pose", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script(SCRIPT)
 
 
 def test_bad_input_is_one_line_and_exit_2(capsys):
