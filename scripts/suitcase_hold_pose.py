@@ -114,6 +114,9 @@ def main(argv: list[str] | None = None) -> None:
         cli.Key("overrides", positional=True, nargs="*", metavar="KEY=VALUE", help="train config overrides"),
         passthrough="overrides")
     args = parser.parse(argv)
+    bare = [o for o in args.overrides if "=" not in o]
+    if bare:
+        parser.error(f"{bare[0]!r} is neither a key nor a train override key=value")
     if not (math.isfinite(args.seconds) and args.seconds > 0):
         raise ConfigError(f"seconds={args.seconds}: must be a positive number of seconds")
     overrides = ["task=suitcase", "variant=privileged", "logger=none", "scale=workstation",

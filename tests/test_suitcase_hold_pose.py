@@ -16,7 +16,8 @@ def _script():
 
 def test_bad_input_is_one_line_and_exit_2(capsys):
     mod = _script()
-    for argv, what in ((["seconds=-1"], "seconds"), (["envs=abc"], "envs"), (["above=high"], "above")):
+    for argv, what in ((["seconds=-1"], "seconds"), (["envs=abc"], "envs"), (["above=high"], "above"),
+                      (["upward"], "upward")):
         with pytest.raises(SystemExit) as exc:
             mod.main(argv)
         err = capsys.readouterr().err.strip().splitlines()
