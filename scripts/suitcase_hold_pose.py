@@ -29,31 +29,16 @@ HARNESS = "curriculum.balance_assist={tilt_stiffness: 300.0, height_stiffness: 3
 
 def solved_pose(env, task, above: float, behind: float, min_units: float = 0.2) -> dict[str, float]:
     """{joint: action units} of the reach joints that move at least `min_units`, for the plate flat at the gap's
-    centre + (-behind, 0, above)."""
-    import mujoco
+    centre + (-behind, 0, above) (`first_case_reach`)."""
     import numpy as np
 
     from blinddex.envs.tasks import suitcase as sc
 
-    model, c = env.model, task["case"]
-    data = mujoco.MjData(model)
-    mujoco.mj_resetDataKeyframe(model, data, env.robot.keyframe)
-    q0 = data.qpos.copy()
-    mid = lambda r: 0.5 * (float(r[0]) + float(r[1]))  # noqa: E731
-    x, y = (float(v) for v in c["spawn"]["first"])
-    gap = sc.gap_centre(x, y, mid(task["table"]["height"]), mid(c["height"]), float(c["recess_depth"]),
-                        float(c["bar_radius"]))
-    fit = sc.solve_plate_pose(model, data, gap + np.array([-behind, 0.0, above]), hand_offset=task["hand"]["pos"],
-                              long_axis=np.array([1.0, 0.0, 0.0]))
-    print(f"gap centre {np.round(gap, 3).tolist()}; target {above:.2f} m above, {behind:.2f} m nearer: plate "
-          f"{100 * fit.pos_err:.1f} cm from it, {fit.flat_deg:.0f} deg from flat")
-    pose = {}
-    for j in sc.REACH_JOINTS:
-        a = model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j)]
-        units = float(fit.qpos[a] - q0[a]) / env.action_scale
-        if abs(units) >= min_units:
-            pose[j] = round(units, 2)
-    return pose
+    target, fit, joints = sc.first_case_reach(env.model, env.robot.keyframe, task, offset=(-behind, 0.0, above))
+    print(f"gap centre {np.round(target - np.array([-behind, 0.0, above]), 3).tolist()}; target {above:.2f} m above, "
+          f"{behind:.2f} m nearer: plate {100 * fit.pos_err:.1f} cm from it, {fit.flat_deg:.0f} deg from flat")
+    units = {j: v / env.action_scale for j, v in joints.items()}
+    return {j: round(u, 2) for j, u in units.items() if abs(u) >= min_units}
 
 
 def hold(env, pose: dict[str, float], seconds: float) -> tuple[int, Counter, list[dict[str, float]]]:
@@ -78,7 +63,7 @@ def hold(env, pose: dict[str, float], seconds: float) -> tuple[int, Counter, lis
         s = env.state()
         done = td["next", "done"].reshape(-1)
         ended += int((done & running).sum())
-        for name, fired in env._last_parts.items():
+        for name, fired in env.ended_by.items():
             by[name] += int((fired & done & running).sum())
         if t % every == 0 and running.any():
             rel = (st.hand_frame(s)[0] - st.handle_gap_point(s))[running]

@@ -29,28 +29,15 @@ def spare_reach(model, data, target, hand_offset, step: float = 0.005, most: flo
     return spare
 
 
-def reach_pose(model, data, task, keyframe_qpos, min_offset: float = 0.25) -> dict[str, float]:
-    """The plate flat at the gap of a case at `task.case.spawn.first`, unrotated (its long axis across the bar),
-    on a table and with a case height at the middle of their ranges: {joint: offset from the keyframe (rad)} for
-    the reach joints that move at least `min_offset`."""
-    import mujoco
-
+def reach_pose(model, keyframe: int, task, min_offset: float = 0.25) -> dict[str, float]:
+    """The plate flat at the gap of a case at `task.case.spawn.first` (`first_case_reach`): {joint: offset from
+    the keyframe (rad)} for the reach joints that move at least `min_offset`."""
     from blinddex.envs.tasks import suitcase as sc
 
-    c, mid = task["case"], (lambda r: 0.5 * (float(r[0]) + float(r[1])))
-    x, y = (float(v) for v in c["spawn"]["first"])
-    target = sc.gap_centre(x, y, mid(task["table"]["height"]), mid(c["height"]), float(c["recess_depth"]),
-                           float(c["bar_radius"]))
-    fit = sc.solve_plate_pose(model, data, target, hand_offset=task["hand"]["pos"], long_axis=np.array([1.0, 0.0, 0.0]))
+    target, fit, joints = sc.first_case_reach(model, keyframe, task)
     print(f"gap centre {np.round(target, 3).tolist()}: plate {100 * fit.pos_err:.1f} cm from it, "
           f"{fit.flat_deg:.0f} deg from flat, long axis {fit.across_deg:.0f} deg from across the bar")
-    out = {}
-    for j in sc.REACH_JOINTS:
-        a = model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j)]
-        offset = float(fit.qpos[a] - keyframe_qpos[a])
-        if abs(offset) >= min_offset:
-            out[j] = round(offset, 2)
-    return out
+    return {j: round(v, 2) for j, v in joints.items() if abs(v) >= min_offset}
 
 
 def main(argv: list[str]) -> int:
@@ -66,9 +53,7 @@ def main(argv: list[str]) -> int:
     env = make_env(cfg, num_envs=1, seed=0, nthread=1)
     model = env.model
     if pose:
-        data = mujoco.MjData(model)
-        mujoco.mj_resetDataKeyframe(model, data, env.robot.keyframe)
-        offsets = reach_pose(model, data, task, data.qpos.copy())
+        offsets = reach_pose(model, env.robot.keyframe, task)
         print("pose: {" + ", ".join(f"{j}: {v}" for j, v in offsets.items()) + "}")
         env.close()
         return 0

@@ -463,7 +463,7 @@ def _raised_leg_tilts(env, steps: int = 60) -> tuple[torch.Tensor, torch.Tensor]
         g = mu.projected_gravity(env.root.qpos()[:, 3:7].float())
         tilt = torch.where(running, torch.maximum(tilt, torch.rad2deg(torch.arccos((-g[:, 2]).clamp(-1, 1)))), tilt)
         done = td["next", "done"].squeeze(-1)
-        fell |= running & done & env._last_parts["fall"].bool()
+        fell |= running & done & env.ended_by["fall"].bool()
         running &= ~done
         td = td["next"]
     return fell, tilt

@@ -140,6 +140,30 @@ def test_the_reach_solver_reports_a_target_beyond_the_arm_as_out_of_reach(make_s
     assert 0.05 < far.pos_err < 0.5
 
 
+def test_the_first_case_reach_puts_the_plate_at_the_gap_plus_the_asked_offset(make_suitcase_env):
+    """`first_case_reach`: the gap of the case at spawn.first on the middle heights (by hand from the config), the
+    offset added to it, and its joint offsets, applied to the keyframe, put the plate's centre there."""
+    env = make_suitcase_env(num_envs=1)
+    cfg = compose_train("task=suitcase", "variant=blind_nose")["task"]
+    c = cfg["case"]
+    x, y = c["spawn"]["first"]
+    top, H = sum(cfg["table"]["height"]) / 2, sum(c["height"]) / 2
+    gap_z = top + H - (c["recess_depth"] + 2 * c["bar_radius"]) / 2
+    m = env.model
+    for offset in ((0.0, 0.0, 0.0), (-0.05, 0.0, 0.15)):
+        target, fit, joints = sc.first_case_reach(m, env.robot.keyframe, cfg, offset=offset)
+        np.testing.assert_allclose(target, np.array([x, y, gap_z]) + offset, atol=1e-12)
+        assert fit.pos_err < 2e-3 and set(joints) == set(sc.REACH_JOINTS)
+        d = mujoco.MjData(m)
+        mujoco.mj_resetDataKeyframe(m, d, env.robot.keyframe)
+        for j, dq in joints.items():
+            d.qpos[m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j)]] += dq
+        mujoco.mj_kinematics(m, d)
+        hand = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, sc.HANDS[1])
+        plate = d.xpos[hand] + d.xmat[hand].reshape(3, 3) @ np.asarray(cfg["hand"]["pos"], float)
+        np.testing.assert_allclose(plate, target, atol=2e-3)
+
+
 # ============================================================================ defect 5: the velocity limit
 def test_exploration_noise_does_not_trip_the_joint_velocity_limit_and_a_fast_joint_still_does(make_suitcase_env):
     """N(0, 1) actions (the initial exploration std) for 2 s from standing in 64 envs: no env ends by the

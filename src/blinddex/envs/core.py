@@ -303,6 +303,12 @@ class BlindDexEnv(EnvBase):
         """(N,) control steps since each episode started (read-only)."""
         return self._step_count.clone()
 
+    @property
+    def ended_by(self) -> dict[str, torch.Tensor]:
+        """The last step's terminations, by name: (N,) bool each, `diverged` included; a termination softened to
+        a penalty (`curriculum.soft_terminations`) reads False while it ends nothing (read-only copies)."""
+        return {k: v.clone() for k, v in self._last_parts.items()}
+
     def refresh(self, forward: bool = True) -> None:
         """After writing state from outside a step (tests, edits): recompute derived quantities (body poses,
         sensors) with mj_forward and drop the cached `state()`."""

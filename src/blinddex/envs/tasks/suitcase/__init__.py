@@ -15,7 +15,8 @@ terms, privileged edits), `task.py` (the config schema and `SuitcaseTask`), `rea
 reaches the gap under the bar over the spawn box: for the tests and scripts/suitcase_reach.py).
 """
 
-from blinddex.envs.tasks.suitcase.reach import PlateFit, REACH_JOINTS, gap_centre, solve_plate_pose, spawn_reach
+from blinddex.envs.tasks.suitcase.reach import (PlateFit, REACH_JOINTS, first_case_reach, gap_centre, solve_plate_pose,
+                                                spawn_reach)
 from blinddex.envs.tasks.suitcase.scene import (CASE_BODY, CASE_GEOMS, CASE_JOINT, HAND_ROOTS, HANDS, TABLE_BODY,
                                                 add_scene, add_table_and_case, box_inertia, case_geometry,
                                                 replace_hands)
@@ -35,7 +36,7 @@ __all__ = ["CASE_BODY", "CASE_GEOMS", "CASE_JOINT", "HANDS", "HAND_ROOTS", "REAC
            "CaseSpawnCfg", "HandCfg", "PlateFit", "SuitcaseCfg", "SuitcaseState", "SuitcaseTask", "TableCfg",
            "add_scene", "add_table_and_case", "box_inertia", "case_bottom_corners_w", "case_geometry",
            "case_in_torso", "case_pos_w", "case_quat_w", "case_tilt_cos", "edit_case_and_table",
-           "edit_termination_references", "gap_centre", "hand_frame", "handle_gap_point", "joint_velocity_limits",
+           "edit_termination_references", "first_case_reach", "gap_centre", "hand_frame", "handle_gap_point", "joint_velocity_limits",
            "lift_height", "obs_case_pos", "obs_case_rot6d", "obs_case_size", "obs_feet_timers", "obs_hand_contacts",
            "obs_object_state", "rew_case_upright", "rew_hand_alignment", "rew_hand_to_handle", "rew_handle_contact",
            "rew_lift", "replace_hands", "solve_plate_pose", "spawn_reach", "term_feet_off_ground", "term_foot_slide",

@@ -1,7 +1,8 @@
 """Suitcase's reach: can the right hand's plate lie flat in the gap under the bar from the standing start? A
 damped-least-squares solve of the waist and right arm on the model (`solve_plate_pose`) and its sweep over the
-corners of the configured spawn box (`spawn_reach`), for the tests and scripts/suitcase_reach.py; the task's
-training does not use it.
+corners of the configured spawn box (`spawn_reach`), and the pose that reaches a point near the gap of the case
+at the spawn's first place (`first_case_reach`), for the tests and scripts/suitcase_reach.py, suitcase_hold_pose.py;
+the task's training does not use it.
 """
 
 from __future__ import annotations
@@ -125,3 +126,26 @@ def spawn_reach(model, keyframe: int, cfg, tol_m: float = 0.005, tol_deg: float 
                      "thickness": float(W), "length": float(L), "pos_err": fit.pos_err, "flat_deg": fit.flat_deg,
                      "reached": fit.pos_err <= tol_m and fit.flat_deg <= tol_deg})
     return rows
+
+
+def first_case_reach(model, keyframe: int, cfg, offset=(0.0, 0.0, 0.0)) -> tuple[np.ndarray, PlateFit, dict[str, float]]:
+    """The plate flat at the gap of a case at `case.spawn.first`, unrotated (its long axis across the bar), on a
+    table and with a case height at the middle of their ranges, moved by `offset` (3,) (m, world frame), the robot at
+    `keyframe`: (the target (3,), its fit, {reach joint: offset from the keyframe's qpos (rad)})."""
+    import mujoco
+    import numpy as np
+
+    c, mid = cfg["case"], (lambda r: 0.5 * (float(r[0]) + float(r[1])))
+    x, y = (float(v) for v in c["spawn"]["first"])
+    gap = gap_centre(x, y, mid(cfg["table"]["height"]), mid(c["height"]), float(c["recess_depth"]),
+                     float(c["bar_radius"]))
+    target = gap + np.asarray(offset, float)
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, keyframe)
+    q0 = data.qpos.copy()
+    fit = solve_plate_pose(model, data, target, hand_offset=cfg["hand"]["pos"], long_axis=np.array([1.0, 0.0, 0.0]))
+    joints = {}
+    for j in REACH_JOINTS:
+        a = model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j)]
+        joints[j] = float(fit.qpos[a] - q0[a])
+    return target, fit, joints
