@@ -94,6 +94,26 @@ def test_columns_of_shared_terms_are_copied_the_others_zero_and_the_command_fold
     torch.testing.assert_close(_loc(dst, x), _loc(src, xs), rtol=0, atol=1e-5)
 
 
+def test_a_source_with_this_runs_very_layout_is_copied_whole_older_frames_included():
+    """A DAgger student carried into PPO of its variant: the same stacked input, so the older frames' columns and
+    statistics come too and the actor acts as the source on any input (the newest-frame mapping would zero them)."""
+    src = _randomized(make_networks(11, 11, 3, TINY))
+    dst = make_networks(11, 11, 3, TINY)
+    same = InputLayout(dict(DST.terms), 11)  # as a checkpoint records it: newest-frame columns and the width
+    summary = map_network(dst.actor, {k: v.clone() for k, v in src.actor.state_dict().items()}, same, DST, "actor",
+                          EPS)
+    assert summary["copied"] == ["b", "a", "c", "d"] and not summary["zero"]
+    assert torch.equal(dst.actor_norm.mean, src.actor_norm.mean) and torch.equal(dst.actor_norm.var, src.actor_norm.var)
+    x = torch.randn(16, 11, generator=torch.Generator().manual_seed(2)) * 3
+    torch.testing.assert_close(_loc(dst, x), _loc(src, x), rtol=0, atol=1e-6)
+    wider = InputLayout({**DST.terms, "e": (11, 12)}, 12)  # one more term: mapped term by term, as before
+    src12 = _randomized(make_networks(12, 11, 3, TINY))
+    other = make_networks(11, 11, 3, TINY)
+    map_network(other.actor, {k: v.clone() for k, v in src12.actor.state_dict().items()}, wider, DST, "actor", EPS)
+    first = [m for m in other.actor.modules() if isinstance(m, torch.nn.Linear)][0].weight
+    assert torch.equal(first[:, 0:5], torch.zeros(first.shape[0], 5))  # its older frame zero
+
+
 def test_the_carried_normalizer_count_is_capped_at_one_iteration_of_samples():
     """A long source's count would hold this run's own terms near mean 0, variance 1 for thousands of iterations;
     capped, a new term's mean reaches half its data's after one iteration's samples."""

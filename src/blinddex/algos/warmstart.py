@@ -16,6 +16,9 @@ layouts (each term's columns in the network's input, as checkpoints record them)
                     of observations behind them; this run's own terms start at mean 0, variance 1
     the rest        hidden and output layers, and the actor's action std, copied as they are
 
+A source with this run's very layout (the same terms at the same newest-frame columns, the same input width: a
+DAgger student carried into a PPO run of the same variant) is copied whole, every frame's columns and statistics.
+
 A source that cannot be carried over is refused in one line (ConfigError): other hidden sizes, another action
 dimension, no term in common, a term of another width, another normalizer eps, a critic without a recorded layout.
 The estimator is not warm-started (its targets are the task's).
@@ -256,7 +259,10 @@ def map_network(net: nn.Module, src_state: Mapping[str, torch.Tensor], src: Inpu
     mean.zero_()
     var.fill_(1.0)
     bias = b_src.double().clone()
-    for t in shared:
+    same = src.terms == dst.terms and src.dim == dst.dim  # this run's very layout: every frame copied as it was
+    if same:
+        w, mean, var = w_src.clone(), mean_src.clone(), var_src.clone()
+    for t in () if same else shared:
         s = slice(*src.terms[t])
         w[:, slice(*dst.terms[t])] = w_src[:, s]
         for f in dst.frames(t):
