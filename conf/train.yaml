@@ -88,8 +88,9 @@ curriculum:                              # training-only schedules (evaluation a
   start_on_object: null                  # {share: 0.3, ramp_iterations: [start, full]}: a reverse curriculum,
                                          # that share of the training resets starts in the task's goal contact
                                          # (football: the right foot raised over a ball placed under its sole,
-                                         # task.ball.on_foot), the share falling linearly to 0 over [start, full];
-                                         # evaluation never does; null = off (football only)
+                                         # task.ball.on_foot; skateboard: over the deck of a board placed under
+                                         # it, task.board.on_deck), the share falling linearly to 0 over [start,
+                                         # full]; evaluation never does; null = off (football, skateboard)
   object_damping: null                   # {start_value: 5.0, ramp_iterations: [start, full]}: a slow object,
                                          # each training reset gives it a damping of its translation, vertical
                                          # included (N s/m: a force -D v on its centre), falling linearly from

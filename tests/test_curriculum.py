@@ -231,6 +231,62 @@ def test_football_reverse_curriculum_rejects_a_bad_entry(entry, message):
         _football_env(f"curriculum.start_on_object={entry}", num_envs=2)
 
 
+def test_skateboard_reverse_curriculum_starts_a_share_with_the_right_sole_over_the_deck():
+    """`curriculum.start_on_object` on the skateboard: the raised rows' board lies straight with the right sole
+    over its axis, `on_deck.sole_from_centre` from its centre, the sole above the deck's top and nothing touching;
+    the PD targets hold the pose (the sole comes down onto the deck), the others start as without it; none at the
+    ramp's end or in evaluation; a sole place off the deck's flat is refused."""
+    from blinddex.envs import make_env
+    from blinddex.envs.object_task import sole_points
+    from blinddex.envs.tasks.skateboard import terms as sk
+
+    cfg = compose_train("task=skateboard", "variant=privileged",
+                        "curriculum.start_on_object={share:0.5,ramp_iterations:[10,20]}")
+    cfg["task"]["noise"], cfg["task"]["domain_randomization"] = {}, {}
+    b = cfg["task"]["board"]
+    top = b["wheel_radius"] + b["truck_drop"] + b["thickness"]  # the deck's top over the floor
+    env = make_env(cfg, num_envs=64, seed=0, nthread=1)
+    try:
+        env.set_training_iteration(1)
+        td = env.reset()
+        s = env.state()
+        sole = sole_points(s)[:, 1]
+        raised = sole[:, 2] > 0.1
+        assert env.curriculum()["curriculum/start_on_deck"] == 0.5 and 20 <= int(raised.sum()) <= 44
+        pos, q = sk.board_pos_w(s), sk.board_quat_w(s)
+        yaw = torch.rad2deg(2 * torch.atan2(q[:, 3], q[:, 0]))
+        assert torch.allclose(yaw[raised], torch.zeros(int(raised.sum())), atol=1e-4)
+        along = float(b["on_deck"]["sole_from_centre"])
+        torch.testing.assert_close(sole[raised, :2].double(), pos[raised, :2].double() + torch.tensor([along, 0.0],
+                                   dtype=torch.float64), rtol=0, atol=1e-5)
+        gap = sole[raised, 2] - top
+        assert gap.min() > 0.0 and gap.max() < 0.05  # 1-4 cm over the yaml's ranges
+        assert not (s.contact_count["board_robot"] > 0).any()  # no start touches the board
+        assert torch.allclose(env.task.state.board_spawn_xy[raised], pos[raised, :2].float(), atol=1e-5)
+        ctrl = env._ctrl.float()
+        assert torch.allclose(ctrl[raised], s.q[raised], atol=1e-5)
+        assert torch.allclose(ctrl[~raised], env.q_default.expand(int((~raised).sum()), -1))
+        held = env._action.clone()
+        for _ in range(10):  # 0.2 s holding the start pose: the raised sole comes down onto the deck
+            td["action"] = held.clone()
+            td = env.step_mdp(env.step(td))
+        on_deck = env.state().contact_count["board_right_ankle_roll_link"] > 0
+        assert bool(on_deck[raised].all()) and not on_deck[~raised].any()
+        for it in (20, None):
+            env.set_training_iteration(it)
+            env.reset()
+            assert env.curriculum()["curriculum/start_on_deck"] == 0.0
+            assert not (sole_points(env.state())[:, 1, 2] > 0.1).any()
+    finally:
+        env.close()
+    with pytest.raises(ConfigError, match=r"task.board.on_deck.sole_from_centre must lie on the deck's flat section"):
+        make_env(compose_train("task=skateboard", "variant=privileged", "task.board.on_deck.sole_from_centre=-0.3"),
+                 num_envs=2, seed=0, nthread=1)
+    with pytest.raises(ConfigError, match=r"task.board.on_deck.knee must be \[lo, hi\] with lo <= hi"):
+        make_env(compose_train("task=skateboard", "variant=privileged", "task.board.on_deck.knee=[0.5,0.3]"),
+                 num_envs=2, seed=0, nthread=1)
+
+
 def test_a_football_curriculum_on_another_task_is_refused_before_the_run_starts():
     from blinddex.config.schema import validated
 

@@ -49,6 +49,20 @@ board:                     # the model (src/blinddex/envs/tasks/skateboard/scene
     # paper's at `full`. Evaluation always uses the full ones.
     first: [0.6, 0.0]
     ramp_iterations: ${curriculum.spawn_ramp_iterations}
+  # Reverse curriculum (conf/train.yaml `curriculum.start_on_object`, null = off): a share of the training resets
+  # starts with the right leg raised in a pose drawn from these offsets to q_default (rad; the ankle pitch takes
+  # -(hip_pitch + knee): the sole level in pitch; checked against the joint limits) and the board, straight, right
+  # under it: the sole over the deck's axis, sole_from_centre from its centre (behind it: between the rear bolt and
+  # the middle, clear of the tail's kick under the heel), hovering 1-4 cm above the deck's top, 0.29-0.38 m ahead of the pelvis, touching
+  # nothing. The PD targets hold that whole start pose until the policy's first action: held as a constant action,
+  # the sole is on the deck within 0.2 s; with the training harness every such episode runs 1 s, without it every
+  # one falls within 1 s (measured, 64 starts).
+  on_deck:
+    hip_pitch: [-0.8, -0.7]
+    knee: [0.3, 0.5]
+    hip_roll: [-0.05, 0.05]
+    sole_from_centre: -0.12
+  start_on_deck: ${curriculum.start_on_object}   # {share, ramp_iterations} or null (training only)
   randomize:               # per environment, at every reset
     mass_scale: [0.8, 1.2]          # one scale for deck, trucks and wheels (inertias follow)
     deck_friction: [0.7, 1.2]       # grip tape, worn to new

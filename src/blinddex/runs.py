@@ -410,7 +410,11 @@ ADDED_TASK_KEYS = {"football": {"task.ball.spawn.first": [0.27, -0.12], "task.ba
                                 "task.rewards.foot_lift_near_ball": None, "task.rewards.joint_pose": None},
                    "suitcase": {"task.case.spawn.first": [0.48, -0.10],  # read only with a spawn curriculum
                                 "task.rewards.joint_pose": None},  # the pose prior, off in every earlier run
-                   "skateboard": {"task.board.spawn.first": [0.6, 0.0], "task.rewards.joint_pose": None}}
+                   "skateboard": {"task.board.spawn.first": [0.6, 0.0], "task.rewards.joint_pose": None,
+                                  # read only with a reverse curriculum (null in every earlier run)
+                                  "task.board.on_deck.hip_pitch": [-0.8, -0.7], "task.board.on_deck.knee": [0.3, 0.5],
+                                  "task.board.on_deck.hip_roll": [-0.05, 0.05],
+                                  "task.board.on_deck.sole_from_centre": -0.12, "task.board.start_on_deck": None}}
 
 
 def with_added_keys(cfg: dict[str, Any]) -> dict[str, Any]:

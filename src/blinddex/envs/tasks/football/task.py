@@ -11,9 +11,9 @@ from omegaconf import MISSING
 
 from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
-from blinddex.envs.events import parse_ramp, ramp_scale
 from blinddex.envs.object_task import (ObjectTask, ObjectTaskCfg, object_obs_terms, object_plot_panels,
                                        object_reward_terms, term_illegal_ground_contact)
+from blinddex.envs.raised_leg import RaisedLeg, RaisedLegCfg, fading, parse_ramped, parse_share
 from blinddex.envs.state import SimState
 from blinddex.envs.task import Marker
 from blinddex.envs.tasks.football import scene
@@ -39,10 +39,7 @@ class SpawnCfg:
 
 
 @dataclass
-class OnFootCfg:
-    hip_pitch: List[float] = MISSING  # rad added to the kicking leg's q_default, uniform
-    knee: List[float] = MISSING
-    hip_roll: List[float] = MISSING
+class OnFootCfg(RaisedLegCfg):  # the kicking leg's raised pose (envs/raised_leg.py) and where the ball goes
     ball_offset: float = MISSING  # m: the ball up to this far (horizontally) from under the raised sole; 0 = under it
 
 
@@ -140,7 +137,7 @@ class FootballTask(ObjectTask):
             "terminated": torch.zeros(self.num_envs, dtype=torch.bool),  # written by the env at every step
         })
         self._solref = env.expanded("geom_solref")
-        self._on_foot = self._parse_start_on_foot(cfg["ball"].get("start_on_foot"))
+        self._on_foot = parse_share(cfg["ball"].get("start_on_foot"))
         self._slow = self._parse_object_damping(cfg["ball"].get("slow_ball"))
         # the ball's free-joint dof damping, per simulation, only with the curriculum (a shared model otherwise)
         self._dof_damping = env.expanded("dof_damping") if self._slow is not None else None
@@ -154,16 +151,14 @@ class FootballTask(ObjectTask):
         self._slow_gate = None if gate is None else float(gate)
         self._radius = float(cfg["ball"]["radius"])
         self._all_rows = torch.arange(self.num_envs)
-        side = cfg["kick_foot"].split("_")[0]  # "right": the kicking leg's joints
-        self._leg_joints = tuple(env.robot.joint_names.index(f"{side}_{j}_joint")
-                                 for j in ("hip_pitch", "knee", "ankle_pitch", "hip_roll"))
-        self._check_on_foot(cfg["ball"]["on_foot"])
+        self._check_ball_offset(cfg["ball"]["on_foot"])
+        # the kicking leg ("right") raised over the ball in a reverse curriculum's starts
+        self._raised = RaisedLeg(env, cfg["kick_foot"].split("_")[0], cfg["ball"]["on_foot"], "task.ball.on_foot")
         self._ball_offset = float(cfg["ball"]["on_foot"].get("ball_offset", 0.0))  # older configs: under the sole
         if self._ball_offset > 0.0 and self._on_foot is None:
             raise ConfigError(f"task.ball.on_foot.ball_offset={self._ball_offset:g} moves the reverse curriculum's "
                               f"ball, which is off: set curriculum.start_on_object too, or "
                               f"task.ball.on_foot.ball_offset=0")
-        self._held: tuple[torch.Tensor, torch.Tensor] | None = None
         self.set_training_iteration(None)  # the full rectangle until training sets an iteration
 
     curricula = ObjectTask.curricula + ("start_on_object", "object_damping")
@@ -172,60 +167,22 @@ class FootballTask(ObjectTask):
     @classmethod
     def check_curricula(cls, curriculum) -> None:
         super().check_curricula(curriculum)
-        cls._parse_start_on_foot(curriculum.get("start_on_object"))
+        parse_share(curriculum.get("start_on_object"))
         cls._parse_object_damping(curriculum.get("object_damping"))
-
-    @staticmethod
-    def _parse_ramped(entry, where: str, key: str, ok, what: str, name: str) -> tuple[float, tuple[int, int]] | None:
-        """A training curriculum `{key: value, ramp_iterations: [start, full]}` (or null: None) as (value, ramp);
-        `ok(value)` says whether the value is valid, `what` describes a valid one, `name` the curriculum (for
-        the hint that null switches it off); anything wrong is one ConfigError."""
-        if entry is None:
-            return None
-        if not isinstance(entry, dict) or set(entry) != {key, "ramp_iterations"}:
-            raise ConfigError(f"{where} must be {{{key}: ..., ramp_iterations: [start, full]}} or null, got {entry!r}")
-        value = entry[key]
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not ok(float(value)):
-            raise ConfigError(f"{where}.{key} must be {what}, got {value!r}")
-        if entry["ramp_iterations"] is None:  # parse_ramp's null means "no curriculum": here it would do nothing
-            raise ConfigError(f"{where}.ramp_iterations must be [start, full], got null (to switch the {name} off, "
-                              f"set {where}=null)")
-        return float(value), parse_ramp(entry["ramp_iterations"], f"{where}.ramp_iterations")
-
-    @classmethod
-    def _parse_start_on_foot(cls, entry) -> tuple[float, tuple[int, int]] | None:
-        """`curriculum.start_on_object` for football: (share, [start, full]) or None."""
-        return cls._parse_ramped(entry, "curriculum.start_on_object", "share", lambda v: 0.0 <= v <= 1.0,
-                                 "a number in [0, 1]", "reverse curriculum")
 
     @classmethod
     def _parse_object_damping(cls, entry) -> tuple[float, tuple[int, int]] | None:
         """`curriculum.object_damping` for football: (start_value N s/m, [start, full]) or None."""
-        return cls._parse_ramped(entry, "curriculum.object_damping", "start_value",
+        return parse_ramped(entry, "curriculum.object_damping", "start_value",
                                  lambda v: 0.0 < v < float("inf"),
                                  "a damping > 0 (N s/m; null switches the slow ball off)", "slow ball")
 
-    def _check_on_foot(self, c) -> None:
-        """`ball.on_foot`: each range [lo, hi] with lo <= hi, and the raised pose within the joint limits (the
-        ankle pitch's -(hip_pitch + knee) is what can leave them); one error naming the bound to change."""
+    def _check_ball_offset(self, c) -> None:
+        """`ball.on_foot.ball_offset`: a distance >= 0 (the raised pose's ranges: `RaisedLeg`)."""
         offset = c.get("ball_offset", 0.0)
         if isinstance(offset, bool) or not isinstance(offset, (int, float)) or not 0.0 <= offset < float("inf"):
             raise ConfigError(f"task.ball.on_foot.ball_offset must be a distance >= 0 (m; 0 puts the ball under "
                               f"the raised sole), got {offset!r}")
-        for key in ("hip_pitch", "knee", "hip_roll"):
-            lo, hi = (float(v) for v in c[key])
-            if lo > hi:
-                raise ConfigError(f"task.ball.on_foot.{key} must be [lo, hi] with lo <= hi, got {list(c[key])}")
-        hip, knee, ankle, roll = self._leg_joints
-        qd, lower, upper = self.env.q_default, self.env.joint_lower, self.env.joint_upper
-        (h0, h1), (k0, k1), (r0, r1) = ((float(v) for v in c[k]) for k in ("hip_pitch", "knee", "hip_roll"))
-        extremes = {"hip_pitch": (h0, h1, hip), "knee": (k0, k1, knee), "hip_roll": (r0, r1, roll),
-                    "ankle pitch -(hip_pitch + knee)": (-(h1 + k1), -(h0 + k0), ankle)}
-        for name, (lo, hi, j) in extremes.items():
-            if float(qd[j]) + lo < float(lower[j]) or float(qd[j]) + hi > float(upper[j]):
-                limits = f"[{float(lower[j]) - float(qd[j]):.3f}, {float(upper[j]) - float(qd[j]):.3f}]"
-                raise ConfigError(f"task.ball.on_foot: the {name} offsets [{lo:.3f}, {hi:.3f}] take the joint outside "
-                                  f"its limits {limits} around q_default; narrow hip_pitch / knee / hip_roll")
 
     # -------------------------------------------------------------------- curriculum
     def set_training_iteration(self, iteration: int | None) -> None:
@@ -236,8 +193,8 @@ class FootballTask(ObjectTask):
         `start`) and the balance assist: `ObjectTask`'s; all computed here, once per iteration, not at every
         reset."""
         super().set_training_iteration(iteration)
-        self._on_foot_share = _fading(self._on_foot, iteration)
-        self._ball_damping = _fading(self._slow, iteration)
+        self._on_foot_share = fading(self._on_foot, iteration)
+        self._ball_damping = fading(self._slow, iteration)
 
     def curriculum(self) -> dict[str, float]:
         out = super().curriculum()
@@ -277,7 +234,7 @@ class FootballTask(ObjectTask):
         k = len(ids)
         bx, by = self.spawn_bounds()
         xy = torch.stack([self._uniform(k, bx), self._uniform(k, by)], dim=-1)
-        self._held = None
+        self._raised.forget()
         if self._on_foot_share > 0.0:
             on = torch.rand(k, generator=self.env.generator) < self._on_foot_share
             if on.any():
@@ -323,17 +280,7 @@ class FootballTask(ObjectTask):
     def _raise_kick_leg(self, rows: torch.Tensor) -> torch.Tensor:
         """Rows `rows` (already standing with joint noise): the kicking leg raised in a pose drawn from
         `ball.on_foot`, held by the PD targets (`held_pose`); returns the sole centres' (x, y) in the world."""
-        c, k = self.cfg["ball"]["on_foot"], len(rows)
-        hip, knee, ankle, roll = self._leg_joints
-        q = self.env.joint_positions(rows)
-        dh, dk = self._uniform(k, c["hip_pitch"]).float(), self._uniform(k, c["knee"]).float()
-        qd = self.env.q_default
-        q[:, hip], q[:, knee] = qd[hip] + dh, qd[knee] + dk
-        q[:, ankle] = qd[ankle] - (dh + dk)
-        q[:, roll] = qd[roll] + self._uniform(k, c["hip_roll"]).float()
-        self.env.set_joint_positions(rows, q)  # within the limits: `_check_on_foot`
-        self.env.sim.forward(rows.numpy())
-        self._held = (rows, q)
+        self._raised.raise_rows(rows, self._uniform)
         return self._kick_sole(rows)[:, :2]
 
     def _kick_sole(self, rows: torch.Tensor) -> torch.Tensor:
@@ -347,8 +294,7 @@ class FootballTask(ObjectTask):
     def held_pose(self, ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor] | None:
         """The rows `place` raised in this reset and their whole start pose (one-shot: a later reset that raises
         none targets q_default)."""
-        held, self._held = self._held, None
-        return held
+        return self._raised.take()
 
     def post_physics(self, s: SimState) -> None:
         """Contact state, contact time and first-contact times, support-foot speed; once per control step."""
@@ -409,8 +355,3 @@ class FootballTask(ObjectTask):
         out["first_contact_s"] = float(first.nanmean()) if (~first.isnan()).any() else float("nan")
         return out
 
-
-def _fading(parsed: tuple[float, tuple[int, int]] | None, iteration: int | None) -> float:
-    """A curriculum's value at `iteration`: its full value before the ramp's start, falling linearly to 0 at
-    `full`; 0 when it is off (None) or outside training (`ramp_scale` is 1 there)."""
-    return 0.0 if parsed is None else parsed[0] * (1.0 - ramp_scale(parsed[1], iteration))

@@ -14,6 +14,7 @@ from blinddex.envs import mdp
 from blinddex.envs.math_utils import rotation_angle_deg
 from blinddex.envs.object_task import (ObjectTask, ObjectTaskCfg, object_obs_terms, object_plot_panels,
                                        object_reward_terms, sole_points, term_illegal_ground_contact)
+from blinddex.envs.raised_leg import RaisedLeg, RaisedLegCfg, fading, parse_share
 from blinddex.envs.state import SimState
 from blinddex.envs.task import Marker
 from blinddex.envs.tasks.skateboard import scene
@@ -27,6 +28,7 @@ from blinddex.envs.tasks.skateboard.terms import (board_pos_w, board_quat_w, bol
                                                   term_board_displacement, term_board_force, term_board_slip,
                                                   term_board_tilt, term_contact_timing, term_foot_lift,
                                                   term_illegal_board_contact)
+from blinddex.errors import ConfigError
 
 if TYPE_CHECKING:
     import mujoco
@@ -49,9 +51,16 @@ class BoardRandomCfg:
 
 
 @dataclass
+class OnDeckCfg(RaisedLegCfg):  # the right leg's raised pose (envs/raised_leg.py) and where the deck goes under it
+    sole_from_centre: float = MISSING  # m along the board's axis from its centre to under the raised sole (< 0: behind)
+
+
+@dataclass
 class BoardTaskCfg(BoardCfg):
     spawn: BoardSpawnCfg = field(default_factory=BoardSpawnCfg)
     randomize: BoardRandomCfg = field(default_factory=BoardRandomCfg)
+    on_deck: OnDeckCfg = field(default_factory=OnDeckCfg)
+    start_on_deck: Any = MISSING  # curriculum.start_on_object: {share, ramp_iterations} or null
 
 
 @dataclass
@@ -148,9 +157,35 @@ class SkateboardTask(ObjectTask):
         self._stiffness = env.expanded("jnt_stiffness")
         self._nominal_mass = torch.as_tensor(m.body_mass[self.board_bodies]).clone()
         self._nominal_inertia = torch.as_tensor(m.body_inertia[self.board_bodies]).clone()
+        self._on_deck = parse_share(b.get("start_on_deck"))
+        self._raised = RaisedLeg(env, "right", b["on_deck"], "task.board.on_deck")
+        along = b["on_deck"]["sole_from_centre"]
+        half = float(b["flat_length"]) / 2
+        if isinstance(along, bool) or not isinstance(along, (int, float)) or not -half <= along <= half:
+            raise ConfigError(f"task.board.on_deck.sole_from_centre must lie on the deck's flat section, within "
+                              f"[{-half:g}, {half:g}] m of its centre, got {along!r}")
         self.set_training_iteration(None)  # the full rectangle and yaw range until training sets an iteration
 
     spawn_region = ("board", "rectangle")
+    curricula = ObjectTask.curricula + ("start_on_object",)
+
+    @classmethod
+    def check_curricula(cls, curriculum) -> None:
+        super().check_curricula(curriculum)
+        parse_share(curriculum.get("start_on_object"))
+
+    def set_training_iteration(self, iteration: int | None) -> None:
+        """Reverse curriculum (`board.start_on_deck`): the share of resets that start with the right sole over
+        the deck, full before `start`, falling linearly to 0 at `full`; 0 outside training. The spawn curriculum
+        and the balance assist: `ObjectTask`'s."""
+        super().set_training_iteration(iteration)
+        self._on_deck_share = fading(self._on_deck, iteration)
+
+    def curriculum(self) -> dict[str, float]:
+        out = super().curriculum()
+        if self._on_deck is not None:
+            out["start_on_deck"] = self._on_deck_share
+        return out
 
 
     def randomize(self, ids: torch.Tensor) -> None:
@@ -171,18 +206,36 @@ class SkateboardTask(ObjectTask):
 
     def place(self, ids: torch.Tensor) -> None:
         """The board at rest on its wheels inside the spawn rectangle, yaw in range (both as the spawn curriculum
-        has grown them, during training), its spawn point recorded."""
+        has grown them, during training), its spawn point recorded; during a reverse curriculum, a share of the
+        rows raise the right leg and get the board, straight, under its sole instead (`start_on_deck`: the sole
+        over the deck's axis, `on_deck.sole_from_centre` from its centre)."""
         env, b = self.env, self.cfg["board"]
         k = len(ids)
         (x0, x1), (y0, y1) = self._spawn_bounds
         xy = torch.stack([self._uniform(k, [x0, x1]), self._uniform(k, [y0, y1])], dim=-1)
         yaw = self._uniform(k, [-math.radians(self._yaw_max_deg), math.radians(self._yaw_max_deg)])
+        self._raised.forget()
+        if self._on_deck_share > 0.0:
+            on = torch.rand(k, generator=env.generator) < self._on_deck_share
+            if on.any():
+                rows = ids[on]
+                self._raised.raise_rows(rows, self._uniform)
+                foot = self.extras["feet_body"][1]
+                sole = env.body_positions(rows)[:, foot] + mu.quat_rotate(
+                    env.body_quats(rows)[:, foot], self.extras["sole_offset"].expand(len(rows), 3))
+                xy[on] = sole[:, :2].double() - torch.tensor([float(b["on_deck"]["sole_from_centre"]), 0.0],
+                                                             dtype=torch.float64)
+                yaw[on] = 0.0
         z = torch.full((k, 1), float(b["wheel_radius"]) + float(b["truck_drop"]) + float(b["thickness"]) / 2,
                        dtype=torch.float64)
         self.board.set_pose(ids, pos=torch.cat([xy, z], -1), quat=mu.yaw_quat(yaw))
         self.board.set_velocity(ids, lin=torch.zeros(3), ang=torch.zeros(3))
         env.reset_passive_joints(ids, BOARD_HINGES)
         self.state.board_spawn_xy[ids] = xy.float()
+
+    def held_pose(self, ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor] | None:
+        """The rows `place` raised in this reset and their whole start pose (one-shot)."""
+        return self._raised.take()
 
     def post_physics(self, s: SimState) -> None:
         """Which feet are on the deck and the floor, the soles' slide over the deck, the flight time, the running
