@@ -172,6 +172,32 @@ def test_a_refused_critic_leaves_the_actor_as_it_was_built(tmp_path):
         warm_start(dst, env, source, ["actr"])
 
 
+def test_a_dagger_students_untrained_std_is_not_carried_a_ppo_actors_is():
+    """A DAgger student imitates with its mean and never trains its std: warm-started from one, the actor keeps
+    this run's initial std (and says so); from a PPO actor it takes the source's, which PPO trained."""
+    src = _randomized(make_networks(11, 11, 3, TINY))
+
+    class Buf:  # the attributes of envs.groups.ObsBuffer that InputLayout.of_buffer reads
+        def __init__(self):
+            self.layout = {k: slice(*v) for k, v in DST.terms.items()}
+            self.dim, self.frame_dim = DST.dim, DST.frame_dim
+            self.group = type("G", (), {"history": 2, "terms": DST.stacked})()
+
+    env = type("Env", (), {"buffers": {"policy": Buf(), "critic": Buf()}})()
+    layout = {k: list(v) for k, v in DST.terms.items()}
+    for learner, std_from in (("dagger", "built"), ("ppo", "source")):
+        source = Source("student.pt", "football", "distilled", 500, 1, {"policy": 11, "critic": 11, "action": 3},
+                        {"actor": layout, "critic": None}, {"actor": src.actor.state_dict()}, EPS, learner=learner)
+        dst = make_networks(11, 11, 3, TINY)
+        built = dst.action_std().clone()
+        record = warm_start(dst, env, source, ["actor"])
+        want = built if std_from == "built" else src.action_std()
+        assert torch.equal(dst.action_std(), want) and not torch.equal(built, src.action_std())
+        assert ("action_std" in record) == (learner == "dagger")
+        x = torch.randn(8, 11, generator=torch.Generator().manual_seed(3))
+        torch.testing.assert_close(_loc(dst, x), _loc(src, x), rtol=0, atol=1e-6)  # the mean: the source's
+
+
 def test_init_from_names_a_run_a_file_or_the_prior(tmp_path, monkeypatch):
     from blinddex import priors
 

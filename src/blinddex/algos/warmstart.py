@@ -14,7 +14,9 @@ layouts (each term's columns in the network's input, as checkpoints record them)
                     output at that term's running mean (z = 0 contributes nothing)
     normalizer      each copied term's running mean and variance (into every frame of a stacked term), the count
                     of observations behind them; this run's own terms start at mean 0, variance 1
-    the rest        hidden and output layers, and the actor's action std, copied as they are
+    the rest        hidden and output layers, and the actor's action std, copied as they are (a DAgger
+                    student's std excepted: it imitates with its mean and never trains its std, so this run
+                    keeps its own, `algo.init_noise_std`)
 
 A source with this run's very layout (the same terms at the same newest-frame columns, the same input width: a
 DAgger student carried into a PPO run of the same variant) is copied whole, every frame's columns and statistics.
@@ -95,6 +97,7 @@ class Source:
     normalizer_eps: float | None = None  # as the source trained (None: not known; this run's is assumed)
     commit: str | None = None
     extra: dict[str, Any] = field(default_factory=dict)
+    learner: str = "ppo"  # what trained it (a prior: PPO); a "dagger" student's action std is its initial one
 
     def layout(self, part: str) -> InputLayout:
         key = "policy" if part == "actor" else "critic"
@@ -154,7 +157,8 @@ def load_source(path: Path) -> Source:
     if "critic" in ckpt.learner_state:
         states["critic"] = ckpt.learner_state["critic"]
     return Source(str(path), ckpt.task, ckpt.variant, int(ckpt.iteration), int(ckpt.frames), dict(ckpt.dims),
-                  layouts, states, float(cfg["algo"]["normalizer_eps"]) if cfg else None, commit)
+                  layouts, states, float(cfg["algo"]["normalizer_eps"]) if cfg else None, commit,
+                  learner=str(ckpt.learner))
 
 
 def _run_config_beside(path: Path) -> dict[str, Any] | None:
@@ -318,10 +322,15 @@ def warm_start(nets, env, source: Source, parts=PARTS, count_cap: int | None = N
                               f"init_from_parts=[{', '.join(p for p in parts if p != part)}] alone")
         planned.append((part, source.layout(part)))
     backup = {p: {k: v.clone() for k, v in modules[p].state_dict().items()} for p in parts}
+    built_std = nets.std.state_independent_scale.detach().clone()
     try:
         for part, src_layout in planned:
             record[part] = map_network(modules[part], source.states[part], src_layout, layouts[part], part,
                                        source.normalizer_eps, source.path, count_cap=count_cap)
+        if "actor" in parts and source.learner == "dagger":  # its std never trained: this run's own
+            with torch.no_grad():
+                nets.std.state_independent_scale.copy_(built_std)
+            record["action_std"] = "this run's algo.init_noise_std (a DAgger student never trains its std)"
     except ConfigError:
         for p in parts:  # a refused mapping leaves the networks as they were built
             modules[p].load_state_dict(backup[p])
