@@ -234,8 +234,8 @@ def test_football_reverse_curriculum_rejects_a_bad_entry(entry, message):
 def test_skateboard_reverse_curriculum_starts_a_share_with_the_right_sole_over_the_deck():
     """`curriculum.start_on_object` on the skateboard: the raised rows' board lies straight with the right sole
     over its axis, `on_deck.sole_from_centre` from its centre, the sole above the deck's top and nothing touching;
-    the PD targets hold the pose (the sole comes down onto the deck), the others start as without it; none at the
-    ramp's end or in evaluation; a sole place off the deck's flat is refused."""
+    the PD targets hold the pose (the sole comes down onto the deck), the others target q_default; none at the
+    ramp's end or in evaluation; a sole place off the deck's flat, or a range that is no [lo, hi], is refused."""
     from blinddex.envs import make_env
     from blinddex.envs.object_task import sole_points
     from blinddex.envs.tasks.skateboard import terms as sk
@@ -284,6 +284,9 @@ def test_skateboard_reverse_curriculum_starts_a_share_with_the_right_sole_over_t
                  num_envs=2, seed=0, nthread=1)
     with pytest.raises(ConfigError, match=r"task.board.on_deck.knee must be \[lo, hi\] with lo <= hi"):
         make_env(compose_train("task=skateboard", "variant=privileged", "task.board.on_deck.knee=[0.5,0.3]"),
+                 num_envs=2, seed=0, nthread=1)
+    with pytest.raises(ConfigError, match=r"task.board.on_deck.hip_roll must be \[lo, hi\], got \[0.1\]"):
+        make_env(compose_train("task=skateboard", "variant=privileged", "task.board.on_deck.hip_roll=[0.1]"),
                  num_envs=2, seed=0, nthread=1)
 
 

@@ -229,6 +229,27 @@ def test_a_config_from_before_its_spawn_curriculum_and_harness_still_resumes(tas
     assert config_differences(old, moved) == [f"task.{obj}.spawn.first"]
 
 
+def test_an_older_skateboard_config_without_the_starts_on_the_deck_resumes_and_builds(tmp_path):
+    """`task.board.on_deck` and `start_on_deck` came later: an older skateboard config.yaml without them is the same
+    config, and read back (`read_run_config`) it gets the section with its defaults, so its env still builds."""
+    import copy
+
+    import yaml
+
+    from blinddex.envs import make_env
+    from blinddex.runs import config_differences, read_run_config
+
+    new = compose_train("task=skateboard", "variant=privileged")
+    old = copy.deepcopy(new)
+    del old["task"]["board"]["on_deck"], old["task"]["board"]["start_on_deck"]
+    assert config_differences(old, new) == []
+    (tmp_path / "config.yaml").write_text(yaml.safe_dump(old))
+    read = read_run_config(tmp_path)
+    assert read["task"]["board"]["on_deck"] == new["task"]["board"]["on_deck"]
+    assert read["task"]["board"]["start_on_deck"] is None
+    make_env(read, num_envs=1, seed=0, nthread=1).close()
+
+
 def test_progress_eta_follows_the_recent_pace(monkeypatch):
     """The ETA is the remaining iterations x the mean of the last `window` iteration times: a run that was slow
     (or paused) early is not predicted at its old pace."""

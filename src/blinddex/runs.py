@@ -411,7 +411,7 @@ ADDED_TASK_KEYS = {"football": {"task.ball.spawn.first": [0.27, -0.12], "task.ba
                    "suitcase": {"task.case.spawn.first": [0.48, -0.10],  # read only with a spawn curriculum
                                 "task.rewards.joint_pose": None},  # the pose prior, off in every earlier run
                    "skateboard": {"task.board.spawn.first": [0.6, 0.0], "task.rewards.joint_pose": None,
-                                  # read only with a reverse curriculum (null in every earlier run)
+                                  # the reverse curriculum's (null in every earlier run)
                                   "task.board.on_deck.hip_pitch": [-0.8, -0.7], "task.board.on_deck.knee": [0.3, 0.5],
                                   "task.board.on_deck.hip_roll": [-0.05, 0.05],
                                   "task.board.on_deck.sole_from_centre": -0.12, "task.board.start_on_deck": None}}
@@ -419,14 +419,19 @@ ADDED_TASK_KEYS = {"football": {"task.ball.spawn.first": [0.27, -0.12], "task.ba
 
 def with_added_keys(cfg: dict[str, Any]) -> dict[str, Any]:
     """A config.yaml as read, with every key of `ADDED_KEYS` and of `ADDED_TASK_KEYS` (for its task) that it
-    lacks set to the value it trained with, where the key's parent section exists: an older run still
-    evaluates, plays, exports and teaches (a reward term added since needs its null entry to build the env)."""
+    lacks set to the value it trained with, where the key's section exists or, absent, came with it (its own
+    parent section exists: `task.board.on_deck` is made for its keys): an older run still evaluates, plays,
+    exports and teaches (a reward term added since needs its null entry to build the env)."""
     added = {**ADDED_KEYS, **ADDED_TASK_KEYS.get((cfg.get("task") or {}).get("name"), {})}
     for key, value in added.items():
         *parents, leaf = key.split(".")
         node: Any = cfg
-        for p in parents:
-            node = node.get(p) if isinstance(node, dict) else None
+        for i, p in enumerate(parents):
+            if not isinstance(node, dict):
+                break
+            if i == len(parents) - 1 and p not in node:  # the key's own section, added with it
+                node[p] = {}
+            node = node.get(p)
         if isinstance(node, dict) and leaf not in node:
             node[leaf] = copy.deepcopy(value)
     return cfg

@@ -1,5 +1,5 @@
 """Resets that start with one leg raised: the reverse curricula of `curriculum.start_on_object` (football: the
-right sole over the ball; skateboard: the right sole over the deck's rear bolt).
+right sole over the ball; skateboard: the right sole over the deck of a board placed under it).
 
 `RaisedLeg` draws the pose (hip pitch, knee and hip roll offsets to q_default; the ankle pitch takes
 -(hip_pitch + knee), so the sole stays level in pitch), writes it into the reset rows and keeps it for the env,
@@ -74,6 +74,8 @@ class RaisedLeg:
         -(hip_pitch + knee) is what can leave them); one error naming the bound to change."""
         c = self.cfg
         for key in ("hip_pitch", "knee", "hip_roll"):
+            if len(c[key]) != 2:
+                raise ConfigError(f"{self.where}.{key} must be [lo, hi], got {list(c[key])}")
             lo, hi = (float(v) for v in c[key])
             if lo > hi:
                 raise ConfigError(f"{self.where}.{key} must be [lo, hi] with lo <= hi, got {list(c[key])}")
