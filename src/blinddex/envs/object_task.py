@@ -190,6 +190,12 @@ class ObjectTask(Task):
         if self._assist is not None:
             self._assist.apply()
 
+    def point_at_reset(self, rows: torch.Tensor, body: int, offset: torch.Tensor) -> torch.Tensor:
+        """`body_point` for rows `rows` from their last forwarded body poses (during a reset, before a `SimState`
+        exists): (k, 3) in the world."""
+        return self.env.body_positions(rows)[:, body] + mu.quat_rotate(
+            self.env.body_quats(rows)[:, body], offset.expand(len(rows), 3))
+
     def body_id(self, name: str) -> int:
         import mujoco
 

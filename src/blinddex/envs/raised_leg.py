@@ -106,9 +106,19 @@ class RaisedLeg:
         self.env.sim.forward(rows.numpy())
         self._held = (rows, q)
 
-    def forget(self) -> None:
-        """A reset that raises no row: nothing to hold."""
+    def raise_share(self, ids: torch.Tensor, share: float,
+                    uniform: Callable[[int, Any], torch.Tensor]) -> torch.Tensor | None:
+        """A reset of rows `ids`: with `share` > 0 each row starts raised with that probability (drawn on the env's
+        reset generator) and those rows are raised (`raise_rows`); returns their mask over `ids`, None when none
+        is (nothing is then held)."""
         self._held = None
+        if share <= 0.0:
+            return None
+        on = torch.rand(len(ids), generator=self.env.generator) < share
+        if not on.any():
+            return None
+        self.raise_rows(ids[on], uniform)
+        return on
 
     def take(self) -> tuple[torch.Tensor, torch.Tensor] | None:
         """The rows raised in this reset and their start pose, once (a later reset that raises none targets

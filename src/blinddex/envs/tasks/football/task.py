@@ -234,11 +234,9 @@ class FootballTask(ObjectTask):
         k = len(ids)
         bx, by = self.spawn_bounds()
         xy = torch.stack([self._uniform(k, bx), self._uniform(k, by)], dim=-1)
-        self._raised.forget()
-        if self._on_foot_share > 0.0:
-            on = torch.rand(k, generator=self.env.generator) < self._on_foot_share
-            if on.any():
-                xy[on] = self._offset_from_sole(self._raise_kick_leg(ids[on]).double())
+        on = self._raised.raise_share(ids, self._on_foot_share, self._uniform)  # held by the PD targets
+        if on is not None:
+            xy[on] = self._offset_from_sole(self._kick_sole(ids[on])[:, :2].double())
         z = torch.full((k, 1), float(self.cfg["ball"]["radius"]), dtype=torch.float64)
         self.ball.set_pose(ids, pos=torch.cat([xy, z], -1), quat=torch.tensor([1.0, 0.0, 0.0, 0.0]))
         self.ball.set_velocity(ids, lin=torch.zeros(3), ang=torch.zeros(3))
@@ -277,19 +275,10 @@ class FootballTask(ObjectTask):
         hi = torch.tensor([float(spawn["x"][1]), float(spawn["y"][1])], dtype=torch.float64)
         return torch.maximum(torch.minimum(xy, hi), lo)
 
-    def _raise_kick_leg(self, rows: torch.Tensor) -> torch.Tensor:
-        """Rows `rows` (already standing with joint noise): the kicking leg raised in a pose drawn from
-        `ball.on_foot`, held by the PD targets (`held_pose`); returns the sole centres' (x, y) in the world."""
-        self._raised.raise_rows(rows, self._uniform)
-        return self._kick_sole(rows)[:, :2]
-
     def _kick_sole(self, rows: torch.Tensor) -> torch.Tensor:
         """The kicking sole's centre (k, 3) of rows `rows` from their last forwarded body poses (during a reset,
         before a `SimState` exists; `terms.kick_foot_point` is the same point from a state)."""
-        body = self.extras["kick_foot_body"]
-        quat = self.env.body_quats(rows)[:, body]
-        return self.env.body_positions(rows)[:, body] + mu.quat_rotate(
-            quat, self.extras["sole_offset"].expand(len(rows), 3))
+        return self.point_at_reset(rows, self.extras["kick_foot_body"], self.extras["sole_offset"])
 
     def held_pose(self, ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor] | None:
         """The rows `place` raised in this reset and their whole start pose (one-shot: a later reset that raises

@@ -214,18 +214,12 @@ class SkateboardTask(ObjectTask):
         (x0, x1), (y0, y1) = self._spawn_bounds
         xy = torch.stack([self._uniform(k, [x0, x1]), self._uniform(k, [y0, y1])], dim=-1)
         yaw = self._uniform(k, [-math.radians(self._yaw_max_deg), math.radians(self._yaw_max_deg)])
-        self._raised.forget()
-        if self._on_deck_share > 0.0:
-            on = torch.rand(k, generator=env.generator) < self._on_deck_share
-            if on.any():
-                rows = ids[on]
-                self._raised.raise_rows(rows, self._uniform)
-                foot = self.extras["feet_body"][1]
-                sole = env.body_positions(rows)[:, foot] + mu.quat_rotate(
-                    env.body_quats(rows)[:, foot], self.extras["sole_offset"].expand(len(rows), 3))
-                xy[on] = sole[:, :2].double() - torch.tensor([float(b["on_deck"]["sole_from_centre"]), 0.0],
-                                                             dtype=torch.float64)
-                yaw[on] = 0.0
+        on = self._raised.raise_share(ids, self._on_deck_share, self._uniform)  # held by the PD targets
+        if on is not None:
+            sole = self.point_at_reset(ids[on], self.extras["feet_body"][1], self.extras["sole_offset"])
+            xy[on] = sole[:, :2].double() - torch.tensor([float(b["on_deck"]["sole_from_centre"]), 0.0],
+                                                         dtype=torch.float64)
+            yaw[on] = 0.0
         z = torch.full((k, 1), float(b["wheel_radius"]) + float(b["truck_drop"]) + float(b["thickness"]) / 2,
                        dtype=torch.float64)
         self.board.set_pose(ids, pos=torch.cat([xy, z], -1), quat=mu.yaw_quat(yaw))
