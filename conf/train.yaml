@@ -15,8 +15,8 @@ seed: 0
 runs_root: runs                          # relative to the directory you launch from
 run_dir: ${runs_root}/${task.name}/${variant.name}/seed${seed}
 force: false                             # true: move an existing run dir aside (<dir>.old-<time>) and start over
-teacher: null                            # distilled (DAgger) only: teacher run dir or checkpoint; null = the
-                                         # same task/seed's privileged run under runs_root
+teacher: null                            # distilled (DAgger) and algo.kickstart: teacher run dir or checkpoint;
+                                         # null = the same task/seed's privileged run under runs_root
 init_from: null                          # warm start: a run directory, a checkpoint.pt, a prior file, or `prior`
                                          # (priors/g1_walking.pt, made by python -m blinddex.priors make). Its
                                          # actor and critic are carried over through the two observation layouts:

@@ -12,7 +12,8 @@ from conftest import TINY
 from tiny_env import PointMassEnv
 from torchrl.data import Unbounded
 
-from blinddex.algos.dagger import DAgger, load_teacher
+from blinddex.algos.dagger import DAgger
+from blinddex.algos.teacher import load_teacher
 from blinddex.algos.ppo import make_networks
 from blinddex.errors import CheckpointError, ConfigError
 from blinddex.checkpoint import Checkpoint
@@ -135,3 +136,28 @@ def test_teacher_input_follows_the_teachers_config_and_a_mismatched_layout_is_re
     assert_clean_error(proc, "does not match", "teacher")
     run_dir = out / "football" / "distilled" / "seed0"  # Hydra may create the directory, nothing is written in it
     assert not run_dir.exists() or not any(run_dir.iterdir())
+
+
+def test_kickstarted_ppo_learns_beside_its_teacher_and_refuses_a_plus_se_one(smoke_runs, tmp_path):
+    """algo.kickstart on a blind run: the teacher (a privileged run) is found by default under runs_root, its input
+    emitted beside the student's, the term logged and the teacher recorded; a +SE teacher is one clear error
+    before anything is written."""
+    teacher = smoke_runs("football", "privileged")
+    kick = "algo.kickstart={coef: 1.0, ramp_iterations: [2, 3]}"
+    proc = call("blinddex.train", "task=football", "variant=blind_nose", "scale=smoke", "logger=none",
+                "train.iterations=2", "eval.enabled=false", f"runs_root={teacher.parents[2]}", f"run_dir={tmp_path / 'kick'}",
+                kick, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    rows = [json.loads(line) for line in (tmp_path / "kick" / "metrics.jsonl").read_text().splitlines()]
+    assert [r["kickstart/coef"] for r in rows] == [1.0, 0.5] and all(r["kickstart/loss"] > 0 for r in rows)
+    assert Checkpoint.load(tmp_path / "kick" / "checkpoint.pt").teacher == str(teacher / "checkpoint.pt")
+    plus_se = tmp_path / "football" / "blind_se" / "seed0"
+    plus_se.mkdir(parents=True)
+    (plus_se / "config.yaml").write_text(yaml.safe_dump({"task": {"name": "football"},
+                                                         "variant": {"name": "blind_se", "se_feedback": True}}))
+    Checkpoint(iteration=1, frames=0, task="football", variant="blind_se", robot="g1", learner="ppo", dims={},
+               policy_layout={}, learner_state={}, estimator_state={}, rng={}).save(plus_se / "checkpoint.pt")
+    proc = call("blinddex.train", "task=football", "variant=blind_nose", "scale=smoke", "logger=none",
+                f"teacher={plus_se}", f"run_dir={tmp_path / 'refused'}", kick, cwd=tmp_path)
+    assert_clean_error(proc, "+SE policy", "state-estimate feedback")
+    assert not (tmp_path / "refused").exists() or not any((tmp_path / "refused").iterdir())

@@ -186,3 +186,55 @@ def test_the_kl_rule_waits_for_adaptive_from_and_keeps_its_floor():
     td["loc"] = td["loc"] + 3.0
     ppo.update(td, generator=g)
     assert ppo.lr == pytest.approx(1e-4)  # 3e-4 / 1.5 / 1.5 ... clamped at min_lr
+
+
+def _teacher_batch(nets, n=256):
+    """`fake_batch` plus the teacher's input: the student's input and a constant column."""
+    batch = _batch(nets, n=n)
+    batch["teacher_policy"] = torch.cat([batch["policy"], torch.ones(n, 1, 1)], -1)
+    return batch
+
+
+def _kick_err(nets, teacher, batch) -> float:
+    from blinddex.algos.teacher import mean_network
+
+    with torch.no_grad():
+        mu = mean_network(nets)(batch["policy"].reshape(-1, 3))
+        mu_t = mean_network(teacher)(batch["teacher_policy"].reshape(-1, 4))
+    return float((mu - mu_t).pow(2).mean())
+
+
+def test_kickstart_pulls_the_actor_to_a_frozen_teacher_and_fades_on_its_ramp():
+    """algo.kickstart: the actor's mean moves to the teacher's action on the teacher's input (PPO alone does not);
+    the coefficient is held to the ramp's start, halves across a 2-iteration ramp, is 0 after it and during the
+    critic warm-up; the teacher never changes."""
+    torch.manual_seed(0)
+    results = {}
+    for kick in (None, {"coef": 10.0, "ramp_iterations": [7, 8]}):
+        torch.manual_seed(0)
+        nets, teacher = make_networks(3, 4, 2, TINY), make_networks(4, 4, 2, TINY)
+        before = {k: v.clone() for k, v in teacher.actor.state_dict().items()}
+        ppo = PPO(nets, {**TINY, "kickstart": kick, "critic_warmup_iterations": 1})
+        ppo.teacher = teacher
+        batch = _teacher_batch(nets)
+        err0, coefs = _kick_err(nets, teacher, batch), []
+        for it in range(1, 10):
+            ppo.begin_iteration(it)
+            stats = ppo.update(batch)
+            coefs.append(stats.get("kickstart/coef"))
+            if it == 6:
+                results[kick is None] = _kick_err(nets, teacher, batch) / err0
+            assert ("kickstart/loss" in stats) == (kick is not None and 1 < it < 8), (it, stats)
+        for k, v in teacher.actor.state_dict().items():
+            assert torch.equal(v, before[k]), k
+    assert coefs == [0.0, 10.0, 10.0, 10.0, 10.0, 10.0, 5.0, 0.0, 0.0]
+    assert results[False] < 0.2 and results[True] > 0.5, results  # kickstarted: the error falls 5x; PPO alone: not
+
+
+def test_kickstart_without_a_teacher_is_one_clear_error():
+    from blinddex.errors import ConfigError
+
+    nets = make_networks(3, 4, 2, TINY)
+    ppo = PPO(nets, {**TINY, "kickstart": {"coef": 1.0, "ramp_iterations": [5, 6]}})
+    with pytest.raises(ConfigError, match="no teacher"):
+        ppo.update(_teacher_batch(nets, n=16))

@@ -25,6 +25,11 @@ init_noise_std: 1.0      # learned state-independent action std: a number, or pe
 init_action_mean: null   # the fresh actor's mean action per joint, in action units (q_des offset / robot.action_scale):
                          # {body group, joint name or regex: value}, first match wins, other joints as initialized
                          # (e.g. {right_hip_pitch_joint: -4.28}: the hip flexed 1.07 rad); null = off
+kickstart: null          # {coef: c, ramp_iterations: [start, full]}: each minibatch's loss also has
+                         # c * mean |mu - mu_teacher|^2 (summed over the action dims), the actor's mean action
+                         # against a frozen teacher's (`teacher`: a PPO or DAgger run without +SE; null = this
+                         # task and seed's privileged run) on the teacher's own input; c before `start`, fading
+                         # linearly to 0 at `full`; off during the critic warm-up; null = off (the paper)
 critic_warmup_iterations: 0  # iterations 1..N update only the critic and the estimator: the actor, its std and
                          # its input normalizer stay exactly as they were (e.g. after a warm start); 0 = off
 actor_hidden: [1024, 512, 256]   # ELU

@@ -400,7 +400,7 @@ def _flat(d: Any, prefix: str = "") -> dict[str, Any]:
 # trained with: an unfinished older run resumes if the new config keeps that value
 ADDED_KEYS = {"env.backend": "batch", "env.warp.device": "cpu", "env.warp.nconmax": 64, "env.warp.njmax": 320,
               "algo.adaptive_from": 1, "algo.min_lr": 1e-5, "algo.critic_warmup_iterations": 0,
-              "algo.init_action_mean": None, "fork_from": None}
+              "algo.init_action_mean": None, "algo.kickstart": None, "fork_from": None}
 # the same for keys added to one task's config: defaulted only in an older config of that task (`task.name`);
 # football's `first` is read only with a spawn curriculum, `on_foot` only with a reverse curriculum (both null in
 # every earlier run)

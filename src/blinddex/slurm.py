@@ -259,7 +259,7 @@ class SlurmLauncher(_SubmititSlurm):  # type: ignore[misc,valid-type]
         its own config asks for)."""
         from omegaconf import OmegaConf
 
-        from blinddex.algos.dagger import teacher_location
+        from blinddex.algos.teacher import teacher_location
 
         cfg = self.hydra_context.config_loader.load_sweep_config(self.config, list(overrides))
         sweep = cfg.hydra.sweep
@@ -268,7 +268,7 @@ class SlurmLauncher(_SubmititSlurm):  # type: ignore[misc,valid-type]
         plain.pop("hydra", None)
         plain = OmegaConf.to_container(OmegaConf.create(plain), resolve=True)
         teacher = None
-        if plain["variant"].get("learner") == "dagger":
+        if plain["variant"].get("learner") == "dagger" or plain["algo"].get("kickstart") is not None:
             plain["runs_root"] = str(sweep.dir)
             teacher = str(teacher_location(plain).parent.resolve())
         size = (gpus_for(plain["device"]), cpus_for(plain["env"]["nthread"]),

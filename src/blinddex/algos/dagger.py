@@ -16,8 +16,6 @@ The teacher's parameters and normalizer are frozen (requires_grad False, never u
 
 from __future__ import annotations
 
-import logging
-from pathlib import Path
 from typing import Any, Mapping
 
 import torch
@@ -29,17 +27,7 @@ from torchrl.objectives import BCLoss
 from blinddex.algos.learner import Learner
 from blinddex.algos.minibatch import minibatches
 from blinddex.algos.ppo import Networks
-from blinddex.checkpoint import Checkpoint, layout_record
-from blinddex.errors import CheckpointError, ConfigError
-from blinddex.runs import read_run_config
-
-log = logging.getLogger(__name__)
-
-
-def mean_action_module(nets: Networks, in_key: str, out_key: str) -> TensorDictModule:
-    """The actor's deterministic (mean) action as a module reading `in_key` (shares the actor's parameters)."""
-    loc_net = nets.actor.module[0].module[0]  # ProbabilisticActor -> (loc net, scale) -> loc net
-    return TensorDictModule(loc_net.module, in_keys=[in_key], out_keys=[out_key])
+from blinddex.algos.teacher import frozen, load_teacher, mean_action_module, mean_network, restore_teacher
 
 
 class MixturePolicy(nn.Module):
@@ -65,12 +53,6 @@ class MixturePolicy(nn.Module):
         return action, teacher, student
 
 
-def frozen(module: nn.Module) -> nn.Module:
-    for p in module.parameters():
-        p.requires_grad_(False)
-    return module.eval()
-
-
 class DAgger(Learner):
     """The student's supervised update on one collected batch (see the module docstring)."""
 
@@ -89,16 +71,9 @@ class DAgger(Learner):
     def build(cls, cfg, env, nets, prepared, iterations: int, seed: int) -> "DAgger":
         """The learner for a distilled run: the teacher's actor restored from its checkpoint, checked against the
         environment's `teacher_policy` layout."""
-        teacher_cfg, ckpt, path = prepared
-        tdim = env.observation_spec["teacher_policy"].shape[-1]
-        if (ckpt.dims["policy"] != tdim or ckpt.policy_layout != layout_record(env.teacher_layout)
-                or ckpt.dims["action"] != env.action_spec.shape[-1]):
-            raise CheckpointError(f"teacher {path}: its observation layout ({ckpt.dims['policy']} dims) does not "
-                                  f"match this environment's teacher input ({tdim} dims)")
-        teacher = ckpt.networks(teacher_cfg["algo"], critic=True).to(next(nets.actor.parameters()).device)
-        log.info("DAgger teacher: %s (iteration %s)", path, ckpt.iteration)
+        teacher = restore_teacher(prepared, env, next(nets.actor.parameters()).device)
         learner = cls(nets, teacher, cfg["variant"]["dagger"], iterations, torch.Generator().manual_seed(seed + 2))
-        learner.teacher_path = str(path)
+        learner.teacher_path = str(prepared[2])
         return learner
 
     def __init__(self, student: Networks, teacher: Networks, cfg: Mapping[str, Any], iterations: int,
@@ -108,8 +83,7 @@ class DAgger(Learner):
         self.teacher = teacher
         for net in (teacher.actor, teacher.critic):
             frozen(net)
-        student_mean = student.actor.module[0].module[0].module  # normalizer + MLP
-        teacher_mean = teacher.actor.module[0].module[0].module
+        student_mean, teacher_mean = mean_network(student), mean_network(teacher)
         self.policy = TensorDictModule(
             MixturePolicy(student_mean, teacher_mean, generator or torch.Generator().manual_seed(0)),
             in_keys=["policy", "teacher_policy"], out_keys=["action", "teacher_action", "student_action"],
@@ -171,38 +145,3 @@ class DAgger(Learner):
         self.student.actor.load_state_dict(state["actor"])
         self.optimizer.load_state_dict(state["optimizer"])
         self.policy.module.generator.set_state(state["mixture_rng"])
-
-
-def teacher_location(cfg: Mapping[str, Any]) -> Path:
-    """Where the teacher's checkpoint is: `teacher` (a run directory or a checkpoint file) or, by default, the
-    same task and seed's `teacher_variant` run under the same runs root."""
-    given = cfg.get("teacher")
-    if given:
-        path = Path(given)
-        return path / "checkpoint.pt" if path.is_dir() else path
-    v = cfg["variant"]
-    return Path(cfg["runs_root"]) / cfg["task"]["name"] / v["teacher_variant"] / f"seed{cfg['seed']}" / "checkpoint.pt"
-
-
-def load_teacher(cfg: Mapping[str, Any]) -> tuple[dict[str, Any], Checkpoint, Path]:
-    """The teacher's run config and checkpoint for the DAgger run `cfg`; one clear error if there is none or
-    it was trained on another task, robot or variant."""
-    path = teacher_location(cfg)
-    task, want = cfg["task"]["name"], cfg["variant"]["teacher_variant"]
-    if not path.is_file():
-        raise ConfigError(
-            f"variant {cfg['variant']['name']!r} distills a {want!r} teacher, but there is no teacher checkpoint at "
-            f"{path}; train it first (python -m blinddex.train task={task} variant={want} seed={cfg['seed']}) "
-            f"or pass teacher=<run dir or checkpoint>")
-    if not (path.parent / "config.yaml").is_file():
-        raise CheckpointError(f"teacher checkpoint {path} has no config.yaml beside it (not a blinddex run)")
-    teacher_cfg = read_run_config(path.parent)
-    ckpt = Checkpoint.load(path)
-    got = (ckpt.task, ckpt.variant, ckpt.robot)
-    if got != (task, want, cfg["robot"]["name"]):
-        raise CheckpointError(
-            f"teacher {path} was trained on task/variant/robot {'/'.join(map(str, got))}, not "
-            f"{task}/{want}/{cfg['robot']['name']}")
-    if ckpt.learner != "ppo":
-        raise CheckpointError(f"teacher {path} holds no PPO actor (learner {ckpt.learner})")
-    return teacher_cfg, ckpt, path

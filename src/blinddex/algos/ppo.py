@@ -32,6 +32,8 @@ from blinddex.algos.learner import Learner
 from blinddex.algos.minibatch import minibatches
 from blinddex.algos.normalizer import EmpiricalNormalization
 from blinddex.algos.precision import AutocastMLP
+from blinddex.algos.teacher import load_teacher, mean_network, restore_teacher
+from blinddex.envs.events import fading, parse_ramped
 from blinddex.errors import ConfigError
 
 # the body groups `algo.init_noise_std` may name (any other key is a regular expression over the joint names)
@@ -49,7 +51,8 @@ def gaussian_kl(loc_old, scale_old, loc_new, scale_new) -> torch.Tensor:
 
 
 class RslPPOLoss(ClipPPOLoss):
-    """ClipPPOLoss that also reports `kl`: the analytic KL(old || new) averaged over the minibatch."""
+    """ClipPPOLoss that also reports `kl`: the analytic KL(old || new) averaged over the minibatch, and keeps the
+    new mean action of its last forward as `last_loc` (with its graph: the kickstarting term's input)."""
 
     def _log_weight(self, tensordict, adv_shape):
         log_weight, dist, kl_approx, *rest = super()._log_weight(tensordict, adv_shape=adv_shape)
@@ -60,6 +63,7 @@ class RslPPOLoss(ClipPPOLoss):
         out = super().forward(tensordict)
         dist = self._last_dist
         self._last_dist = None
+        self.last_loc = dist.base_dist.loc
         with torch.no_grad():
             new_loc, new_scale = dist.base_dist.loc, dist.base_dist.scale
             kl = gaussian_kl(tensordict.get("loc"), tensordict.get("scale"), new_loc, new_scale)
@@ -192,15 +196,43 @@ def init_action_std(nets: Networks, spec: Any, joint_names: Sequence[str]) -> No
         param.copy_(per_joint.repeat(param.shape[-1] // len(per_joint)).to(param))
 
 
+def parse_kickstart(entry) -> tuple[float, tuple[int, int]] | None:
+    """`algo.kickstart`: (coef, [start, full]) or None (off)."""
+    return parse_ramped(entry, "algo.kickstart", "coef", lambda v: v >= 0.0, "a number >= 0", "kickstarting term")
+
+
 class PPO(Learner):
-    """One PPO learner: GAE over the collected [N, T] batch, then epochs x minibatches of RslPPOLoss."""
+    """One PPO learner: GAE over the collected [N, T] batch, then epochs x minibatches of RslPPOLoss.
+
+    Kickstarting (`algo.kickstart`, off in the paper): each minibatch's loss also has
+    coef * mean_samples |mu(policy) - mu_teacher(teacher_policy)|^2, the squared distance (summed over the action
+    dimensions) of the actor's mean action to a frozen teacher's deterministic action on the teacher's own input
+    (DAgger's label, on the states PPO visits); coef holds before the ramp's start and fades linearly to 0 at its
+    end. Summed, not averaged, over the action dimensions, so that a dimension's pull, 2 (mu - mu_teacher), does
+    not shrink with their number (29 on the G1) beside PPO's, |A| (a - mu) / std^2 (~7 |A| at a std of 0.15). The teacher is `teacher` (a run directory
+    or checkpoint; null: the same task and seed's privileged run), a PPO or DAgger run without +SE.
+    """
 
     name = "ppo"
     progress_keys = {"lr": "lr_mean", "kl": "kl"}
 
     @classmethod
+    def prepare(cls, cfg):
+        if parse_kickstart(cfg["algo"].get("kickstart")) is None:
+            return None
+        return load_teacher(cfg, learners=("ppo", "dagger"), who="algo.kickstart learns from a teacher")
+
+    @classmethod
+    def teacher_variant(cls, prepared):
+        return None if prepared is None else prepared[0]["variant"]
+
+    @classmethod
     def build(cls, cfg, env, nets, prepared, iterations: int, seed: int) -> "PPO":
-        return cls(nets, cfg["algo"])
+        learner = cls(nets, cfg["algo"])
+        if prepared is not None:
+            learner.teacher = restore_teacher(prepared, env, next(nets.actor.parameters()).device)
+            learner.teacher_path = str(prepared[2])
+        return learner
 
     LOSS_KEYS = ("policy", "critic", "action", "loc", "scale", "action_log_prob", "advantage", "value_target",
                  "state_value")
@@ -234,8 +266,16 @@ class PPO(Learner):
         # critic warm-up: iterations 1..N update only the critic (the runner updates the estimator as always);
         # the actor, its std and its input normalizer stay exactly as they were, and the lr stays put
         self.critic_warmup = int(cfg.get("critic_warmup_iterations", 0))
+        self.kickstart = parse_kickstart(cfg.get("kickstart"))
+        self.teacher: Networks | None = None  # set by `build` (or a test) when kickstarting
         self.iteration = 1
         self.collect_policy = nets.actor
+
+    def kickstart_coef(self) -> float:
+        """The kickstarting term's weight in this iteration (0: off, faded out, or the critic warming up)."""
+        if self.kickstart is None or self.iteration <= self.critic_warmup:
+            return 0.0
+        return fading(self.kickstart, self.iteration)
 
     def begin_iteration(self, iteration: int) -> None:
         self.iteration = iteration
@@ -252,10 +292,16 @@ class PPO(Learner):
         critic's normalizer absorbs the batch.
         """
         warmup = self.iteration <= self.critic_warmup
+        coef = self.kickstart_coef()
         with torch.no_grad():
             self.gae(batch)
         # only what the loss reads: minibatch indexing then copies 9 tensors, not the whole rollout
-        flat = batch.select(*self.LOSS_KEYS).reshape(-1)
+        flat = batch.select(*self.LOSS_KEYS, *(("teacher_policy",) if coef > 0.0 else ())).reshape(-1)
+        if coef > 0.0:
+            if self.teacher is None:
+                raise ConfigError("algo.kickstart is set but this PPO learner has no teacher (build it with PPO.build)")
+            with torch.no_grad():  # the labels, once per batch (the teacher is frozen)
+                flat.set("teacher_action", mean_network(self.teacher)(flat.pop("teacher_policy")))
         sums: dict[str, float] = {}
         count = 0
         for mb in minibatches(flat, self.cfg["num_epochs"], self.cfg["num_minibatches"], generator):
@@ -266,6 +312,10 @@ class PPO(Learner):
                 loss = out["loss_critic"]
             else:
                 loss = out["loss_objective"] + out["loss_critic"] + out["loss_entropy"]
+                if coef > 0.0:
+                    kick = (self.loss.last_loc - mb.get("teacher_action")).pow(2).sum(-1).mean()
+                    loss = loss + coef * kick
+                    sums["kickstart/loss"] = sums.get("kickstart/loss", 0.0) + float(kick.detach())
             self.optimizer.zero_grad(set_to_none=True)
             loss.backward()
             nn.utils.clip_grad_norm_(self.params, float(self.cfg["max_grad_norm"]))
@@ -282,6 +332,8 @@ class PPO(Learner):
         stats["action_std"] = float(self.nets.action_std().mean())
         if self.critic_warmup:
             stats["critic_warmup"] = float(warmup)
+        if self.kickstart is not None:
+            stats["kickstart/coef"] = coef
         return stats
 
     def fork_lr(self, before: Mapping[str, Any], after: Mapping[str, Any], iteration: int) -> str | None:

@@ -220,6 +220,7 @@ class PpoCfg:
     min_lr: float = declared(POSITIVE)
     init_noise_std: Any = MISSING  # a number > 0, or {body group or joint-name regex: std} (checked in `validated`)
     init_action_mean: Any = MISSING  # null or {body group or joint-name regex: mean action} (checked in `validated`)
+    kickstart: Any = MISSING  # null or {coef: >= 0, ramp_iterations: [start, full]} (checked in `validated`)
     critic_warmup_iterations: int = declared(AT_LEAST_0)
     actor_hidden: List[int] = declared(Each(COUNT, min_items=1))
     critic_hidden: List[int] = declared(Each(COUNT, min_items=1))
@@ -411,6 +412,7 @@ def validated(cfg: dict[str, Any]) -> dict[str, Any]:
     """The composed train config, if every key is declared (`check_schema`), its values are in the ranges the
     schemas declare (`check_declared`, `check_task_values`), MuJoCo takes its options, and the task supports the
     variant. It runs before any run directory exists."""
+    from blinddex.algos.ppo import parse_kickstart
     from blinddex.envs.registry import check_task_variant
 
     check_schema(cfg)
@@ -419,6 +421,7 @@ def validated(cfg: dict[str, Any]) -> dict[str, Any]:
     check_task_values(cfg)
     check_init_noise_std(cfg["algo"].get("init_noise_std"))
     check_init_action_mean(cfg["algo"].get("init_action_mean"))
+    parse_kickstart(cfg["algo"].get("kickstart"))
     check_minibatches(cfg)
     from blinddex.robot import check_option  # MuJoCo's own names, types and enum values
 

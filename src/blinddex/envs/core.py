@@ -44,7 +44,7 @@ class BlindDexEnv(EnvBase):
     """N batched simulations of one task with one observation variant.
 
     Output keys: `policy` (the actor's input), `critic` (the actor's terms and history without noise, plus
-    privileged state), `estimator_target`, `teacher_policy` (DAgger only), `reward`, `done`, `terminated`,
+    privileged state), `estimator_target`, `teacher_policy` (DAgger, kickstarting), `reward`, `done`, `terminated`,
     `truncated` (see `blinddex.envs.groups`).
     """
 
@@ -181,9 +181,9 @@ class BlindDexEnv(EnvBase):
                                append_estimate=self.se_feedback),
             "estimator_target": ObsGroup(tuple(task_cls.estimator_target_terms)),
         }
-        if teacher_cfg is not None:  # DAgger: the teacher's actor input, as its own variant builds it
+        if teacher_cfg is not None:  # DAgger, kickstarting: the teacher's actor input, as its own variant builds it
             if teacher_cfg.get("se_feedback"):
-                raise ConfigError("a DAgger teacher must not use state-estimate feedback (+SE)")
+                raise ConfigError("a teacher must not use state-estimate feedback (+SE)")
             groups["teacher_policy"] = ObsGroup(terms_of(teacher_cfg, "the teacher's variant"),
                                                 int(teacher_cfg["history"]), noise=True)
         return groups

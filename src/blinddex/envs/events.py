@@ -41,6 +41,30 @@ def ramp_scale(ramp: tuple[int, int] | None, iteration: int | None) -> float:
     return 1.0 if iteration >= full else (0.0 if iteration < start else (iteration - start + 1) / (full - start + 1))
 
 
+def parse_ramped(entry, where: str, key: str, ok: Callable[[float], bool], what: str,
+                 name: str) -> tuple[float, tuple[int, int]] | None:
+    """A training curriculum `{key: value, ramp_iterations: [start, full]}` (or null: None) as (value, ramp);
+    `ok(value)` says whether the value is valid, `what` describes a valid one, `name` the curriculum (for the hint
+    that null switches it off); anything wrong is one ConfigError."""
+    if entry is None:
+        return None
+    if not isinstance(entry, dict) or set(entry) != {key, "ramp_iterations"}:
+        raise ConfigError(f"{where} must be {{{key}: ..., ramp_iterations: [start, full]}} or null, got {entry!r}")
+    value = entry[key]
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not ok(float(value)):
+        raise ConfigError(f"{where}.{key} must be {what}, got {value!r}")
+    if entry["ramp_iterations"] is None:  # parse_ramp's null means "no curriculum": here it would do nothing
+        raise ConfigError(f"{where}.ramp_iterations must be [start, full], got null (to switch the {name} off, "
+                          f"set {where}=null)")
+    return float(value), parse_ramp(entry["ramp_iterations"], f"{where}.ramp_iterations")
+
+
+def fading(parsed: tuple[float, tuple[int, int]] | None, iteration: int | None) -> float:
+    """A curriculum's value at `iteration`: its full value before the ramp's start, falling linearly to 0 at
+    `full`; 0 when it is off (None) or outside training (`ramp_scale` is 1 there)."""
+    return 0.0 if parsed is None else parsed[0] * (1.0 - ramp_scale(parsed[1], iteration))
+
+
 def parse_spawn_ramp(spawn, where: str, region: str) -> tuple[int, int] | None:
     """An object task's spawn curriculum (`<where>.ramp_iterations`, None: off); with one, `<where>.first` must be
     an (x, y) inside the spawn region's x and y ranges (`region` names it in the error)."""

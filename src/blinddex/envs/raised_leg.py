@@ -4,8 +4,8 @@ right sole over the ball; skateboard: the right sole over the deck of a board pl
 `RaisedLeg` draws the pose (hip pitch, knee and hip roll offsets to q_default; the ankle pitch takes
 -(hip_pitch + knee), so the sole stays level in pitch), writes it into the reset rows and keeps it for the env,
 whose PD targets and previous action hold it until the policy's first action (`Task.held_pose`). Its ranges are
-checked when the task is built, against the joint limits around q_default. `parse_ramped` and `fading` read and
-evaluate the share's schedule, `{share: s, ramp_iterations: [start, full]}`.
+checked when the task is built, against the joint limits around q_default. `parse_share` reads the share's
+schedule, `{share: s, ramp_iterations: [start, full]}` (`events.fading` evaluates it).
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from typing import Any, Callable, List
 import torch
 from omegaconf import MISSING
 
-from blinddex.envs.events import parse_ramp, ramp_scale
+from blinddex.envs.events import parse_ramped
 from blinddex.errors import ConfigError
 
 
@@ -27,34 +27,10 @@ class RaisedLegCfg:
     hip_roll: List[float] = MISSING
 
 
-def parse_ramped(entry, where: str, key: str, ok: Callable[[float], bool], what: str,
-                 name: str) -> tuple[float, tuple[int, int]] | None:
-    """A training curriculum `{key: value, ramp_iterations: [start, full]}` (or null: None) as (value, ramp);
-    `ok(value)` says whether the value is valid, `what` describes a valid one, `name` the curriculum (for the hint
-    that null switches it off); anything wrong is one ConfigError."""
-    if entry is None:
-        return None
-    if not isinstance(entry, dict) or set(entry) != {key, "ramp_iterations"}:
-        raise ConfigError(f"{where} must be {{{key}: ..., ramp_iterations: [start, full]}} or null, got {entry!r}")
-    value = entry[key]
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not ok(float(value)):
-        raise ConfigError(f"{where}.{key} must be {what}, got {value!r}")
-    if entry["ramp_iterations"] is None:  # parse_ramp's null means "no curriculum": here it would do nothing
-        raise ConfigError(f"{where}.ramp_iterations must be [start, full], got null (to switch the {name} off, "
-                          f"set {where}=null)")
-    return float(value), parse_ramp(entry["ramp_iterations"], f"{where}.ramp_iterations")
-
-
 def parse_share(entry) -> tuple[float, tuple[int, int]] | None:
     """`curriculum.start_on_object`: (share, [start, full]) or None."""
     return parse_ramped(entry, "curriculum.start_on_object", "share", lambda v: 0.0 <= v <= 1.0,
                         "a number in [0, 1]", "reverse curriculum")
-
-
-def fading(parsed: tuple[float, tuple[int, int]] | None, iteration: int | None) -> float:
-    """A curriculum's value at `iteration`: its full value before the ramp's start, falling linearly to 0 at
-    `full`; 0 when it is off (None) or outside training (`ramp_scale` is 1 there)."""
-    return 0.0 if parsed is None else parsed[0] * (1.0 - ramp_scale(parsed[1], iteration))
 
 
 class RaisedLeg:

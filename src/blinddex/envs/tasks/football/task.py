@@ -13,7 +13,8 @@ from blinddex.envs import math_utils as mu
 from blinddex.envs import mdp
 from blinddex.envs.object_task import (ObjectTask, ObjectTaskCfg, object_obs_terms, object_plot_panels,
                                        object_reward_terms, term_illegal_ground_contact)
-from blinddex.envs.raised_leg import RaisedLeg, RaisedLegCfg, fading, parse_ramped, parse_share
+from blinddex.envs.events import fading, parse_ramped
+from blinddex.envs.raised_leg import RaisedLeg, RaisedLegCfg, parse_share
 from blinddex.envs.state import SimState
 from blinddex.envs.task import Marker
 from blinddex.envs.tasks.football import scene

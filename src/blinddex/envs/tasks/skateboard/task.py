@@ -14,7 +14,8 @@ from blinddex.envs import mdp
 from blinddex.envs.math_utils import rotation_angle_deg
 from blinddex.envs.object_task import (ObjectTask, ObjectTaskCfg, object_obs_terms, object_plot_panels,
                                        object_reward_terms, sole_points, term_illegal_ground_contact)
-from blinddex.envs.raised_leg import RaisedLeg, RaisedLegCfg, fading, parse_share
+from blinddex.envs.events import fading
+from blinddex.envs.raised_leg import RaisedLeg, RaisedLegCfg, parse_share
 from blinddex.envs.state import SimState
 from blinddex.envs.task import Marker
 from blinddex.envs.tasks.skateboard import scene
