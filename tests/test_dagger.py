@@ -101,6 +101,9 @@ def test_missing_or_foreign_teachers_are_rejected(tmp_path):
         load_teacher(_distilled_cfg(tmp_path, teacher=str(blind / "checkpoint.pt")))
     ok = _fake_run(tmp_path, "football", "privileged")
     assert load_teacher(_distilled_cfg(tmp_path))[2] == ok / "checkpoint.pt"  # found by default
+    own = {**_distilled_cfg(tmp_path), "variant": {"name": "privileged"}, "run_dir": str(ok)}  # kickstarting itself
+    with pytest.raises(ConfigError, match="this run's own checkpoint"):
+        load_teacher(own, who="algo.kickstart learns from a teacher")
 
 
 def test_distilled_finds_its_teacher_trains_and_evaluates(smoke_runs, tmp_path):
@@ -138,10 +141,11 @@ def test_teacher_input_follows_the_teachers_config_and_a_mismatched_layout_is_re
     assert not run_dir.exists() or not any(run_dir.iterdir())
 
 
-def test_kickstarted_ppo_learns_beside_its_teacher_and_refuses_a_plus_se_one(smoke_runs, tmp_path):
+def test_kickstarted_ppo_trains_beside_its_teacher_and_refuses_a_plus_se_one(smoke_runs, tmp_path):
     """algo.kickstart on a blind run: the teacher (a privileged run) is found by default under runs_root, its input
-    emitted beside the student's, the term logged and the teacher recorded; a +SE teacher is one clear error
-    before anything is written."""
+    emitted beside the student's, the term logged and the teacher recorded; a DAgger student serves as a teacher
+    too; a resume with another teacher, a +SE teacher and a coefficient of 0 are one clear error each, before
+    anything is written."""
     teacher = smoke_runs("football", "privileged")
     kick = "algo.kickstart={coef: 1.0, ramp_iterations: [2, 3]}"
     proc = call("blinddex.train", "task=football", "variant=blind_nose", "scale=smoke", "logger=none",
@@ -150,7 +154,19 @@ def test_kickstarted_ppo_learns_beside_its_teacher_and_refuses_a_plus_se_one(smo
     assert proc.returncode == 0, proc.stderr[-3000:]
     rows = [json.loads(line) for line in (tmp_path / "kick" / "metrics.jsonl").read_text().splitlines()]
     assert [r["kickstart/coef"] for r in rows] == [1.0, 0.5] and all(r["kickstart/loss"] > 0 for r in rows)
-    assert Checkpoint.load(tmp_path / "kick" / "checkpoint.pt").teacher == str(teacher / "checkpoint.pt")
+    assert Checkpoint.load(tmp_path / "kick" / "checkpoint.pt").teacher == str((teacher / "checkpoint.pt").resolve())
+    student = smoke_runs("football", "distilled")  # a DAgger checkpoint: an actor and no critic
+    proc = call("blinddex.train", "task=football", "variant=blind_nose", "scale=smoke", "logger=none",
+                "train.iterations=1", "eval.enabled=false", f"teacher={student}", f"run_dir={tmp_path / 'from_student'}",
+                kick, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    # resuming the first run with the student as its teacher: refused, the run as it was
+    before = (tmp_path / "kick" / "checkpoint.pt").read_bytes()
+    proc = call("blinddex.train", "task=football", "variant=blind_nose", "scale=smoke", "logger=none",
+                "train.iterations=3", "eval.enabled=false", f"teacher={student}", f"run_dir={tmp_path / 'kick'}",
+                kick, cwd=tmp_path)
+    assert_clean_error(proc, "learned from the teacher", "fork_from")
+    assert (tmp_path / "kick" / "checkpoint.pt").read_bytes() == before
     plus_se = tmp_path / "football" / "blind_se" / "seed0"
     plus_se.mkdir(parents=True)
     (plus_se / "config.yaml").write_text(yaml.safe_dump({"task": {"name": "football"},
@@ -161,3 +177,7 @@ def test_kickstarted_ppo_learns_beside_its_teacher_and_refuses_a_plus_se_one(smo
                 f"teacher={plus_se}", f"run_dir={tmp_path / 'refused'}", kick, cwd=tmp_path)
     assert_clean_error(proc, "+SE policy", "state-estimate feedback")
     assert not (tmp_path / "refused").exists() or not any((tmp_path / "refused").iterdir())
+    proc = call("blinddex.train", "task=football", "variant=blind_nose", "scale=smoke", "logger=none",
+                f"teacher={teacher}", f"run_dir={tmp_path / 'zero'}", "algo.kickstart={coef: 0, ramp_iterations: [2, 3]}",
+                cwd=tmp_path)
+    assert_clean_error(proc, "algo.kickstart.coef", "null switches the term off")

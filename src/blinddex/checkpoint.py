@@ -1,6 +1,6 @@
 """The checkpoint record: one typed description of `checkpoint.pt`, written and read only here.
 
-Training writes it, resume reads it back, evaluation and the DAgger teacher lookup restore the actor and the
+Training writes it, resume reads it back, evaluation and the teacher lookup (DAgger, kickstarting) restore the actor and the
 estimator from it (and export will). A missing, corrupt, foreign or old-format file is a CheckpointError naming it.
 """
 
@@ -36,7 +36,7 @@ class Checkpoint:
     learner_state: dict[str, Any]  # the learner's state_dict (networks, optimizer, its random state)
     estimator_state: dict[str, Any]  # the estimator learner's state_dict
     rng: dict[str, torch.Tensor]  # torch (global), env (its generator), update (minibatch permutations)
-    teacher: str | None = None  # DAgger: the teacher checkpoint it distilled
+    teacher: str | None = None  # DAgger, kickstarting: the teacher checkpoint it learned from
     extra: dict[str, Any] = field(default_factory=dict)
 
     # ------------------------------------------------------------------ files

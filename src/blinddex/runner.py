@@ -34,7 +34,7 @@ from blinddex.algos.warmstart import apply_init_from, describe as describe_init_
 from blinddex.checkpoint import Checkpoint, layout_record
 from blinddex.envs import make_env
 from blinddex.envs.registry import check_task_variant, get_task
-from blinddex.errors import BlindDexError, CheckpointError
+from blinddex.errors import BlindDexError, CheckpointError, ConfigError
 from blinddex.evaluate import evaluate_run, format_metrics
 from blinddex.runs import (MetricsLog, Progress, RunLock, RunLog, WandbLogger, WriteError, check_fork_iteration,
                            fork_files, fork_source, hold_interrupts, mujoco_log, prepare_run_dir, read_run_config,
@@ -236,6 +236,7 @@ class Runner:
 
     def _load(self, path: Path) -> None:
         ckpt = Checkpoint.load(path)
+        self._check_teacher(ckpt)
         try:
             self.learner.load_state_dict(ckpt.learner_state)
             self.estimator.load_state_dict(ckpt.estimator_state)
@@ -254,6 +255,16 @@ class Runner:
         # in bursts, every episode length, for hundreds of iterations (`stagger_episode_ends`); the
         # collector's first reset applies it
         self.env.stagger_episode_ends()
+
+    def _check_teacher(self, ckpt: Checkpoint) -> None:
+        """A resumed run learns from the teacher it started with: one whose recorded checkpoint still exists and is
+        another file than this config's teacher is refused (a fork may change it: its config says so)."""
+        old, new = ckpt.teacher, self.learner.teacher_path
+        if self.forked is not None or not old or not new or not Path(old).exists():
+            return
+        if not Path(old).samefile(new):
+            raise ConfigError(f"{self.run_dir} learned from the teacher {old}, not {new}: resume it with "
+                              f"teacher={Path(old).parent} (or fork_from it to change the teacher)")
 
     def _fork(self, copy: Path) -> None:
         """The loaded fork's files and learning rate (`fork_files`, `Learner.fork_lr`)."""

@@ -379,9 +379,11 @@ def atomic_write_json(path: Path, obj: Any) -> None:
     atomic_write_bytes(path, (json.dumps(obj, indent=2) + "\n").encode())
 
 
-# config keys that may differ when an unfinished run is started again (they do not change what is trained);
-# `history` is config.yaml's record of those changes (`resumed_config`); init_from (and its record,
-# init_from_resolved) applies to a new run only: a resumed run loads its checkpoint
+# config keys that may differ when an unfinished run is started again (they do not change what is trained;
+# `teacher` may name the same checkpoint another way, and the runner refuses a resume whose teacher is another
+# checkpoint than the one recorded in the run's); `history` is config.yaml's record of those changes
+# (`resumed_config`); init_from (and its record, init_from_resolved) applies to a new run only: a resumed run loads
+# its checkpoint
 RESUME_MAY_DIFFER = ("force", "teacher", "device", "env.nthread", "train.torch_threads", "train.checkpoint_every",
                      "train.iterations", "train.max_diverged_frac", "train.precision", "eval.", "logger.", "history",
                      "init_from", "fork_from")

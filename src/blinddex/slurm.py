@@ -255,7 +255,7 @@ class SlurmLauncher(_SubmititSlurm):  # type: ignore[misc,valid-type]
         super().__init__(**params)
 
     def _job_run_dir(self, overrides: Sequence[str]) -> tuple[str, str | None, tuple[int, int, int]]:
-        """(the job's run directory, its DAgger teacher's run directory or None, absolute; the (GPUs, CPUs, GB)
+        """(the job's run directory, its teacher's run directory (DAgger, kickstarting) or None, absolute; the (GPUs, CPUs, GB)
         its own config asks for)."""
         from omegaconf import OmegaConf
 
@@ -321,7 +321,7 @@ class SlurmLauncher(_SubmititSlurm):  # type: ignore[misc,valid-type]
                 if t_entry is not None and t_entry["job_id"] in queued:
                     dep = f"afterok:{t_entry['job_id']}"
                 else:
-                    raise ConfigError(f"{run_dir} distills the teacher {teacher}, which has not finished (no "
+                    raise ConfigError(f"{run_dir} learns from the teacher {teacher}, which has not finished (no "
                                       f"final evaluation) and is not queued; submit or finish its stage first "
                                       f"(python -m blinddex.sweep ... does both stages)")
             waits_for.append(dep)

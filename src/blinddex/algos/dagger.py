@@ -73,7 +73,7 @@ class DAgger(Learner):
         environment's `teacher_policy` layout."""
         teacher = restore_teacher(prepared, env, next(nets.actor.parameters()).device)
         learner = cls(nets, teacher, cfg["variant"]["dagger"], iterations, torch.Generator().manual_seed(seed + 2))
-        learner.teacher_path = str(prepared[2])
+        learner.teacher_path = str(prepared[2].resolve())
         return learner
 
     def __init__(self, student: Networks, teacher: Networks, cfg: Mapping[str, Any], iterations: int,

@@ -23,12 +23,12 @@ class Learner:
 
     @classmethod
     def prepare(cls, cfg: Mapping[str, Any]) -> Any:
-        """Checks and inputs that must be ready before anything is written (DAgger: its teacher)."""
+        """Checks and inputs that must be ready before anything is written (DAgger, kickstarting: the teacher)."""
         return None
 
     @classmethod
     def teacher_variant(cls, prepared: Any) -> Mapping[str, Any] | None:
-        """The variant whose actor input the env must also emit as `teacher_policy` (DAgger), or None."""
+        """The variant whose actor input the env must also emit as `teacher_policy` (DAgger, kickstarting), or None."""
         return None
 
     @classmethod
@@ -36,7 +36,7 @@ class Learner:
         raise NotImplementedError
 
     collect_policy: TensorDictModuleBase  # what the collector runs (the +SE estimator is appended by the runner)
-    teacher_path: str | None = None  # the checkpoint a distilling learner learns from (recorded in checkpoints)
+    teacher_path: str | None = None  # the teacher checkpoint a learner learns from (recorded in checkpoints)
 
     @property
     def lr(self) -> float:

@@ -198,7 +198,8 @@ def init_action_std(nets: Networks, spec: Any, joint_names: Sequence[str]) -> No
 
 def parse_kickstart(entry) -> tuple[float, tuple[int, int]] | None:
     """`algo.kickstart`: (coef, [start, full]) or None (off)."""
-    return parse_ramped(entry, "algo.kickstart", "coef", lambda v: v >= 0.0, "a number >= 0", "kickstarting term")
+    return parse_ramped(entry, "algo.kickstart", "coef", lambda v: v > 0.0, "a number > 0 (null switches the term off)",
+                        "kickstarting term")
 
 
 class PPO(Learner):
@@ -209,8 +210,10 @@ class PPO(Learner):
     dimensions) of the actor's mean action to a frozen teacher's deterministic action on the teacher's own input
     (DAgger's label, on the states PPO visits); coef holds before the ramp's start and fades linearly to 0 at its
     end. Summed, not averaged, over the action dimensions, so that a dimension's pull, 2 (mu - mu_teacher), does
-    not shrink with their number (29 on the G1) beside PPO's, |A| (a - mu) / std^2 (~7 |A| at a std of 0.15). The teacher is `teacher` (a run directory
-    or checkpoint; null: the same task and seed's privileged run), a PPO or DAgger run without +SE.
+    not shrink with their number (29 on the G1) beside PPO's, |A| (a - mu) / std^2 (~7 |A| at a std of 0.15). The
+    term's pull counts in each minibatch's KL, so under the adaptive schedule a strong coef also lowers the rate
+    PPO's own step gets (and the gradient clip shares one norm between the two). The teacher is `teacher` (a run
+    directory or checkpoint; null: the same task and seed's privileged run), a PPO or DAgger run without +SE.
     """
 
     name = "ppo"
@@ -231,7 +234,7 @@ class PPO(Learner):
         learner = cls(nets, cfg["algo"])
         if prepared is not None:
             learner.teacher = restore_teacher(prepared, env, next(nets.actor.parameters()).device)
-            learner.teacher_path = str(prepared[2])
+            learner.teacher_path = str(prepared[2].resolve())
         return learner
 
     LOSS_KEYS = ("policy", "critic", "action", "loc", "scale", "action_log_prob", "advantage", "value_target",

@@ -67,6 +67,10 @@ def load_teacher(cfg: Mapping[str, Any], learners: tuple[str, ...] = ("ppo",),
     task, want = cfg["task"]["name"], wanted_variant(cfg)
     pinned = cfg["variant"].get("teacher_variant")
     who = who or f"variant {cfg['variant']['name']!r} distills a {want!r} teacher"
+    run_dir = cfg.get("run_dir")
+    if run_dir and path.parent.resolve() == Path(run_dir).resolve():
+        raise ConfigError(f"{who}, but the teacher it finds, {path}, is this run's own checkpoint; pass "
+                          f"teacher=<another run dir or checkpoint>")
     if not path.is_file():
         raise ConfigError(
             f"{who}, but there is no teacher checkpoint at {path}; train it first (python -m blinddex.train "
@@ -94,11 +98,13 @@ def restore_teacher(prepared: tuple[dict[str, Any], Checkpoint, Path], env, devi
     from blinddex.checkpoint import layout_record
 
     teacher_cfg, ckpt, path = prepared
-    tdim = env.observation_spec["teacher_policy"].shape[-1]
-    if (ckpt.dims["policy"] != tdim or ckpt.policy_layout != layout_record(env.teacher_layout)
-            or ckpt.dims["action"] != env.action_spec.shape[-1]):
+    tdim, adim = env.observation_spec["teacher_policy"].shape[-1], env.action_spec.shape[-1]
+    if ckpt.dims["policy"] != tdim or ckpt.policy_layout != layout_record(env.teacher_layout):
         raise CheckpointError(f"teacher {path}: its observation layout ({ckpt.dims['policy']} dims) does not "
                               f"match this environment's teacher input ({tdim} dims)")
+    if ckpt.dims["action"] != adim:  # e.g. a +VS teacher (joint gains among its actions) for a fixed-gain run
+        raise CheckpointError(f"teacher {path} has {ckpt.dims['action']} actions, this run {adim} (a variable-"
+                              f"stiffness run needs a variable-stiffness teacher, and a fixed-gain one a fixed-gain)")
     teacher = ckpt.networks(teacher_cfg["algo"]).to(device)  # the actor is what a teacher gives
     for net in (teacher.actor, teacher.critic):
         frozen(net)

@@ -28,7 +28,7 @@ def make_env(cfg: Mapping[str, Any], num_envs: int, seed: int, nthread: int = 0,
              teacher_variant: Mapping[str, Any] | None = None, backend: str | None = None) -> BlindDexEnv:
     """The environment of a composed train config (its `task`, `robot` and `variant` groups, and `env.backend`
     / `env.warp` unless `backend` names the physics backend); with `teacher_variant`, it also emits that variant's
-    actor input as `teacher_policy` (DAgger)."""
+    actor input as `teacher_policy` (DAgger, kickstarting)."""
     from blinddex.envs.core import BlindDexEnv
     from blinddex.envs.registry import check_task_variant, get_task
 
