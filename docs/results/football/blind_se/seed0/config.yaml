@@ -2,11 +2,11 @@ seed: 0
 runs_root: docs/results
 run_dir: docs/results/football/blind_se/seed0
 force: false
-teacher: null
-init_from: null
+teacher: ~/blinddex-runs/football/privileged/r22_seed0
+init_from: ~/blinddex-runs/snap/d1_final
 init_from_parts:
 - actor
-- critic
+fork_from: null
 device: auto
 env:
   num_envs: 256
@@ -17,36 +17,23 @@ env:
     nconmax: 64
     njmax: 320
 train:
-  iterations: 500
+  iterations: 200
   checkpoint_every: 50
   torch_threads: 0
   max_diverged_frac: 0.05
   precision: auto
-  video_every: 500
+  video_every: 0
   video_seconds: 4.0
-  precision_resolved: bf16
+  precision_resolved: fp32
 curriculum:
   push_ramp_iterations:
   - 100
   - 300
   spawn_ramp_iterations: null
-  soft_terminations:
-    support_foot_motion:
-      param: max_distance
-      start_value: 0.4
-      ramp_iterations:
-      - 150
-      - 400
-    ball_displacement:
-      param: max_distance
-      start_value: 1.0
-      ramp_iterations:
-      - 150
-      - 400
-    illegal_ball_contact:
-      penalty: -0.001
-      until_iteration: 400
+  soft_terminations: null
   start_on_object: null
+  object_damping: null
+  balance_assist: null
 estimator:
   hidden:
   - 256
@@ -57,9 +44,9 @@ estimator:
   target_eps: 0.0001
 eval:
   enabled: true
-  episodes: 4096
+  episodes: 512
   seed: 1000
-  max_envs: 1024
+  max_envs: 512
 task:
   name: football
   episode_s: 6.0
@@ -85,13 +72,18 @@ task:
     - 0.9
     - 1.1
   rewards:
-    foot_above_ball: null
+    foot_above_ball:
+      weight: 5.0
+      std: 0.2
+      target_height: 0.11
     foot_ball_contact:
       weight: 10.0
+      min_sole_height: 0.05
     foot_ball_approach:
       weight: 10.0
       std: 0.3
     foot_lift_near_ball: null
+    joint_pose: null
     alive:
       weight: 1.0
     support_foot_motion:
@@ -126,23 +118,9 @@ task:
       max_force: 250.0
     support_foot_motion:
       max_distance: 0.15
-  soft_terminations:
-    support_foot_motion:
-      param: max_distance
-      start_value: 0.4
-      ramp_iterations:
-      - 150
-      - 400
-    ball_displacement:
-      param: max_distance
-      start_value: 1.0
-      ramp_iterations:
-      - 150
-      - 400
-    illegal_ball_contact:
-      penalty: -0.001
-      until_iteration: 400
+  soft_terminations: null
   events: {}
+  balance_assist: null
   success_contact_s: 1.0
   kick_foot: right_ankle_roll_link
   support_foot: left_ankle_roll_link
@@ -188,7 +166,10 @@ task:
       hip_roll:
       - -0.1
       - 0.1
+      ball_offset: 0.0
     start_on_foot: null
+    slow_ball: null
+    slow_ball_gate: null
 variant:
   name: blind_se
   label: Blind+SE
@@ -303,13 +284,19 @@ algo:
   entropy_coef: 0.001
   value_coef: 1.0
   max_grad_norm: 1.0
-  lr: 0.0003
+  lr: 0.0001
   schedule: adaptive
   desired_kl: 0.015
-  adaptive_from: 800
-  min_lr: 0.0001
-  init_noise_std: 0.5
-  critic_warmup_iterations: 0
+  adaptive_from: 1
+  min_lr: 1.0e-05
+  init_noise_std: 0.15
+  init_action_mean: null
+  kickstart:
+    coef: 1.0
+    ramp_iterations:
+    - 400
+    - 500
+  critic_warmup_iterations: 10
   actor_hidden:
   - 1024
   - 512
@@ -325,3 +312,24 @@ logger:
   project: null
   entity: null
 device_resolved: cpu
+init_from_resolved:
+  path: checkpoint.pt
+  task: football
+  variant: distilled
+  iteration: 500
+  frames: 3072000
+  commit: 2f81943cda6d7691b790a8db5c357a5fc4f188a2
+  parts:
+  - actor
+  actor:
+    copied:
+    - projected_gravity
+    - ang_vel
+    - q_rel
+    - qd
+    - last_action
+    folded: []
+    left_out: []
+    zero:
+    - se_estimate
+  action_std: this run's algo.init_noise_std (a DAgger student never trains its std)
