@@ -30,6 +30,13 @@
 # algo.init_action_mean=null (applied after a warm start, the knee-up bias overwrites the prior's for three joints);
 # it is not part of this recipe, which learns from scratch. The distilled student (DAgger) trains under the same
 # curricula; the two algo keys only set its start (init_action_mean) or do nothing (adaptive_from: PPO's lr rule).
+# The blind rows are not trained from this recipe alone (B1, B2: 0 % at 795 iterations; the paper's from-scratch
+# route). What made them (docs/football.md, B4 / B6; the README gives the commands): DAgger from R22 with these
+# curricula off (D1: 25.5 % of 4096), then PPO from D1's actor with the kickstarting term toward R22
+# (`'algo.kickstart={coef: 1.0, ...}'`, `teacher=<R22>`): without it PPO loses D1's trap within 20-50 updates
+# (B3b: training success 12 % -> 3.7 %), with it the trap is kept (B4: ~15 % through 150 iterations; Blind-SE
+# 26.6 % of 4096; Blind+SE, B6: 11.9 % at 200, still rising). Those runs need a teacher and a student, so the
+# term is not set here.
 algo:
   adaptive_from: 601
   init_action_mean: {right_hip_pitch_joint: -3.6, right_knee_joint: 5.6, right_ankle_pitch_joint: -2.0}
