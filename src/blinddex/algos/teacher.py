@@ -23,15 +23,15 @@ log = logging.getLogger(__name__)
 DEFAULT_TEACHER_VARIANT = "privileged"
 
 
+def mean_network(nets) -> nn.Module:
+    """The actor's input normalizer + MLP: observation tensor in, mean action out (ProbabilisticActor -> (loc net,
+    scale) -> loc net -> its module)."""
+    return nets.actor.module[0].module[0].module
+
+
 def mean_action_module(nets, in_key: str, out_key: str) -> TensorDictModule:
     """The actor's deterministic (mean) action as a module reading `in_key` (shares the actor's parameters)."""
-    loc_net = nets.actor.module[0].module[0]  # ProbabilisticActor -> (loc net, scale) -> loc net
-    return TensorDictModule(loc_net.module, in_keys=[in_key], out_keys=[out_key])
-
-
-def mean_network(nets) -> nn.Module:
-    """The actor's input normalizer + MLP: observation tensor in, mean action out."""
-    return nets.actor.module[0].module[0].module
+    return TensorDictModule(mean_network(nets), in_keys=[in_key], out_keys=[out_key])
 
 
 def frozen(module: nn.Module) -> nn.Module:
