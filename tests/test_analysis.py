@@ -205,6 +205,9 @@ def test_run_labels_name_what_differs():
     assert run_labels([base, other], ["r1", "r2"]) == ["seed=0, variant.name=imu_pe", "seed=1, variant.name=noimu_nope"]
     assert run_labels([base, {**base, "runs_root": "c"}], ["r1", "r2"]) == ["r1", "r2"]  # only bookkeeping differs
     assert run_labels([base, None], ["r1", "r2"]) == ["r1", "r2"]
+    resumed = {**base, "history": [{"iteration": 250, "changed": {"train.iterations": [250, 500]}}]}
+    forked = {**ab, "history": [{"iteration": 300, "changed": {"algo.adaptive_from": [800, 400]}}]}
+    assert run_labels([resumed, forked], ["r1", "r2"]) == ["algo.adaptive_from=800", "algo.adaptive_from=400"]
     assert run_labels([base, ab, dict(ab)], ["r1", "r2", "r3"]) == [
         "r1: algo.adaptive_from=800", "r2: algo.adaptive_from=400", "r3: algo.adaptive_from=400"]
 

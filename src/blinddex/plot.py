@@ -180,7 +180,8 @@ def probe_table(runs: list[tuple[list[dict], dict | None]], labels: list[str], l
 # config keys that differ between runs without changing what they learn (a prefix ending in "." covers a group)
 _LABEL_IGNORED = ("runs_root", "run_dir", "force", "device", "device_resolved", "logger.", "eval.", "env.nthread",
                   "train.iterations", "train.checkpoint_every", "train.torch_threads", "train.video_every",
-                  "train.video_seconds", "train.precision_resolved", "init_from_resolved.path")
+                  "train.video_seconds", "train.precision_resolved", "init_from_resolved.path",
+                  "history")  # the record of resumes and forks: what they changed differs in its own keys
 
 
 def _ignored(key: str) -> bool:
