@@ -96,6 +96,21 @@ def test_a_scale_specializes_one_task_and_the_command_line_still_wins():
     assert ws_walk["algo"]["adaptive_from"] == 800 and ws_walk["algo"]["init_action_mean"] is None
 
 
+def test_the_workstation_suitcase_preset_is_probe_s8s_recipe_and_the_paper_scale_is_not():
+    # conf/scale_task/workstation_suitcase.yaml: S8's training keys (docs/suitcase.md), this preset only
+    ws = compose_train("task=suitcase", "scale=workstation")
+    assert (ws["algo"]["adaptive_from"], ws["algo"]["min_lr"]) == (301, 1e-5)
+    assert ws["algo"]["init_action_mean"]["right_shoulder_pitch_joint"] == -2.25
+    assert ws["task"]["rewards"]["alive"]["weight"] == 1.0
+    cur = ws["curriculum"]
+    assert cur["spawn_ramp_iterations"] == [100, 300] and cur["balance_assist"]["ramp_iterations"] == [250, 500]
+    assert cur["soft_terminations"] == {"illegal_case_contact": {"penalty": -0.005, "until_iteration": 300}}
+    assert ws["task"]["case"]["spawn"]["ramp_iterations"] == [100, 300]  # the task reads the curriculum's ramp
+    paper = compose_train("task=suitcase", "scale=paper")
+    assert paper["task"]["rewards"]["alive"]["weight"] == 5.0 and paper["algo"]["init_action_mean"] is None
+    assert paper["curriculum"]["balance_assist"] is None and paper["curriculum"]["soft_terminations"] is None
+
+
 def _football_env(*overrides: str, num_envs: int = 64):
     from blinddex.envs import make_env
 
