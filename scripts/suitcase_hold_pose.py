@@ -80,6 +80,15 @@ def hold(env, pose: dict[str, float], seconds: float) -> tuple[int, Counter, lis
     return ended, by, trace
 
 
+def train_overrides(harness: bool, extra: list[str]) -> list[str]:
+    """The train config's overrides: every termination in full and the harness only as asked, whatever the
+    workstation preset trains with (conf/scale_task/workstation_suitcase.yaml softens the case contact and sets a
+    harness); `extra` last."""
+    return ["task=suitcase", "variant=privileged", "logger=none", "scale=workstation",
+            "curriculum.spawn_ramp_iterations=[100,300]", "curriculum.soft_terminations=null",
+            HARNESS if harness else "curriculum.balance_assist=null", *extra]
+
+
 @exit_on_user_error
 def main(argv: list[str] | None = None) -> None:
     from blinddex.config.overrides import compose_config
@@ -104,9 +113,7 @@ def main(argv: list[str] | None = None) -> None:
         parser.error(f"{bare[0]!r} is neither a key nor a train override key=value")
     if not (math.isfinite(args.seconds) and args.seconds > 0):
         raise ConfigError(f"seconds={args.seconds}: must be a positive number of seconds")
-    overrides = ["task=suitcase", "variant=privileged", "logger=none", "scale=workstation",
-                 "curriculum.spawn_ramp_iterations=[100,300]", *([HARNESS] if args.harness else []), *args.overrides]
-    cfg = compose_config("train", overrides)
+    cfg = compose_config("train", train_overrides(args.harness, args.overrides))
     env = make_env(cfg, num_envs=args.envs, seed=args.seed, nthread=1)
     env.set_training_iteration(0)  # the spawn ramp's start: every case at spawn.first, unrotated
     pose = {} if args.standing else solved_pose(env, cfg["task"], args.above, args.behind)

@@ -24,6 +24,14 @@ def test_bad_input_is_one_line_and_exit_2(capsys):
         assert exc.value.code == 2 and len(err) == 1 and err[0].startswith("error: ") and what in err[0]
 
 
+def test_the_script_sets_the_harness_and_full_terminations_whatever_the_preset_trains_with():
+    mod = _script()
+    off = compose_train(*mod.train_overrides(False, []))
+    on = compose_train(*mod.train_overrides(True, []))
+    assert off["curriculum"]["balance_assist"] is None and off["curriculum"]["soft_terminations"] is None
+    assert on["curriculum"]["balance_assist"]["tilt_stiffness"] == 300.0 and on["curriculum"]["soft_terminations"] is None
+
+
 def test_the_pose_over_the_gap_brings_the_hand_to_the_bar_and_standing_does_not():
     from blinddex.envs import make_env
     from blinddex.envs.tasks.suitcase import REACH_JOINTS
