@@ -9,13 +9,13 @@
 #   spawn ramp [100, 300] (S1, S2: S1 also softened the table contact, and 80 % of its 512 evaluated episodes
 #   ended by it; S2 kept that contact a termination and 96 % reached the time-out);
 # - the actor starting with the right plate over the bar (S5, `algo.init_action_mean`: the pose of
-#   scripts/suitcase_hold_pose.py above=0.15 behind=0.05): handle contact 6.9 per training episode at 101-150
+#   scripts/suitcase_hold_pose.py above=0.15 behind=0.05): handle-contact reward 6.9 per training episode at 101-150
 #   against S2's 0.001;
-# - the training harness faded over [250, 500] (S6, `curriculum.balance_assist`): no training falls (S5: 6-32 %),
+# - the training harness faded over [250, 500] (S6, `curriculum.balance_assist`): no training falls (S5: 5-32 %),
 #   foot slides in evaluation 2.3 % of 512 against S5's 70.9 %, the case touched in 99.8 % (S5 16.2 %);
 # - the lr's KL rule from iteration 301, floor 1e-5 (S8): at the scale's fixed 3e-4 every update moved the policy by
-#   KL 0.14-0.24 and the run blew up at 306 (S7: KL 26-468, every episode ended by the joint-velocity limit); with
-#   the rule KL 0.02 throughout, and the evaluated episodes last 162 steps against S6's 40.
+#   KL 0.14-0.24 and the run blew up at 306 (S7: KL 22-468, 93 % of the episodes ended by the joint-velocity
+#   limit); with the rule KL 0.02 throughout (S8, 512 evaluated episodes at 500: the bar touched in 85 %).
 algo:
   adaptive_from: 301
   min_lr: 1.0e-5
