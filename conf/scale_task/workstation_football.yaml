@@ -35,7 +35,7 @@
 # curricula off (D1: 25.5 % of 4096), then PPO from D1's actor with the kickstarting term toward R22
 # (`'algo.kickstart={coef: 1.0, ...}'`, `teacher=<R22>`): without it PPO loses D1's trap within 20-50 updates
 # (B3b: training success 12 % -> 3.7 %), with it the trap is kept (B4: ~15 % through 150 iterations; Blind-SE
-# 26.6 % of 4096; Blind+SE, B6: 11.9 % at 200, still rising); faded out once the critic is warm, the trap goes
+# 26.6 % of 4096; Blind+SE, B6: 19.0 % at 400, still rising); faded out once the critic is warm, the trap goes
 # again (B7: B4 from 150 with the term to 0 at 350, training success 16 % -> 10 %, 12.5 % of 512 at 450), so keep
 # it on for as long as PPO runs. Those runs need a teacher and a student, so the term is not set here.
 algo:

@@ -1,6 +1,6 @@
 seed: 0
-runs_root: docs/results
-run_dir: docs/results/football/blind_se/seed0
+runs_root: runs
+run_dir: ~/blinddex-runs/football/blind_se/b6_seed0
 force: false
 teacher: ~/blinddex-runs/football/privileged/r22_seed0
 init_from: ~/blinddex-runs/snap/d1_final
@@ -17,7 +17,7 @@ env:
     nconmax: 64
     njmax: 320
 train:
-  iterations: 200
+  iterations: 400
   checkpoint_every: 50
   torch_threads: 0
   max_diverged_frac: 0.05
@@ -313,7 +313,7 @@ logger:
   entity: null
 device_resolved: cpu
 init_from_resolved:
-  path: checkpoint.pt
+  path: ~/blinddex-runs/snap/d1_final/checkpoint.pt
   task: football
   variant: distilled
   iteration: 500
@@ -333,3 +333,9 @@ init_from_resolved:
     zero:
     - se_estimate
   action_std: this run's algo.init_noise_std (a DAgger student never trains its std)
+history:
+- iteration: 200
+  changed:
+    train.iterations:
+    - 200
+    - 400
