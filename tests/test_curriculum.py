@@ -305,6 +305,61 @@ def test_skateboard_reverse_curriculum_starts_a_share_with_the_right_sole_over_t
                  num_envs=2, seed=0, nthread=1)
 
 
+def test_skateboard_two_foot_start_stands_both_soles_over_the_deck_and_holds_them_there():
+    """`task.board.on_deck.both_feet`: that share of the starts on the deck stand in the split stance: both soles
+    flat over the board's axis (left forward), `stride` apart, 1 cm above the deck's top, the board straight under
+    their midpoint, nothing touching; held by the PD targets in the harness both feet are on the deck and the
+    mount runs (0.5 s held counts 0.5 s); the one-foot starts keep their pose; a share outside [0, 1] and a stance
+    the legs cannot reach are refused."""
+    from blinddex.envs import make_env
+    from blinddex.envs.object_task import sole_points
+    from blinddex.envs.tasks.skateboard import terms as sk
+
+    cfg = compose_train("task=skateboard", "variant=privileged",
+                        "curriculum.start_on_object={share:1.0,ramp_iterations:[10,20]}", "task.board.on_deck.both_feet=0.5",
+                        "curriculum.balance_assist={tilt_stiffness: 300.0, height_stiffness: 3000.0, "
+                        "ramp_iterations: [10, 20]}")
+    cfg["task"]["noise"], cfg["task"]["domain_randomization"] = {}, {}
+    b, c = cfg["task"]["board"], cfg["task"]["board"]["on_deck"]
+    top = b["wheel_radius"] + b["truck_drop"] + b["thickness"]
+    env = make_env(cfg, num_envs=48, seed=0, nthread=1)
+    try:
+        env.set_training_iteration(1)
+        td = env.reset()
+        s = env.state()
+        soles = sole_points(s)
+        both = soles[:, 0, 2] > 0.1  # the left sole off the floor: the split stance (the one-foot start lifts the right)
+        assert 12 <= int(both.sum()) <= 36 and bool((soles[~both, 1, 2] > 0.1).all())
+        pos, q = sk.board_pos_w(s), sk.board_quat_w(s)
+        yaw = torch.rad2deg(2 * torch.atan2(q[:, 3], q[:, 0]))
+        assert torch.allclose(yaw[both], torch.zeros(int(both.sum())), atol=1e-4)
+        rel = soles[both] - pos[both, None, :].float()  # board straight: world axes are the board's
+        torch.testing.assert_close(rel[:, :, 0], torch.tensor([0.5, -0.5]) * c["stride"] * torch.ones_like(rel[:, :, 0]),
+                                   rtol=0, atol=2e-3)
+        torch.testing.assert_close(rel[:, 0, 1] - rel[:, 1, 1], torch.full_like(rel[:, 0, 1], 2 * c["half_width"]),
+                                   rtol=0, atol=2e-3)
+        gap = soles[both, :, 2] - top
+        assert gap.min() > 0.005 and gap.max() < 0.015
+        assert not (s.contact_count["board_robot"] > 0).any()
+        ctrl = env._ctrl.float()
+        assert torch.allclose(ctrl[both], s.q[both], atol=1e-5) and torch.allclose(ctrl[~both], s.q[~both], atol=1e-5)
+        held = env._action.clone()
+        for _ in range(25):
+            td["action"] = held.clone()
+            td = env.step_mdp(env.step(td))
+        st = env.task.state
+        assert bool(st.feet_on_deck[both].all()) and not st.feet_on_deck[~both, 0].any()
+        assert float(st.mount_time[both].min()) >= 0.4
+    finally:
+        env.close()
+    with pytest.raises(ConfigError, match=r"task.board.on_deck.both_feet must be a share in \[0, 1\], got 1.5"):
+        make_env(compose_train("task=skateboard", "variant=privileged", "task.board.on_deck.both_feet=1.5"),
+                 num_envs=2, seed=0, nthread=1)
+    with pytest.raises(ConfigError, match=r"the legs cannot stand in the split stance stride=1.2"):
+        make_env(compose_train("task=skateboard", "variant=privileged", "task.board.on_deck.both_feet=0.5",
+                               "task.board.on_deck.stride=1.2"), num_envs=2, seed=0, nthread=1)
+
+
 def test_a_football_curriculum_on_another_task_is_refused_before_the_run_starts():
     from blinddex.config.schema import validated
 

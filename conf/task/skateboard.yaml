@@ -62,6 +62,15 @@ board:                     # the model (src/blinddex/envs/tasks/skateboard/scene
     knee: [0.3, 0.5]
     hip_roll: [-0.05, 0.05]
     sole_from_centre: -0.12
+    # The two-foot start (src/blinddex/envs/tasks/skateboard/stance.py): this share of those starts stands on the
+    # deck with both feet instead, in a split stance solved once on the model: the left sole stride / 2 ahead of
+    # the standing soles' x, the right one as far behind, each half_width from the pelvis's y (the standing soles
+    # are 0.12 m out, over a 0.21 m deck's edges), flat, 1 cm above the deck's top, the pelvis raised by the deck's
+    # height less `crouch`; the board straight under the soles' midpoint (each sole 8 cm inside its bolt).
+    both_feet: 0.0
+    stride: 0.24
+    half_width: 0.04
+    crouch: 0.03
   start_on_deck: ${curriculum.start_on_object}   # {share, ramp_iterations} or null (training only)
   randomize:               # per environment, at every reset
     mass_scale: [0.8, 1.2]          # one scale for deck, trucks and wheels (inertias follow)

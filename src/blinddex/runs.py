@@ -416,7 +416,10 @@ ADDED_TASK_KEYS = {"football": {"task.ball.spawn.first": [0.27, -0.12], "task.ba
                                   # the reverse curriculum's (null in every earlier run)
                                   "task.board.on_deck.hip_pitch": [-0.8, -0.7], "task.board.on_deck.knee": [0.3, 0.5],
                                   "task.board.on_deck.hip_roll": [-0.05, 0.05],
-                                  "task.board.on_deck.sole_from_centre": -0.12, "task.board.start_on_deck": None}}
+                                  "task.board.on_deck.sole_from_centre": -0.12, "task.board.start_on_deck": None,
+                                  # the two-foot start's (off in every earlier run)
+                                  "task.board.on_deck.both_feet": 0.0, "task.board.on_deck.stride": 0.24,
+                                  "task.board.on_deck.half_width": 0.04, "task.board.on_deck.crouch": 0.03}}
 
 
 def with_added_keys(cfg: dict[str, Any]) -> dict[str, Any]:

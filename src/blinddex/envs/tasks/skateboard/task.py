@@ -54,6 +54,10 @@ class BoardRandomCfg:
 @dataclass
 class OnDeckCfg(RaisedLegCfg):  # the right leg's raised pose (envs/raised_leg.py) and where the deck goes under it
     sole_from_centre: float = MISSING  # m along the board's axis from its centre to under the raised sole (< 0: behind)
+    both_feet: float = MISSING  # the share of those starts that stand on the deck with both feet (stance.py) instead
+    stride: float = MISSING  # m between the two soles along the deck (the left one forward)
+    half_width: float = MISSING  # m from the pelvis's y to each sole
+    crouch: float = MISSING  # m the pelvis stands lower than the standing start raised by the deck's height
 
 
 @dataclass
@@ -165,7 +169,31 @@ class SkateboardTask(ObjectTask):
         if isinstance(along, bool) or not isinstance(along, (int, float)) or not -half <= along <= half:
             raise ConfigError(f"task.board.on_deck.sole_from_centre must lie on the deck's flat section, within "
                               f"[{-half:g}, {half:g}] m of its centre, got {along!r}")
+        self._split, self._split_held = self._solve_split(b), None
         self.set_training_iteration(None)  # the full rectangle and yaw range until training sets an iteration
+
+    def _solve_split(self, b):
+        """The two-foot start's split stance (stance.py), solved once when `on_deck.both_feet` > 0, else None; a
+        share outside [0, 1] or a stance the legs cannot reach is one error naming the keys."""
+        from blinddex.envs.tasks.skateboard.stance import solve_split_stance
+
+        c = b["on_deck"]
+        share = c["both_feet"]
+        if isinstance(share, bool) or not isinstance(share, (int, float)) or not 0.0 <= share <= 1.0:
+            raise ConfigError(f"task.board.on_deck.both_feet must be a share in [0, 1], got {share!r}")
+        if share == 0.0:
+            return None
+        deck_top = float(b["wheel_radius"]) + float(b["truck_drop"]) + float(b["thickness"])
+        fit = solve_split_stance(self.env.model, self.env.robot.keyframe, self.env.robot.base_qpos_adr,
+                                 self.extras["feet_body"], self.extras["sole_offset"].tolist(), deck_top,
+                                 float(c["stride"]), float(c["half_width"]), float(c["crouch"]))
+        if fit.pos_err > 0.005 or fit.flat_deg > 2.0:
+            raise ConfigError(f"task.board.on_deck: the legs cannot stand in the split stance stride={c['stride']}, "
+                              f"half_width={c['half_width']}, crouch={c['crouch']} (a sole {100 * fit.pos_err:.1f} cm "
+                              f"off, {fit.flat_deg:.0f} deg from flat); shorten the stride or deepen the crouch")
+        names = list(self.env.robot.joint_names)
+        idx = torch.tensor([names.index(j) for j in fit.joints])
+        return float(share), idx, torch.tensor(list(fit.joints.values())), fit.rise
 
     spawn_region = ("board", "rectangle")
     curricula = ObjectTask.curricula + ("start_on_object",)
@@ -221,6 +249,11 @@ class SkateboardTask(ObjectTask):
             xy[on] = sole[:, :2].double() - torch.tensor([float(b["on_deck"]["sole_from_centre"]), 0.0],
                                                          dtype=torch.float64)
             yaw[on] = 0.0
+            if self._split is not None:
+                both = torch.rand(int(on.sum()), generator=env.generator) < self._split[0]
+                if both.any():
+                    rows = on.nonzero().squeeze(-1)[both]
+                    xy[rows] = self._stand_split(ids[rows])
         z = torch.full((k, 1), float(b["wheel_radius"]) + float(b["truck_drop"]) + float(b["thickness"]) / 2,
                        dtype=torch.float64)
         self.board.set_pose(ids, pos=torch.cat([xy, z], -1), quat=mu.yaw_quat(yaw))
@@ -228,9 +261,33 @@ class SkateboardTask(ObjectTask):
         env.reset_passive_joints(ids, BOARD_HINGES)
         self.state.board_spawn_xy[ids] = xy.float()
 
+    def _stand_split(self, rows: torch.Tensor) -> torch.Tensor:
+        """Rows `rows` (raised by the one-foot start) into the split stance: its leg joints, the pelvis raised,
+        forwarded; their start pose kept for `held_pose`; returns the soles' midpoint (k, 2), where the board's
+        centre goes."""
+        env = self.env
+        _, idx, offsets, rise = self._split
+        q = env.joint_positions(rows)
+        q[:, idx] = env.q_default[idx] + offsets
+        env.set_joint_positions(rows, q)
+        env.root.translate(rows, torch.tensor([0.0, 0.0, rise]).expand(len(rows), 3))
+        env.sim.forward(rows.numpy())
+        self._split_held = (rows, q)
+        feet = self.extras["feet_body"]
+        soles = [self.point_at_reset(rows, f, self.extras["sole_offset"]) for f in feet]
+        return (0.5 * (soles[0] + soles[1]))[:, :2].double()
+
     def held_pose(self, ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor] | None:
-        """The rows `place` raised in this reset and their whole start pose (one-shot)."""
-        return self._raised.take()
+        """The rows `place` raised in this reset and their whole start pose (one-shot): the split stance's for the
+        rows it stood on the deck with both feet."""
+        held, split, self._split_held = self._raised.take(), self._split_held, None
+        if held is not None and split is not None:
+            rows, q = held
+            q = q.clone()
+            where = (rows[:, None] == split[0][None, :]).float().argmax(0)  # each split row's place in rows
+            q[where] = split[1]
+            held = (rows, q)
+        return held
 
     def post_physics(self, s: SimState) -> None:
         """Which feet are on the deck and the floor, the soles' slide over the deck, the flight time, the running
