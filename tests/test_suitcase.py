@@ -290,6 +290,29 @@ def test_success_needs_the_case_held_clear_for_half_a_second_and_tipping_is_reme
     assert m["handle_pct"] == 75.0
 
 
+def test_under_bar_counts_a_plate_touching_the_bar_from_below_not_one_resting_on_it(make_suitcase_env):
+    """`under_bar_s` adds the control steps in which the right plate touches the bar with its centre below the
+    bar's axis (an inserted hand: the gap's centre, 3.1 cm under the case's top), not those in which it rests on
+    the bar's top (0.6 cm over it) or sits under it without touching; `under_bar_pct` counts such episodes."""
+    env = make_suitcase_env(num_envs=3)
+    env.reset()
+    task, dt = env.task, env.dt
+    b, off = task.extras["right_hand_body"], task.extras["hand_offset"]
+    top = 0.5 + 0.32  # _stub: the table top at 0.5, a 0.32 m case: its top (the bar's) at 0.82, centre x 0.5
+    for _ in range(10):
+        s = _stub(env, 3)
+        s.body_quat[:, b] = torch.tensor([1.0, 0.0, 0.0, 0.0])
+        # rows 0, 2: the plate centre at the gap's centre; row 1: resting on the bar's top
+        plate = torch.tensor([[0.5, -0.1, top - 0.031], [0.5, -0.1, top + 0.006], [0.5, -0.1, top - 0.031]])
+        s.body_pos[:, b] = plate - off
+        s.contact_count["rhand_bar"] = torch.tensor([1.0, 1.0, 0.0])
+        task.post_physics(s)
+    ep = task.episode_metrics(torch.arange(3))
+    assert ep["under_bar_s"].tolist() == pytest.approx([10 * dt, 0.0, 0.0], abs=1e-5)
+    m = sc.SuitcaseTask.eval_metrics(ep)
+    assert m["under_bar_pct"] == pytest.approx(100 / 3) and m["under_bar_s"] == pytest.approx(10 * dt / 3, abs=1e-5)
+
+
 def test_the_estimator_target_is_the_case_pose_and_size_in_the_torso_frame(make_suitcase_env):
     env = make_suitcase_env(num_envs=2)
     env.reset()

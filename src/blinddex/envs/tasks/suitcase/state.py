@@ -26,6 +26,7 @@ class SuitcaseState(ObjectTaskState):
     lift_time: torch.Tensor = per_env()  # the longest such unbroken time this episode (s)
     max_lift: torch.Tensor = per_env()  # the highest lift (`lift_height`, m) this episode
     first_handle_s: torch.Tensor = per_env(fill=NAN)  # episode time of the right plate's first touch of the bar
+    under_bar_s: torch.Tensor = per_env()  # s the right plate has touched the bar from below (`plate_under_bar`)
     feet_prev_xy: torch.Tensor = per_env(2, 2)  # the feet's horizontal positions one control step earlier
     feet_on_floor: torch.Tensor = per_env(2, dtype=torch.bool, fill=False)  # each foot on the floor, last step
     foot_slide_speed: torch.Tensor = per_env()  # the faster foot's slide over the floor (m/s) at this step

@@ -21,7 +21,7 @@ from blinddex.envs.tasks.suitcase.state import SuitcaseState
 from blinddex.envs.tasks.suitcase.terms import (case_tilt_cos, edit_case_and_table, edit_termination_references,
                                                 hand_frame, handle_gap_point, joint_velocity_limits, lift_height,
                                                 obs_case_pos, obs_case_rot6d, obs_case_size, obs_feet_timers,
-                                                obs_hand_contacts, obs_object_state, rew_case_upright,
+                                                obs_hand_contacts, obs_object_state, plate_under_bar, rew_case_upright,
                                                 rew_hand_alignment, rew_hand_to_handle, rew_handle_contact, rew_lift,
                                                 term_feet_off_ground, term_foot_slide, term_illegal_case_contact,
                                                 term_illegal_table_contact, term_joint_velocity, term_suitcase_drop,
@@ -123,7 +123,8 @@ class SuitcaseTask(ObjectTask):
         "illegal_ground_contact": term_illegal_ground_contact,
     }
     metric_names = ("hand_gap_dist",)
-    episode_metric_names = ("success", "tipped", "lift_time", "max_lift", "first_touch_s", "first_handle_s")
+    episode_metric_names = ("success", "tipped", "lift_time", "max_lift", "first_touch_s", "first_handle_s",
+                            "under_bar_s")
     camera = {"lookat": (0.35, -0.1, 0.75), "distance": 2.2, "elevation": -20.0, "azimuth": 140.0}
     progress_keys = {"success": "episode/success", "tipped": "episode/tipped"}
     plot_panels = object_plot_panels((
@@ -218,6 +219,7 @@ class SuitcaseTask(ObjectTask):
         self.track_touch(s, (c["case_robot"] > 0) | (c["lhand_table"] + c["rhand_table"] > 0))
         handle = c["rhand_bar"] > 0
         st.first_handle_s = torch.where(handle & st.first_handle_s.isnan(), t, st.first_handle_s)
+        st.under_bar_s = st.under_bar_s + s.dt * plate_under_bar(s).float()
         tipped = case_tilt_cos(s) < math.cos(math.radians(float(cfg["tip_deg"])))
         st.tipped_now = tipped
         st.tipped = st.tipped | tipped
@@ -250,7 +252,7 @@ class SuitcaseTask(ObjectTask):
         return {"success": (held >= float(self.cfg["success_hold_s"]) - 1e-4).float(),
                 "tipped": st.tipped[rows].float(), "lift_time": held, "max_lift": st.max_lift[rows].clone(),
                 "first_touch_s": st.first_touch_s[rows].clone(),
-                "first_handle_s": st.first_handle_s[rows].clone()}
+                "first_handle_s": st.first_handle_s[rows].clone(), "under_bar_s": st.under_bar_s[rows].clone()}
 
     @classmethod
     def extra_estimate_errors(cls, estimate, target, layout):
@@ -268,7 +270,8 @@ class SuitcaseTask(ObjectTask):
         episode's steps, averaged over episodes: `se_err` (the norm of the 12-D error of position in m, 6-D
         rotation, size in m — our definition of the paper's "SE error (full)", 0.24-0.34 there),
         `pos_err_cm`, `rot_err_deg`, `size_err_cm`; `touch_pct` (episodes touching case or table) and
-        `handle_pct` (episodes in which the right hand touched the bar)."""
+        `handle_pct` (episodes in which the right hand touched the bar), `under_bar_pct` (in which it touched the
+        bar from below: inserted, `plate_under_bar`) and `under_bar_s` (the mean time it did per episode)."""
         out = {"success_pct": 100.0 * float(episodes["success"].mean()),
                "tipping_pct": 100.0 * float(episodes["tipped"].mean())}
         for key, name in (("est_err/full", "se_err"), ("est_err/case_pos_cm", "pos_err_cm"),
@@ -277,5 +280,8 @@ class SuitcaseTask(ObjectTask):
                 out[name] = float(episodes[key].mean())
         out["touch_pct"] = 100.0 * float((~episodes["first_touch_s"].isnan()).float().mean())
         out["handle_pct"] = 100.0 * float((~episodes["first_handle_s"].isnan()).float().mean())
+        if "under_bar_s" in episodes:  # recorded since 2026-12-24
+            out["under_bar_pct"] = 100.0 * float((episodes["under_bar_s"] > 0).float().mean())
+            out["under_bar_s"] = float(episodes["under_bar_s"].mean())
         out["max_lift_cm"] = 100.0 * float(episodes["max_lift"].mean())
         return out

@@ -61,6 +61,15 @@ def hand_frame(s: SimState) -> tuple[torch.Tensor, torch.Tensor]:
     return body_point(s, b, s.extras["hand_offset"]), s.body_quat[:, b]
 
 
+def plate_under_bar(s: SimState) -> torch.Tensor:
+    """The right plate touches the bar from below: in contact with it and its centre below the bar's axis in the
+    case's frame (an inserted hand; a plate resting on the bar's top is above it), (N,) bool."""
+    centre, _ = hand_frame(s)
+    rel = mu.quat_rotate_inverse(case_quat_w(s).float(), centre - case_pos_w(s).float())
+    axis_z = s.task_state.case_size[:, 2] / 2 - s.extras["bar_radius"]
+    return (s.contact_count["rhand_bar"] > 0) & (rel[:, 2] < axis_z)
+
+
 _BOTTOM_CORNERS = torch.tensor([[1.0, 1.0, -1.0], [1.0, -1.0, -1.0], [-1.0, 1.0, -1.0], [-1.0, -1.0, -1.0]])
 
 
