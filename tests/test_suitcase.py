@@ -293,7 +293,8 @@ def test_success_needs_the_case_held_clear_for_half_a_second_and_tipping_is_reme
 def test_under_bar_counts_a_plate_touching_the_bar_from_below_not_one_resting_on_it(make_suitcase_env):
     """`under_bar_s` adds the control steps in which the right plate touches the bar with its centre below the
     bar's axis (an inserted hand: the gap's centre, 3.1 cm under the case's top), not those in which it rests on
-    the bar's top (0.6 cm over it) or sits under it without touching; `under_bar_pct` counts such episodes."""
+    the bar's top (0.6 cm over it) or sits under it without touching; `under_bar_pct` counts such episodes; the
+    handle-contact reward's `from_below` switch pays the same steps."""
     env = make_suitcase_env(num_envs=3)
     env.reset()
     task, dt = env.task, env.dt
@@ -307,6 +308,8 @@ def test_under_bar_counts_a_plate_touching_the_bar_from_below_not_one_resting_on
         s.body_pos[:, b] = plate - off
         s.contact_count["rhand_bar"] = torch.tensor([1.0, 1.0, 0.0])
         task.post_physics(s)
+    assert sc.rew_handle_contact(s).tolist() == [1.0, 1.0, 0.0]
+    assert sc.rew_handle_contact(s, from_below=True).tolist() == [1.0, 0.0, 0.0]  # the switch pays the inserted only
     ep = task.episode_metrics(torch.arange(3))
     assert ep["under_bar_s"].tolist() == pytest.approx([10 * dt, 0.0, 0.0], abs=1e-5)
     m = sc.SuitcaseTask.eval_metrics(ep)

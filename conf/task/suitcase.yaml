@@ -113,7 +113,8 @@ rewards:
   hand_to_handle: {weight: 2.0, std: 0.3}   # right hand towards the gap under the bar (felt from the start)
   hand_in_gap: {weight: 4.0, std: 0.04}     # the same, narrow: in the gap
   hand_alignment: {weight: 2.0, std: 0.1}   # near the gap: the plate flat and across the bar (insertion)
-  handle_contact: {weight: 4.0}             # the right hand touches the bar
+  handle_contact: {weight: 4.0}             # the right hand touches the bar (from_below: true -- only from below,
+                                            # inserted: not resting on its top)
   lift: {weight: 10.0, target_m: 0.1}       # with the bar in hand: the case's bottom up to 10 cm above the table
   case_upright: {weight: -10.0}             # 1 - cos(tilt): gentle, do not tip the case
   joint_pose: null          # pose prior, off: exp(-sum (q - q_default - offset)^2 / std^2) over the named joints,

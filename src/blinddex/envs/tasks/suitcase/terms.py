@@ -165,8 +165,11 @@ def rew_hand_alignment(s: SimState, std: float) -> torch.Tensor:
     return mu.exp_tracking(mu.l2(centre - handle_gap_point(s)), std) * flat * across
 
 
-def rew_handle_contact(s: SimState) -> torch.Tensor:
-    """1 while the right hand touches the bar."""
+def rew_handle_contact(s: SimState, from_below: bool = False) -> torch.Tensor:
+    """1 while the right hand touches the bar; `from_below`: only while it touches it from below (inserted,
+    `plate_under_bar`), not while it rests on the bar's top."""
+    if from_below:
+        return plate_under_bar(s).float()
     return (s.contact_count["rhand_bar"] > 0).float()
 
 
