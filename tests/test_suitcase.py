@@ -316,6 +316,24 @@ def test_under_bar_counts_a_plate_touching_the_bar_from_below_not_one_resting_on
     assert m["under_bar_pct"] == pytest.approx(100 / 3) and m["under_bar_s"] == pytest.approx(10 * dt / 3, abs=1e-5)
 
 
+def test_lift_load_pays_the_share_of_the_weight_taken_off_the_table_from_under_the_bar(make_suitcase_env):
+    """`lift_load`: with the plate under the bar, 1 - |table force| / (m g) clipped to [0, 1] (hand arithmetic: a
+    3 kg case, 29.43 N; the table carrying 22.07 N pays 0.25, 0 N (clear) pays 1, 40 N (pressed down) pays 0); 0
+    for a plate resting on the bar's top whatever the force."""
+    env = make_suitcase_env(num_envs=4)
+    env.reset()
+    task = env.task
+    b, off = task.extras["right_hand_body"], task.extras["hand_offset"]
+    s = _stub(env, 4)
+    task.state.case_mass[:] = 3.0
+    s.body_quat[:, b] = torch.tensor([1.0, 0.0, 0.0, 0.0])
+    under, on_top = torch.tensor([0.5, -0.1, 0.82 - 0.031]), torch.tensor([0.5, -0.1, 0.82 + 0.006])
+    s.body_pos[:, b] = torch.stack([under, under, under, on_top]) - off
+    s.contact_count["rhand_bar"] = torch.ones(4)
+    s.contact_force = {"case_table": torch.tensor([22.0725, 0.0, 40.0, 0.0])}
+    assert sc.rew_lift_load(s).tolist() == pytest.approx([0.25, 1.0, 0.0, 0.0], abs=1e-5)
+
+
 def test_the_estimator_target_is_the_case_pose_and_size_in_the_torso_frame(make_suitcase_env):
     env = make_suitcase_env(num_envs=2)
     env.reset()

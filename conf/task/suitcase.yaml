@@ -116,6 +116,8 @@ rewards:
   handle_contact: {weight: 4.0}             # the right hand touches the bar (from_below: true -- only from below,
                                             # inserted: not resting on its top)
   lift: {weight: 10.0, target_m: 0.1}       # with the bar in hand: the case's bottom up to 10 cm above the table
+  lift_load: null           # off; e.g. {weight: 10.0}: with the bar touched from below, the share of the case's
+                            # weight off the table (0 standing, 1 clear): pays a lift's start, where `lift` pays 0
   case_upright: {weight: -10.0}             # 1 - cos(tilt): gentle, do not tip the case
   joint_pose: null          # pose prior, off: exp(-sum (q - q_default - offset)^2 / std^2) over the named joints,
                             # e.g. {weight: 5.0, std: 1.0, pose: {right_knee_joint: 0.5}, fade_iterations: [250, 500]}

@@ -411,7 +411,8 @@ ADDED_TASK_KEYS = {"football": {"task.ball.spawn.first": [0.27, -0.12], "task.ba
                                 "task.ball.on_foot.ball_offset": 0.0, "task.rewards.foot_ball_approach": None,
                                 "task.rewards.foot_lift_near_ball": None, "task.rewards.joint_pose": None},
                    "suitcase": {"task.case.spawn.first": [0.48, -0.10],  # read only with a spawn curriculum
-                                "task.rewards.joint_pose": None},  # the pose prior, off in every earlier run
+                                "task.rewards.joint_pose": None,  # the pose prior, off in every earlier run
+                                "task.rewards.lift_load": None},  # the same
                    "skateboard": {"task.board.spawn.first": [0.6, 0.0], "task.rewards.joint_pose": None,
                                   # the reverse curriculum's (null in every earlier run)
                                   "task.board.on_deck.hip_pitch": [-0.8, -0.7], "task.board.on_deck.knee": [0.3, 0.5],

@@ -26,11 +26,11 @@ from blinddex.envs.tasks.suitcase.terms import (case_bottom_corners_w, case_in_t
                                                 case_tilt_cos, edit_case_and_table, edit_termination_references,
                                                 hand_frame, handle_gap_point, joint_velocity_limits, lift_height,
                                                 obs_case_pos, obs_case_rot6d, obs_case_size, obs_feet_timers,
-                                                obs_hand_contacts, obs_object_state, rew_case_upright,
+                                                obs_hand_contacts, obs_object_state, plate_under_bar, rew_case_upright,
                                                 rew_hand_alignment, rew_hand_to_handle, rew_handle_contact, rew_lift,
-                                                term_feet_off_ground, term_foot_slide, term_illegal_case_contact,
-                                                term_illegal_table_contact, term_joint_velocity, term_suitcase_drop,
-                                                term_suitcase_tilt)
+                                                rew_lift_load, term_feet_off_ground, term_foot_slide,
+                                                term_illegal_case_contact, term_illegal_table_contact,
+                                                term_joint_velocity, term_suitcase_drop, term_suitcase_tilt)
 
 __all__ = ["CASE_BODY", "CASE_GEOMS", "CASE_JOINT", "HANDS", "HAND_ROOTS", "REACH_JOINTS", "TABLE_BODY", "CaseCfg",
            "CaseSpawnCfg", "HandCfg", "PlateFit", "SuitcaseCfg", "SuitcaseState", "SuitcaseTask", "TableCfg",
@@ -38,7 +38,7 @@ __all__ = ["CASE_BODY", "CASE_GEOMS", "CASE_JOINT", "HANDS", "HAND_ROOTS", "REAC
            "case_in_torso", "case_pos_w", "case_quat_w", "case_tilt_cos", "edit_case_and_table",
            "edit_termination_references", "first_case_reach", "gap_centre", "hand_frame", "handle_gap_point", "joint_velocity_limits",
            "lift_height", "obs_case_pos", "obs_case_rot6d", "obs_case_size", "obs_feet_timers", "obs_hand_contacts",
-           "obs_object_state", "rew_case_upright", "rew_hand_alignment", "rew_hand_to_handle", "rew_handle_contact",
-           "rew_lift", "replace_hands", "solve_plate_pose", "spawn_reach", "term_feet_off_ground", "term_foot_slide",
+           "obs_object_state", "plate_under_bar", "rew_case_upright", "rew_hand_alignment", "rew_hand_to_handle", "rew_handle_contact",
+           "rew_lift", "rew_lift_load", "replace_hands", "solve_plate_pose", "spawn_reach", "term_feet_off_ground", "term_foot_slide",
            "term_illegal_case_contact", "term_illegal_table_contact", "term_joint_velocity", "term_suitcase_drop",
            "term_suitcase_tilt"]

@@ -18,6 +18,7 @@ class SuitcaseState(ObjectTaskState):
 
     # extents along the case's x (thickness), y (length), z (height) (m), drawn at every reset
     case_size: torch.Tensor = per_env(3, reset=False)
+    case_mass: torch.Tensor = per_env(reset=False)  # kg, drawn at every reset with the size
     table_top: torch.Tensor = per_env()  # the table top's height above the floor (m), drawn at every reset
     case_rest_z: torch.Tensor = per_env()  # the case centre's height as placed, upright on the table (m)
     tipped_now: torch.Tensor = per_env(dtype=torch.bool, fill=False)  # tilted past `tip_deg` at this step

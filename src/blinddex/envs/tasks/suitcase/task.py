@@ -23,9 +23,9 @@ from blinddex.envs.tasks.suitcase.terms import (case_tilt_cos, edit_case_and_tab
                                                 obs_case_pos, obs_case_rot6d, obs_case_size, obs_feet_timers,
                                                 obs_hand_contacts, obs_object_state, plate_under_bar, rew_case_upright,
                                                 rew_hand_alignment, rew_hand_to_handle, rew_handle_contact, rew_lift,
-                                                term_feet_off_ground, term_foot_slide, term_illegal_case_contact,
-                                                term_illegal_table_contact, term_joint_velocity, term_suitcase_drop,
-                                                term_suitcase_tilt)
+                                                rew_lift_load, term_feet_off_ground, term_foot_slide,
+                                                term_illegal_case_contact, term_illegal_table_contact,
+                                                term_joint_velocity, term_suitcase_drop, term_suitcase_tilt)
 
 if TYPE_CHECKING:
     import mujoco
@@ -109,6 +109,7 @@ class SuitcaseTask(ObjectTask):
         "hand_alignment": rew_hand_alignment,
         "handle_contact": rew_handle_contact,
         "lift": rew_lift,
+        "lift_load": rew_lift_load,
         "case_upright": rew_case_upright,
     })
     termination_terms = {
@@ -188,6 +189,7 @@ class SuitcaseTask(ObjectTask):
         self._mass[ids, self.case_body] = mass
         self._inertia[ids, self.case_body] = scene.box_inertia(mass, L, H, W)
         self.state.case_size[ids] = torch.stack([W, L, H], -1).float()
+        self.state.case_mass[ids] = mass.float()
 
     def place(self, ids: torch.Tensor) -> None:
         """Table top at a random height; the case upright on it, inside the spawn square, yaw in range, at

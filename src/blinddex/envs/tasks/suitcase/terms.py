@@ -179,6 +179,16 @@ def rew_lift(s: SimState, target_m: float) -> torch.Tensor:
     return (lift_height(s) / float(target_m)).clamp(0.0, 1.0) * (s.contact_count["rhand_bar"] > 0).float()
 
 
+def rew_lift_load(s: SimState) -> torch.Tensor:
+    """While the right plate touches the bar from below (`plate_under_bar`): the share of the case's weight it
+    takes off the table, clamp(1 - |table force on the case| / (m g), 0, 1): 0 while the table carries it all
+    (or the hand presses it down), 1 once it is clear; a lift's first millimetre has nothing else to pay it (the
+    lift term pays the height of the lowest corner, 0 until the whole bottom is off)."""
+    weight = s.task_state.case_mass * 9.81
+    share = (1.0 - s.contact_force["case_table"] / weight).clamp(0.0, 1.0)
+    return share * plate_under_bar(s).float()
+
+
 def rew_case_upright(s: SimState) -> torch.Tensor:
     """1 - cos(tilt) of the case: 0 while upright (a penalty with a negative weight)."""
     return 1.0 - case_tilt_cos(s)
