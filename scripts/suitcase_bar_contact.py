@@ -52,9 +52,10 @@ def main(argv: list[str] | None = None) -> None:
             s = env.state()
             rel = mu.quat_rotate_inverse(st.case_quat_w(s).float(), st.hand_frame(s)[0] - st.case_pos_w(s).float())
             rel[:, 2] -= s.task_state.case_size[:, 2] / 2
-            touching = (s.contact_count["rhand_bar"] > 0) & ~ended
+            done = td["next", "done"].reshape(-1)
+            touching = (s.contact_count["rhand_bar"] > 0) & ~ended & ~done  # a done row's state is its reset's
             found.append(torch.cat([rel[touching], st.plate_under_bar(s)[touching, None].float()], -1))
-            ended |= td["next", "done"].reshape(-1)
+            ended |= done
             if ended.all():
                 break
             td = nxt

@@ -340,6 +340,8 @@ def test_skateboard_two_foot_start_stands_both_soles_over_the_deck_and_holds_the
                                    rtol=0, atol=2e-3)
         gap = soles[both, :, 2] - top
         assert gap.min() > 0.005 and gap.max() < 0.015
+        feet_quat = s.body_quat[both][:, list(env.task.extras["feet_body"])]  # each sole flat, pointing forward
+        assert torch.allclose(feet_quat[..., 0].abs(), torch.ones_like(feet_quat[..., 0]), atol=1e-3)
         assert not (s.contact_count["board_robot"] > 0).any()
         ctrl = env._ctrl.float()
         assert torch.allclose(ctrl[both], s.q[both], atol=1e-5) and torch.allclose(ctrl[~both], s.q[~both], atol=1e-5)

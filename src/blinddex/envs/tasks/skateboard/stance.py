@@ -24,13 +24,14 @@ FRONT_BACK = (("left", +1.0), ("right", -1.0))  # the left sole forward: the rig
 class SplitStance:
     """A solved split stance: {joint name: qpos offset from the keyframe (rad)} for both legs, the pelvis's rise
     (m), the soles' world positions (2, 3) in the robot's start frame (left, right), and the worst sole's position
-    error (m) and tilt from flat (deg)."""
+    error (m), tilt from flat (deg) and yaw from forward (deg), measured on the returned pose."""
 
     joints: dict[str, float]
     rise: float
     soles: list[list[float]]
     pos_err: float
     flat_deg: float
+    yaw_deg: float
 
 
 def solve_split_stance(model, keyframe: int, base_qpos_adr: int, feet_body: tuple[int, int], sole_offset,
@@ -61,7 +62,7 @@ def solve_split_stance(model, keyframe: int, base_qpos_adr: int, feet_body: tupl
 
     jp, jr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
     up, fwd = np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0])
-    joints, soles, worst_err, worst_flat = {}, [], 0.0, 0.0
+    joints, targets = {}, []
     for (side, sign), body in zip(FRONT_BACK, feet_body):
         names = [f"{side}_{j}_joint" for j in LEG_JOINTS]
         jid = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in names]
@@ -69,7 +70,8 @@ def solve_split_stance(model, keyframe: int, base_qpos_adr: int, feet_body: tupl
         lo, hi = model.jnt_range[jid].T
         side_y = 1.0 if side == "left" else -1.0
         target = np.array([x0 + sign * stride / 2, y0 + side_y * half_width, deck_top + clearance])
-        for _ in range(iters + 1):
+        targets.append((body, target))
+        for _ in range(iters):
             mujoco.mj_kinematics(model, d)
             mujoco.mj_comPos(model, d)
             R = d.xmat[body].reshape(3, 3)
@@ -82,8 +84,14 @@ def solve_split_stance(model, keyframe: int, base_qpos_adr: int, feet_body: tupl
             dq = J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(len(e)), e)
             dq *= min(1.0, 0.1 / max(np.abs(dq).max(), 1e-12))  # at most 0.1 rad a joint per iteration
             d.qpos[qa] = np.clip(d.qpos[qa] + dq, lo, hi)
-        worst_err = max(worst_err, float(np.linalg.norm(target - p)))
-        worst_flat = max(worst_flat, math.degrees(math.acos(min(1.0, float(R[2, 2])))))
-        soles.append([float(v) for v in p])
         joints.update({n: float(d.qpos[a] - q0[a]) for n, a in zip(names, qa)})
-    return SplitStance(joints, float(rise), soles, worst_err, worst_flat)
+    mujoco.mj_kinematics(model, d)  # the returned pose, measured
+    soles, err, flat, yaw = [], 0.0, 0.0, 0.0
+    for body, target in targets:
+        R = d.xmat[body].reshape(3, 3)
+        p = sole(body)
+        soles.append([float(v) for v in p])
+        err = max(err, float(np.linalg.norm(target - p)))
+        flat = max(flat, math.degrees(math.acos(min(1.0, float(R[2, 2])))))
+        yaw = max(yaw, abs(math.degrees(math.atan2(float(R[1, 0]), float(R[0, 0])))))
+    return SplitStance(joints, float(rise), soles, err, flat, yaw)

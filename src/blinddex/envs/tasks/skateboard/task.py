@@ -187,10 +187,11 @@ class SkateboardTask(ObjectTask):
         fit = solve_split_stance(self.env.model, self.env.robot.keyframe, self.env.robot.base_qpos_adr,
                                  self.extras["feet_body"], self.extras["sole_offset"].tolist(), deck_top,
                                  float(c["stride"]), float(c["half_width"]), float(c["crouch"]))
-        if fit.pos_err > 0.005 or fit.flat_deg > 2.0:
+        if fit.pos_err > 0.005 or fit.flat_deg > 2.0 or fit.yaw_deg > 2.0:
             raise ConfigError(f"task.board.on_deck: the legs cannot stand in the split stance stride={c['stride']}, "
                               f"half_width={c['half_width']}, crouch={c['crouch']} (a sole {100 * fit.pos_err:.1f} cm "
-                              f"off, {fit.flat_deg:.0f} deg from flat); shorten the stride or deepen the crouch")
+                              f"off, {fit.flat_deg:.0f} deg from flat, {fit.yaw_deg:.0f} deg from forward); shorten the "
+                              f"stride or deepen the crouch")
         names = list(self.env.robot.joint_names)
         idx = torch.tensor([names.index(j) for j in fit.joints])
         return float(share), idx, torch.tensor(list(fit.joints.values())), fit.rise
@@ -240,6 +241,7 @@ class SkateboardTask(ObjectTask):
         over the deck's axis, `on_deck.sole_from_centre` from its centre)."""
         env, b = self.env, self.cfg["board"]
         k = len(ids)
+        self._split_held = None
         (x0, x1), (y0, y1) = self._spawn_bounds
         xy = torch.stack([self._uniform(k, [x0, x1]), self._uniform(k, [y0, y1])], dim=-1)
         yaw = self._uniform(k, [-math.radians(self._yaw_max_deg), math.radians(self._yaw_max_deg)])
@@ -284,8 +286,10 @@ class SkateboardTask(ObjectTask):
         if held is not None and split is not None:
             rows, q = held
             q = q.clone()
-            where = (rows[:, None] == split[0][None, :]).float().argmax(0)  # each split row's place in rows
-            q[where] = split[1]
+            match = rows[:, None] == split[0][None, :]
+            if not bool(match.any(0).all()):  # the split rows are raised rows (`place`)
+                raise RuntimeError("a two-foot start row is not among the reset's raised rows")
+            q[match.float().argmax(0)] = split[1]
             held = (rows, q)
         return held
 
