@@ -42,6 +42,8 @@ def solve_split_stance(model, keyframe: int, base_qpos_adr: int, feet_body: tupl
     import mujoco
     import numpy as np
 
+    from blinddex.envs.ik import axis_rows, dls_step
+
     d = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, d, keyframe)
     mujoco.mj_kinematics(model, d)
@@ -56,9 +58,6 @@ def solve_split_stance(model, keyframe: int, base_qpos_adr: int, feet_body: tupl
     rise = deck_top + clearance - floor_z - crouch
     d.qpos[base_qpos_adr + 2] += rise
     q0 = d.qpos.copy()
-
-    def skew(v):
-        return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
     jp, jr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
     up, fwd = np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0])
@@ -79,11 +78,9 @@ def solve_split_stance(model, keyframe: int, base_qpos_adr: int, feet_body: tupl
             mujoco.mj_jac(model, d, jp, jr, p, body)
             # residuals: the sole's centre (m); its normal up and its long axis forward (unit vectors weighted
             # 0.1 m per unit, as the suitcase's plate solve)
-            J = np.vstack([jp[:, da], -0.1 * skew(R[:, 2]) @ jr[:, da], -0.1 * skew(R[:, 0]) @ jr[:, da]])
+            J = np.vstack([jp[:, da], axis_rows(R[:, 2], jr[:, da]), axis_rows(R[:, 0], jr[:, da])])
             e = np.concatenate([target - p, 0.1 * (up - R[:, 2]), 0.1 * (fwd - R[:, 0])])
-            dq = J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(len(e)), e)
-            dq *= min(1.0, 0.1 / max(np.abs(dq).max(), 1e-12))  # at most 0.1 rad a joint per iteration
-            d.qpos[qa] = np.clip(d.qpos[qa] + dq, lo, hi)
+            d.qpos[qa] = np.clip(d.qpos[qa] + dls_step(J, e, damping), lo, hi)  # <= 0.1 rad a joint
         joints.update({n: float(d.qpos[a] - q0[a]) for n, a in zip(names, qa)})
     mujoco.mj_kinematics(model, d)  # the returned pose, measured
     soles, err, flat, yaw = [], 0.0, 0.0, 0.0

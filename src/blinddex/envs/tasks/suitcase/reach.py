@@ -50,8 +50,7 @@ def solve_plate_pose(model, data, target, hand_offset=(0.11, 0.0, 0.0), long_axi
     import mujoco
     import numpy as np
 
-    def skew(v):
-        return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    from blinddex.envs.ik import axis_rows, dls_step
 
     jid = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in joints]
     qa, da = model.jnt_qposadr[jid], model.jnt_dofadr[jid]
@@ -79,15 +78,13 @@ def solve_plate_pose(model, data, target, hand_offset=(0.11, 0.0, 0.0), long_axi
             # residuals: plate centre (m), thin axis to vertical and long axis to `axis` (unit vectors, weighted
             # 0.1 m per unit so that 1 cm weighs as ~6 deg); d(axis) = -skew(axis) J_rot dq
             rows, errs = [jp[:, da]], [target - p]
-            rows.append(-0.1 * skew(thin) @ jr[:, da])
+            rows.append(axis_rows(thin, jr[:, da]))
             errs.append(0.1 * (sign * up - thin))
             if axis is not None:
-                rows.append(-0.1 * skew(long) @ jr[:, da])
+                rows.append(axis_rows(long, jr[:, da]))
                 errs.append(0.1 * (axis - long))
             J, e = np.vstack(rows), np.concatenate(errs)
-            dq = J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(len(e)), e)
-            dq *= min(1.0, 0.1 / max(np.abs(dq).max(), 1e-12))  # at most 0.1 rad a joint per iteration
-            d.qpos[qa] = np.clip(d.qpos[qa] + dq, lo, hi)
+            d.qpos[qa] = np.clip(d.qpos[qa] + dls_step(J, e, damping), lo, hi)  # <= 0.1 rad a joint
         fit = PlateFit(d.qpos.copy(), float(np.linalg.norm(target - p)),
                        math.degrees(math.acos(min(1.0, abs(float(thin @ up))))),
                        0.0 if axis is None else math.degrees(math.acos(float(np.clip(long @ axis, -1.0, 1.0)))))
